@@ -1,0 +1,60 @@
+"""zonda: zero-shot object navigation in multi-floor buildings shared with moving people.
+
+``import zonda`` is light: it loads the core types, configuration, protocols and errors (NumPy
+and pydantic). Subpackages (``zonda.maps``, ``zonda.frontiers``, ``zonda.control``,
+``zonda.topology``, ``zonda.tracking``, ``zonda.verify``, ``zonda.sim``) are imported when used,
+and :class:`ZondaAgent` is resolved lazily on first access.
+"""
+
+from __future__ import annotations
+
+from zonda.config import ZondaConfig
+from zonda.errors import (
+    InvalidInputError,
+    ModelCallError,
+    NoFrontierError,
+    NoPathError,
+    PlanningError,
+    ZondaError,
+)
+from zonda.protocols import (
+    FloorReasoner,
+    ImageTextEmbedder,
+    ObjectDetector,
+    RoomPrior,
+    TargetVerifier,
+)
+from zonda.types import (
+    CameraIntrinsics,
+    Detections,
+    DiscreteAction,
+    Observation,
+    VelocityCommand,
+    Verdict,
+    View,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "CameraIntrinsics",
+    "Detections",
+    "DiscreteAction",
+    "FloorReasoner",
+    "ImageTextEmbedder",
+    "InvalidInputError",
+    "ModelCallError",
+    "NoFrontierError",
+    "NoPathError",
+    "ObjectDetector",
+    "Observation",
+    "PlanningError",
+    "RoomPrior",
+    "TargetVerifier",
+    "VelocityCommand",
+    "Verdict",
+    "View",
+    "ZondaConfig",
+    "ZondaError",
+    "__version__",
+]

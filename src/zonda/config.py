@@ -1,0 +1,435 @@
+"""Configuration: frozen pydantic models, one section per part of the method.
+
+Every default is the number named in the design (``DESIGN.md`` section 4). Models are frozen and
+reject unknown keys; an invalid value raises :class:`~zonda.errors.InvalidInputError` whose
+message names the field path (e.g. ``tracking.gate_m``). Files are ``.json`` or ``.toml`` and
+round-trip losslessly.
+
+Examples
+--------
+>>> cfg = ZondaConfig()
+>>> cfg.tracking.gate_m, cfg.maps.semantic_alpha
+(1.0, 0.9)
+>>> cfg2 = cfg.with_updates({"tracking": {"gate_m": 1.5}})
+>>> cfg2.tracking.gate_m
+1.5
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from zonda.errors import InvalidInputError
+
+__all__ = [
+    "AgentConfig",
+    "ControlConfig",
+    "ExplorationConfig",
+    "FloorsConfig",
+    "MPPIConfig",
+    "MapsConfig",
+    "RobotConfig",
+    "TrackingConfig",
+    "VerifyConfig",
+    "ZondaConfig",
+]
+
+
+def _format_validation_error(exc: ValidationError, prefix: str = "") -> str:
+    parts = []
+    for err in exc.errors():
+        path = ".".join(str(p) for p in err["loc"])
+        if prefix:
+            path = f"{prefix}.{path}" if path else prefix
+        got = err.get("input")
+        got_text = repr(got)
+        if len(got_text) > 60:
+            got_text = got_text[:57] + "..."
+        parts.append(f"{path}: {err['msg']} (got {got_text})")
+    return "invalid configuration: " + "; ".join(parts)
+
+
+class _Section(BaseModel):
+    """Base of every configuration model: frozen, no unknown keys, zonda errors."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", validate_default=True)
+
+    def __init__(self, **data: Any) -> None:
+        try:
+            super().__init__(**data)
+        except ValidationError as exc:
+            raise InvalidInputError(_format_validation_error(exc)) from None
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Any:
+        """Validate a plain mapping (as read from a file) into this model."""
+        if not isinstance(data, Mapping):
+            raise InvalidInputError(f"configuration must be a mapping, got {type(data).__name__}")
+        try:
+            return cls.model_validate(dict(data))
+        except ValidationError as exc:
+            raise InvalidInputError(_format_validation_error(exc)) from None
+
+    def to_dict(self) -> dict[str, Any]:
+        """A plain JSON-ready dict (tuples become lists)."""
+        return self.model_dump(mode="json")
+
+    def with_updates(self, updates: Mapping[str, Any]) -> Any:
+        """A copy with ``updates`` merged in (nested mappings merge), validated again."""
+        return type(self).from_dict(_deep_merge(self.to_dict(), updates))
+
+
+def _deep_merge(base: dict[str, Any], updates: Mapping[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in updates.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), dict):
+            out[key] = _deep_merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+class RobotConfig(_Section):
+    """The robot platform (the simulated robot's defaults)."""
+
+    radius_m: float = Field(0.18, gt=0.0, description="Robot footprint radius (m).")
+    camera_height_m: float = Field(0.88, gt=0.0, description="Camera height above the floor (m).")
+    clearance_height_m: float = Field(
+        0.88, gt=0.0, description="Height of the robot's top above the floor (m)."
+    )
+    clearance_margin_m: float = Field(
+        0.1, ge=0.0, description="Margin added to the clearance height for overhead removal (m)."
+    )
+    max_step_m: float = Field(
+        0.2, gt=0.0, description="H_agent: the largest height difference the robot crosses (m)."
+    )
+
+    @property
+    def overhead_gap_m(self) -> float:
+        """Vertical gap that starts overhead structure: clearance height + margin (m)."""
+        return self.clearance_height_m + self.clearance_margin_m
+
+
+class MapsConfig(_Section):
+    """Object, semantic and traversable maps (DESIGN.md 4.1-4.3)."""
+
+    resolution_m: float = Field(0.1, gt=0.0, description="Grid cell side (m).")
+    voxel_size_m: float = Field(0.1, gt=0.0, description="Object-map voxel side (m).")
+    extent_m: float = Field(64.0, gt=0.0, description="Side of a floor's square grid (m).")
+    min_depth_m: float = Field(0.5, ge=0.0, description="Smallest valid depth (m).")
+    max_depth_m: float = Field(5.0, gt=0.0, description="Largest valid depth (m).")
+    depth_stride: int = Field(1, ge=1, description="Use every n-th pixel row and column.")
+    fov_full_rho: float = Field(
+        0.5, ge=0.0, le=1.0, description="f_fov is 1 up to this normalised box-centre offset."
+    )
+    fov_edge_factor: float = Field(
+        0.3, ge=0.0, le=1.0, description="f_fov at the image border (rho = 1)."
+    )
+    dist_full_m: tuple[float, float] = Field(
+        (0.5, 3.5), description="f_dist is 1 on this depth interval (m)."
+    )
+    dist_zero_m: tuple[float, float] = Field(
+        (0.2, 5.0), description="f_dist falls linearly to 0 at these depths (m)."
+    )
+    instance_min_confidence: float = Field(
+        0.1, ge=0.0, le=1.0, description="BEV cells below this confidence form no instance."
+    )
+    instance_match_radius_m: float = Field(
+        0.5, ge=0.0, description="Centroid distance that keeps an instance id across frames (m)."
+    )
+    semantic_alpha: float = Field(
+        0.9, ge=0.0, lt=1.0, description="EMA factor of the semantic heat map."
+    )
+    height_band_m: tuple[float, float] = Field(
+        (-1.5, 2.6), description="Points kept relative to the floor's base height (m)."
+    )
+
+    @model_validator(mode="after")
+    def _check_ranges(self) -> MapsConfig:
+        if self.max_depth_m <= self.min_depth_m:
+            raise ValueError("max_depth_m must be greater than min_depth_m")
+        lo, hi = self.dist_full_m
+        zlo, zhi = self.dist_zero_m
+        if not zlo <= lo < hi <= zhi:
+            raise ValueError(
+                "need dist_zero_m[0] <= dist_full_m[0] < dist_full_m[1] <= dist_zero_m[1]"
+            )
+        if self.height_band_m[0] >= self.height_band_m[1]:
+            raise ValueError("height_band_m must be (low, high) with low < high")
+        return self
+
+
+class ExplorationConfig(_Section):
+    """Frontiers, blocks and block scoring (DESIGN.md 4.4)."""
+
+    strategy: Literal["blocks", "nearest"] = Field(
+        "blocks", description="'blocks' (ZONDA) or 'nearest' frontier (the paper's ablation)."
+    )
+    frontier_max_extent_m: float = Field(
+        1.0, gt=0.0, description="No frontier cell is farther than this from its centroid (m)."
+    )
+    frontier_min_cells: int = Field(1, ge=1, description="Smaller frontier groups are ignored.")
+    block_eps_m: float = Field(2.0, gt=0.0, description="DBSCAN radius on geodesic distance (m).")
+    block_min_samples: int = Field(1, ge=1, description="DBSCAN min_samples.")
+    frontier_value_radius_m: float = Field(
+        0.5, ge=0.0, description="Frontier value = max semantic score within this radius (m)."
+    )
+    w1: float = Field(1.0, ge=0.0, description="Weight of the block's max semantic value.")
+    w2_per_m: float = Field(0.05, ge=0.0, description="Weight of geodesic distance (1/m).")
+    r_sem: float = Field(0.5, ge=0.0, description="Semantic reward R_sem.")
+    tau_sem: float = Field(
+        0.6, ge=0.0, le=1.0, description="Normalised value above which R_sem is added."
+    )
+    two_opt: bool = Field(False, description="Improve the greedy frontier order with 2-opt.")
+    switch_margin: float = Field(
+        0.1, ge=0.0, description="Another block must beat the current one by this to switch."
+    )
+    goal_reached_m: float = Field(
+        0.5, gt=0.0, description="A frontier goal this close to the robot counts as reached (m)."
+    )
+
+
+class FloorsConfig(_Section):
+    """Stairs and cross-floor navigation (DESIGN.md 4.6)."""
+
+    enable_cross_floor: bool = Field(True, description="False keeps the robot on its start floor.")
+    stair_label: str = Field("stairs", min_length=1, description="Object-map label of stairs.")
+    delta_stair: float = Field(
+        0.5, ge=0.0, le=1.0, description="Minimum BEV confidence of a stair cell."
+    )
+    panorama_turns: int = Field(12, ge=1, description="Turns of the 360-degree panorama.")
+    floor_change_m: float = Field(
+        1.5, gt=0.0, description="Base-height change that signals another floor (m)."
+    )
+    floor_match_tolerance_m: float = Field(
+        0.75, gt=0.0, description="Floors whose base heights differ less are the same floor (m)."
+    )
+    max_landings: int = Field(3, ge=0, description="Landings followed before giving up a stair.")
+    climb_no_progress_steps: int = Field(
+        20, ge=1, description="Steps without height progress that mark a stair as failed."
+    )
+    reasoner_fallback: Literal["trust_height", "new_floor", "landing"] = Field(
+        "trust_height", description="Decision when the floor reasoner fails."
+    )
+
+
+class VerifyConfig(_Section):
+    """Multi-view target verification (DESIGN.md 4.7)."""
+
+    mode: Literal["multi_view", "single_view", "none"] = Field(
+        "multi_view", description="'single_view' and 'none' are the paper's ablations."
+    )
+    a_min: float = Field(0.001, gt=0.0, lt=1.0, description="Minimum mask area ratio of f_area.")
+    k: float = Field(100.0, gt=1.0, description="Scaling coefficient K of f_area.")
+    edge_penalty: float = Field(0.5, ge=0.0, le=1.0, description="f_edge for edge-touching boxes.")
+    edge_margin_px: float = Field(2.0, ge=0.0, description="Box within this of the border (px).")
+    near_far_split_m: float = Field(1.5, gt=0.0, description="near < split <= far (m).")
+    views_per_band: int = Field(3, ge=1, description="Best views kept per distance band.")
+    max_total_views: int = Field(
+        256, ge=2, description="Cap over all buffers; least useful views are evicted first."
+    )
+    delta_target: float = Field(
+        0.5, ge=0.0, le=1.0, description="Instance confidence that makes a candidate."
+    )
+    approach_distance_m: float = Field(
+        1.0, gt=0.0, description="Distance to the footprint from which the robot verifies (m)."
+    )
+    time_budget_s: float = Field(30.0, gt=0.0, description="Time budget of one VLM call (s).")
+    fallback: Literal["reject", "accept_above"] = Field(
+        "reject", description="Verdict when the verifier fails."
+    )
+    fallback_accept_score: float = Field(
+        0.8, ge=0.0, le=1.0, description="With 'accept_above': accept at this detector score."
+    )
+
+
+class TrackingConfig(_Section):
+    """Pedestrian tracking and prediction (DESIGN.md 4.8)."""
+
+    enable: bool = Field(True, description="False treats people as static depth points.")
+    person_label: str = Field("person", min_length=1, description="Detector label of people.")
+    gate_m: float = Field(1.0, gt=0.0, description="Association gate on Euclidean distance (m).")
+    confirm_hits: int = Field(2, ge=1, description="Hits that confirm a tentative track.")
+    max_unseen_s: float = Field(1.5, gt=0.0, description="Tracks unseen this long are dropped (s).")
+    measurement_std_m: float = Field(0.1, gt=0.0, description="Position measurement noise (m).")
+    accel_std_mps2: float = Field(
+        0.5, gt=0.0, description="White-acceleration process noise (m/s^2)."
+    )
+    initial_velocity_std_mps: float = Field(
+        1.0, gt=0.0, description="Initial velocity uncertainty of a new track (m/s)."
+    )
+    horizons_s: tuple[float, ...] = Field(
+        (0.5, 1.0, 1.5, 2.0, 2.5, 3.0), min_length=1, description="Prediction times (s)."
+    )
+    inflation_m: float = Field(0.5, ge=0.0, description="Safety inflation of predictions (m).")
+    person_radius_m: float = Field(0.25, ge=0.0, description="Radius of a person (m).")
+
+    @model_validator(mode="after")
+    def _check_horizons(self) -> TrackingConfig:
+        hs = self.horizons_s
+        if any(h < 0 or not math.isfinite(h) for h in hs) or list(hs) != sorted(hs):
+            raise ValueError("horizons_s must be finite, >= 0 and increasing")
+        return self
+
+
+class MPPIConfig(_Section):
+    """The MPPI local planner (DESIGN.md 4.5, continuous half)."""
+
+    num_samples: int = Field(1000, ge=1, description="K sampled control sequences.")
+    horizon_steps: int = Field(30, ge=1, description="T steps per rollout.")
+    dt_s: float = Field(0.1, gt=0.0, description="Rollout step (s).")
+    temperature: float = Field(1.0, gt=0.0, description="MPPI temperature lambda.")
+    noise_std: tuple[float, float] = Field(
+        (0.3, 0.8), description="Sampling noise std of (v m/s, w rad/s)."
+    )
+    v_limits_mps: tuple[float, float] = Field((0.0, 0.8), description="Forward speed limits.")
+    w_limits_radps: tuple[float, float] = Field((-1.5, 1.5), description="Yaw rate limits.")
+    w_path: float = Field(2.0, ge=0.0, description="Weight of distance to the path.")
+    w_progress: float = Field(1.0, ge=0.0, description="Weight of progress along the path.")
+    w_goal: float = Field(5.0, ge=0.0, description="Weight of the terminal distance to the goal.")
+    w_obstacle: float = Field(10.0, ge=0.0, description="Weight of static obstacle proximity.")
+    w_collision: float = Field(1000.0, ge=0.0, description="Penalty of entering an obstacle.")
+    w_pedestrian: float = Field(50.0, ge=0.0, description="Weight of pedestrian proximity.")
+    w_effort: float = Field(0.05, ge=0.0, description="Weight of control effort.")
+    w_smooth: float = Field(0.2, ge=0.0, description="Weight of control change between steps.")
+    obstacle_margin_m: float = Field(
+        0.3, ge=0.0, description="Obstacle cost starts this far beyond the robot radius (m)."
+    )
+    pedestrian_safety_m: float = Field(
+        0.5, ge=0.0, description="Safety inflation around predicted people (m)."
+    )
+
+    @model_validator(mode="after")
+    def _check_limits(self) -> MPPIConfig:
+        for name in ("v_limits_mps", "w_limits_radps"):
+            lo, hi = getattr(self, name)
+            if lo > hi:
+                raise ValueError(f"{name} must be (low, high) with low <= high")
+        if min(self.noise_std) < 0:
+            raise ValueError("noise_std must be >= 0")
+        return self
+
+
+class ControlConfig(_Section):
+    """Paths and actions (DESIGN.md 4.5)."""
+
+    action_space: Literal["discrete", "continuous"] = Field(
+        "discrete", description="Discrete Habitat actions or MPPI velocity commands."
+    )
+    forward_m: float = Field(0.25, gt=0.0, description="MOVE_FORWARD distance (m).")
+    turn_rad: float = Field(math.pi / 6.0, gt=0.0, description="TURN_LEFT/RIGHT angle (rad).")
+    heading_tolerance_rad: float = Field(
+        math.radians(15.0), gt=0.0, description="Turn until the heading error is below this."
+    )
+    lookahead_m: float = Field(0.5, gt=0.0, description="Look-ahead distance on the path (m).")
+    stuck_threshold_m: float = Field(
+        0.05, ge=0.0, description="A forward step that moved less is a stuck step (m)."
+    )
+    mppi: MPPIConfig = Field(default_factory=MPPIConfig)
+
+
+class AgentConfig(_Section):
+    """The agent's mode logic (DESIGN.md 3)."""
+
+    initial_spin_turns: int = Field(12, ge=0, description="Turns of the initial 360-degree spin.")
+    max_steps: int = Field(500, ge=1, description="Step budget of an episode.")
+    max_wait_steps: int = Field(10, ge=0, description="Steps to wait when people block every path.")
+    max_stuck_replans: int = Field(
+        20, ge=0, description="Stuck recoveries before the agent gives up."
+    )
+
+
+class ZondaConfig(_Section):
+    """The whole configuration, one section per part of the method.
+
+    Load and save with :meth:`from_file` and :meth:`to_file` (``.json`` or ``.toml``).
+    """
+
+    robot: RobotConfig = Field(default_factory=RobotConfig)
+    maps: MapsConfig = Field(default_factory=MapsConfig)
+    exploration: ExplorationConfig = Field(default_factory=ExplorationConfig)
+    floors: FloorsConfig = Field(default_factory=FloorsConfig)
+    verify: VerifyConfig = Field(default_factory=VerifyConfig)
+    tracking: TrackingConfig = Field(default_factory=TrackingConfig)
+    control: ControlConfig = Field(default_factory=ControlConfig)
+    agent: AgentConfig = Field(default_factory=AgentConfig)
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> ZondaConfig:
+        """Read a configuration from a ``.json`` or ``.toml`` file (missing keys take defaults).
+
+        Raises
+        ------
+        InvalidInputError
+            Unknown suffix, unparsable file, unknown keys or invalid values (the message names
+            the field path).
+        FileNotFoundError
+            When the file does not exist.
+        """
+        p = Path(path)
+        text = p.read_text(encoding="utf-8")
+        try:
+            if p.suffix == ".json":
+                data = json.loads(text)
+            elif p.suffix == ".toml":
+                data = tomllib.loads(text)
+            else:
+                raise InvalidInputError(f"path must end in '.json' or '.toml', got {p.name!r}")
+        except (json.JSONDecodeError, tomllib.TOMLDecodeError) as exc:
+            raise InvalidInputError(f"could not parse {p}: {exc}") from None
+        result: ZondaConfig = cls.from_dict(data)
+        return result
+
+    def to_file(self, path: str | Path) -> Path:
+        """Write every field to a ``.json`` or ``.toml`` file; returns the path."""
+        p = Path(path)
+        data = self.to_dict()
+        if p.suffix == ".json":
+            p.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+        elif p.suffix == ".toml":
+            p.write_text(dumps_toml(data), encoding="utf-8")
+        else:
+            raise InvalidInputError(f"path must end in '.json' or '.toml', got {p.name!r}")
+        return p
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise InvalidInputError(f"cannot write a value of type {type(value).__name__} to TOML")
+
+
+def dumps_toml(data: Mapping[str, Any], _prefix: str = "") -> str:
+    """Write a nested mapping of scalars and lists as TOML (tables for nested mappings)."""
+    lines: list[str] = []
+    tables: list[tuple[str, Mapping[str, Any]]] = []
+    for key, value in data.items():
+        if isinstance(value, Mapping):
+            tables.append((key, value))
+        else:
+            lines.append(f"{key} = {_toml_value(value)}")
+    out = "\n".join(lines)
+    for key, value in tables:
+        name = f"{_prefix}.{key}" if _prefix else key
+        block = f"[{name}]\n" + dumps_toml(value, name)
+        out = f"{out}\n\n{block}" if out else block
+    return out + ("\n" if not out.endswith("\n") else "")
