@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic._internal._model_construction import ModelMetaclass
 
 from zonda.errors import InvalidInputError
 
@@ -56,16 +57,24 @@ def _format_validation_error(exc: ValidationError, prefix: str = "") -> str:
     return "invalid configuration: " + "; ".join(parts)
 
 
-class _Section(BaseModel):
+class _SectionMeta(ModelMetaclass):
+    """Turns pydantic's ValidationError into InvalidInputError when a model is built directly.
+
+    Only the outermost construction goes through ``__call__``; nested sections are validated by
+    pydantic's core, so the error path (e.g. ``tracking.gate_m``) stays whole.
+    """
+
+    def __call__(cls, *args: Any, **kwargs: Any) -> Any:
+        try:
+            return super().__call__(*args, **kwargs)
+        except ValidationError as exc:
+            raise InvalidInputError(_format_validation_error(exc)) from None
+
+
+class _Section(BaseModel, metaclass=_SectionMeta):
     """Base of every configuration model: frozen, no unknown keys, zonda errors."""
 
     model_config = ConfigDict(frozen=True, extra="forbid", validate_default=True)
-
-    def __init__(self, **data: Any) -> None:
-        try:
-            super().__init__(**data)
-        except ValidationError as exc:
-            raise InvalidInputError(_format_validation_error(exc)) from None
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> Any:

@@ -35,7 +35,7 @@ __all__ = [
 
 
 def _floats(low: float, high: float) -> st.SearchStrategy[float]:
-    return st.floats(low, high, allow_nan=False, allow_infinity=False)
+    return st.floats(low, high, allow_nan=False, allow_infinity=False, allow_subnormal=False)
 
 
 @st.composite
@@ -91,7 +91,12 @@ def depth_images(
             np.float32,
             k.shape,
             elements=st.floats(
-                min_depth_m, max_depth_m, width=32, allow_nan=False, allow_infinity=False
+                float(np.float32(min_depth_m)),
+                float(np.float32(max_depth_m)),
+                width=32,
+                allow_nan=False,
+                allow_infinity=False,
+                allow_subnormal=False,
             ),
         )
     )
