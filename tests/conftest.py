@@ -34,5 +34,7 @@ SHARED_DATA = _find_shared_data()
 def shared_data() -> Path:
     """The folder of real public data (``../shared/data`` beside the repository)."""
     if SHARED_DATA is None:
+        if os.environ.get("CI"):
+            pytest.fail("../shared/data not found beside the checkout: CI must run real-data tests")
         pytest.skip("../shared/data not found (set ZONDA_SHARED_DATA)")
     return SHARED_DATA

@@ -47,8 +47,9 @@ def test_world_to_cell_to_world_within_half_a_cell(data):
 def test_cell_to_world_to_cell_is_exact(data):
     grid = data.draw(grid_specs())
     rows = data.draw(st.lists(st.integers(0, grid.shape[0] - 1), min_size=1, max_size=30))
-    cols = data.draw(st.lists(st.integers(0, grid.shape[1] - 1), min_size=len(rows),
-                              max_size=len(rows)))
+    cols = data.draw(
+        st.lists(st.integers(0, grid.shape[1] - 1), min_size=len(rows), max_size=len(rows))
+    )
     cells = np.stack([rows, cols], axis=1)
     np.testing.assert_array_equal(grid.world_to_cell(grid.cell_to_world(cells)), cells)
 
@@ -85,9 +86,18 @@ def test_grid_round_trips_through_dict():
     ("kwargs", "match"),
     [
         ({"origin_xy": (0.0,), "resolution_m": 0.1, "shape": (2, 2)}, r"origin_xy must have shape"),
-        ({"origin_xy": (0.0, np.nan), "resolution_m": 0.1, "shape": (2, 2)}, "origin_xy must be finite"),
-        ({"origin_xy": (0.0, 0.0), "resolution_m": 0.0, "shape": (2, 2)}, "resolution_m must be > 0"),
-        ({"origin_xy": (0.0, 0.0), "resolution_m": 0.1, "shape": (0, 2)}, r"shape must be two positive"),
+        (
+            {"origin_xy": (0.0, np.nan), "resolution_m": 0.1, "shape": (2, 2)},
+            "origin_xy must be finite",
+        ),
+        (
+            {"origin_xy": (0.0, 0.0), "resolution_m": 0.0, "shape": (2, 2)},
+            "resolution_m must be > 0",
+        ),
+        (
+            {"origin_xy": (0.0, 0.0), "resolution_m": 0.1, "shape": (0, 2)},
+            r"shape must be two positive",
+        ),
         ({"origin_xy": (0.0, 0.0), "resolution_m": 0.1, "shape": (2, 2, 2)}, r"shape must be two"),
     ],
 )
@@ -132,9 +142,18 @@ def test_backproject_range_stride_and_mask():
         [[0.0, np.nan, np.inf, 1.0], [0.4, 0.5, 5.0, 5.1], [2.0, 2.0, 2.0, 2.0], [-1.0, 2, 2, 2]],
         dtype=np.float32,
     )
-    pts, px = backproject_depth(depth, k, min_depth_m=0.5, max_depth_m=5.0)
+    _, px = backproject_depth(depth, k, min_depth_m=0.5, max_depth_m=5.0)
     assert {tuple(p) for p in px.tolist()} == {
-        (0, 3), (1, 1), (1, 2), (2, 0), (2, 1), (2, 2), (2, 3), (3, 1), (3, 2), (3, 3)
+        (0, 3),
+        (1, 1),
+        (1, 2),
+        (2, 0),
+        (2, 1),
+        (2, 2),
+        (2, 3),
+        (3, 1),
+        (3, 2),
+        (3, 3),
     }
     _, px2 = backproject_depth(depth, k, stride=2, min_depth_m=0.5, max_depth_m=5.0)
     assert {tuple(p) for p in px2.tolist()} == {(2, 0), (2, 2)}

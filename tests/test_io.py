@@ -72,7 +72,7 @@ def test_ros_map_errors(tmp_path):
     with pytest.raises(InvalidInputError, match="rotated origin"):
         load_ros_occupancy_map(tmp_path / "b.yaml")
     (tmp_path / "c.yaml").write_text("image: c.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n")
-    with pytest.raises(InvalidInputError, match="image 'c.pgm' not found"):
+    with pytest.raises(InvalidInputError, match=r"image .c\.pgm. not found"):
         load_ros_occupancy_map(tmp_path / "c.yaml")
     (tmp_path / "d.yaml").write_text("image: d.pgm\nresolution: 0.05\norigin: 3\n")
     with pytest.raises(InvalidInputError, match=r"origin must be \[x, y, yaw\]"):

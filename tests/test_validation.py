@@ -39,10 +39,10 @@ def test_scalar_checks():
     assert check_finite_scalar(np.float32(2.5), "a") == 2.5
     with pytest.raises(InvalidInputError, match="a must be a finite real number, got True"):
         check_finite_scalar(True, "a")
-    with pytest.raises(InvalidInputError, match="a must be > 0, got 0.0"):
+    with pytest.raises(InvalidInputError, match=r"a must be > 0, got 0\.0"):
         check_positive(0.0, "a")
     assert check_positive(0.0, "a", allow_zero=True) == 0.0
-    with pytest.raises(InvalidInputError, match="a must be >= 0, got -1.0"):
+    with pytest.raises(InvalidInputError, match=r"a must be >= 0, got -1\.0"):
         check_positive(-1.0, "a", allow_zero=True)
     with pytest.raises(InvalidInputError, match=r"a must be in \[0, 1\], got 2.0"):
         check_in_range(2.0, "a", 0, 1)
