@@ -1,0 +1,68 @@
+"""Multi-view target verification (DESIGN.md 4.7).
+
+Each object instance gets an observation buffer of its most useful views per distance band
+(near < 1.5 m <= far), scored by the view quality ``Q = S_raw * f_area * f_edge``. When the
+robot has approached a candidate (:func:`approach_cell`), :class:`MultiViewVerifier` sends the
+best near and the best far view together to a :class:`~zonda.protocols.TargetVerifier` (a VLM)
+and remembers rejections; model failures fall back to a configured verdict.
+
+Examples
+--------
+>>> import numpy as np
+>>> from zonda.testing import FakeVerifier
+>>> from zonda.types import Verdict, View
+>>> mv = MultiViewVerifier(FakeVerifier([Verdict(True, 0.9, "a tv")]))
+>>> for q, d in [(0.4, 3.0), (0.7, 1.0)]:
+...     _ = mv.add_view(3, View(None, [0, 0, 4, 4], 0.1, 0.9, d, np.eye(4), 0.0, q))
+>>> mv.verify("tv", 3).accepted
+True
+"""
+
+from __future__ import annotations
+
+from zonda.verify._approach import ApproachGoal, approach_cell
+from zonda.verify._buffer import (
+    BANDS,
+    Band,
+    ObservationBuffer,
+    VerificationMemory,
+    distance_band,
+    select_views,
+    usefulness_key,
+)
+from zonda.verify._quality import (
+    area_factor,
+    edge_factor,
+    make_view,
+    make_views,
+    touches_edge,
+    view_quality,
+)
+from zonda.verify._verifier import (
+    FailureKind,
+    MultiViewVerifier,
+    VerifierFailure,
+    call_with_timeout,
+)
+
+__all__ = [
+    "BANDS",
+    "ApproachGoal",
+    "Band",
+    "FailureKind",
+    "MultiViewVerifier",
+    "ObservationBuffer",
+    "VerificationMemory",
+    "VerifierFailure",
+    "approach_cell",
+    "area_factor",
+    "call_with_timeout",
+    "distance_band",
+    "edge_factor",
+    "make_view",
+    "make_views",
+    "select_views",
+    "touches_edge",
+    "usefulness_key",
+    "view_quality",
+]
