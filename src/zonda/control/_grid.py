@@ -1,0 +1,582 @@
+"""Exact shortest paths on 8-connected occupancy grids: A*, one-to-all geodesics, path extraction.
+
+Metric (used everywhere in zonda): a straight step costs ``resolution_m``, a diagonal step
+``sqrt(2) * resolution_m``, and a diagonal step is allowed only when both orthogonal neighbours
+it passes are free (**no corner cutting**). This is the Moving AI "octile" benchmark metric.
+
+The search runs in SciPy's compiled Dijkstra (:func:`scipy.sparse.csgraph.dijkstra`) on a CSR
+graph over the free cells, built with vectorised NumPy and cached by grid content, so repeated
+queries on the same grid (a robot step: geodesics from the robot, then A* to the goal) build it
+once. :func:`astar` is A* expressed as Dijkstra on the reduced costs
+``w'(u, v) = w(u, v) - h(u) + h(v) >= 0`` with the octile heuristic ``h`` (consistent), cut off
+by a distance limit that grows geometrically until the goal is settled: exactly the nodes A*
+would expand (``g + h <= limit``) are searched, and the result is exact.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import threading
+from collections import OrderedDict
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.sparse import csr_array
+from scipy.sparse.csgraph import connected_components, dijkstra
+
+from zonda._typing import ArrayLike, BoolArray, FloatArray, IntArray
+from zonda._validation import check_array, check_positive, describe
+from zonda.errors import InvalidInputError, NoPathError
+
+__all__ = [
+    "GeodesicField",
+    "GridPath",
+    "astar",
+    "geodesic_distances",
+    "geodesic_field",
+    "octile_distance",
+    "path_from_predecessors",
+    "path_length_m",
+]
+
+SQRT2 = math.sqrt(2.0)
+_CACHE_SIZE = 4
+
+
+@dataclass(frozen=True, eq=False)
+class GridPath:
+    """A path on a grid.
+
+    Attributes
+    ----------
+    cells : numpy.ndarray of shape (N, 2), int64
+        ``(row, col)`` cells from the start to the goal, both included; consecutive cells are
+        8-neighbours.
+    length_m : float
+        Octile length in metres (straight steps ``res``, diagonal steps ``sqrt(2) * res``).
+    """
+
+    cells: IntArray
+    length_m: float
+
+    def __len__(self) -> int:
+        return int(self.cells.shape[0])
+
+    @property
+    def start_rc(self) -> tuple[int, int]:
+        """The first cell."""
+        return int(self.cells[0, 0]), int(self.cells[0, 1])
+
+    @property
+    def goal_rc(self) -> tuple[int, int]:
+        """The last cell."""
+        return int(self.cells[-1, 0]), int(self.cells[-1, 1])
+
+
+# --------------------------------------------------------------------------------------------
+# The graph over free cells (vectorised construction, small LRU cache keyed by content)
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(eq=False)
+class _GridGraph:
+    shape: tuple[int, int]
+    flat_of_node: IntArray  # (M,) flat index (row-major, unpadded) of each node
+    node_of_flat: IntArray  # (R * C,) node index, -1 on blocked cells
+    csr: csr_array  # (M, M) edge weights in cell units
+    edge_src: IntArray  # (E,) source node of each stored edge (CSR order)
+    _labels: IntArray | None = field(default=None, repr=False)
+
+    @property
+    def labels(self) -> IntArray:
+        """Connected-component label of every node (computed once)."""
+        if self._labels is None:
+            _, labels = connected_components(self.csr, directed=False)
+            self._labels = labels.astype(np.int64)
+        return self._labels
+
+
+_graph_cache: OrderedDict[tuple[tuple[int, int], bytes], _GridGraph] = OrderedDict()
+_graph_lock = threading.Lock()
+
+
+def _build_graph(free: BoolArray) -> _GridGraph:
+    rows, cols = free.shape
+    width = cols + 2
+    pad = np.zeros((rows + 2, width), dtype=bool)
+    pad[1:-1, 1:-1] = free
+    pflat = pad.ravel()
+    p = np.flatnonzero(pflat)  # padded flat index of every free cell, row-major
+    m = p.size
+    node_pad = np.full(pflat.size, -1, dtype=np.int64)
+    node_pad[p] = np.arange(m, dtype=np.int64)
+    # Neighbour offsets in increasing flat order, so CSR column indices come out sorted.
+    steps = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
+    valid = np.empty((m, 8), dtype=bool)
+    for k, (dr, dc) in enumerate(steps):
+        ok = pflat[p + (dr * width + dc)]
+        if dr and dc:  # no corner cutting: both orthogonal neighbours must be free
+            ok &= pflat[p + dr * width]
+            ok &= pflat[p + dc]
+        valid[:, k] = ok
+    offsets = np.array([dr * width + dc for dr, dc in steps], dtype=np.int64)
+    weights = np.array([SQRT2 if dr and dc else 1.0 for dr, dc in steps])
+    rows_idx, k_idx = np.nonzero(valid)
+    indices = node_pad[p[rows_idx] + offsets[k_idx]].astype(np.int32)
+    data = weights[k_idx]
+    indptr = np.zeros(m + 1, dtype=np.int32)
+    np.cumsum(valid.sum(axis=1), out=indptr[1:])
+    csr = csr_array((data, indices, indptr), shape=(m, m))
+    pr, pc = np.divmod(p, width)
+    flat_of_node = (pr - 1) * cols + (pc - 1)
+    node_of_flat = np.full(rows * cols, -1, dtype=np.int64)
+    node_of_flat[flat_of_node] = np.arange(m, dtype=np.int64)
+    return _GridGraph((rows, cols), flat_of_node, node_of_flat, csr, rows_idx.astype(np.int64))
+
+
+def _graph(free: BoolArray) -> _GridGraph:
+    key = (
+        (int(free.shape[0]), int(free.shape[1])),
+        hashlib.blake2b(np.packbits(free).tobytes(), digest_size=20).digest(),
+    )
+    with _graph_lock:
+        hit = _graph_cache.get(key)
+        if hit is not None:
+            _graph_cache.move_to_end(key)
+            return hit
+    graph = _build_graph(free)
+    with _graph_lock:
+        _graph_cache[key] = graph
+        while len(_graph_cache) > _CACHE_SIZE:
+            _graph_cache.popitem(last=False)
+    return graph
+
+
+# --------------------------------------------------------------------------------------------
+# Validation
+# --------------------------------------------------------------------------------------------
+
+
+def _check_grid(traversable: ArrayLike) -> BoolArray:
+    grid: BoolArray = check_array(
+        traversable, "traversable", ndim=2, dtype=bool, kinds="biu", shape_hint="(R, C)"
+    )
+    if grid.shape[0] == 0 or grid.shape[1] == 0:
+        raise InvalidInputError(f"traversable must be a non-empty (R, C) grid, got {grid.shape}")
+    return np.ascontiguousarray(grid)
+
+
+def _check_cells(value: ArrayLike, name: str, grid: BoolArray) -> IntArray:
+    raw = np.asarray(value)
+    if raw.dtype.kind not in "iu" and not (
+        raw.dtype.kind == "f" and np.all(np.isfinite(raw)) and np.all(raw == np.round(raw))
+    ):
+        raise InvalidInputError(f"{name} must hold integer (row, col) cells, got {describe(raw)}")
+    cells = check_array(raw, name, ndim=(1, 2), dtype=np.int64, shape_hint="(2,) or (K, 2)")
+    if cells.shape[-1:] != (2,) or cells.size == 0:
+        raise InvalidInputError(f"{name} must have shape (2,) or (K, 2), got {raw.shape}")
+    cells = cells.reshape(-1, 2)
+    rows, cols = grid.shape
+    inside = (cells[:, 0] >= 0) & (cells[:, 0] < rows) & (cells[:, 1] >= 0) & (cells[:, 1] < cols)
+    if not np.all(inside):
+        bad = cells[~inside][0].tolist()
+        raise InvalidInputError(f"{name} must lie inside the ({rows}, {cols}) grid, got {bad}")
+    free = grid[cells[:, 0], cells[:, 1]]
+    if not np.all(free):
+        bad = cells[~free][0].tolist()
+        raise InvalidInputError(f"{name} must be on traversable cells, got blocked cell {bad}")
+    return cells
+
+
+def _check_cell(value: ArrayLike, name: str, grid: BoolArray) -> tuple[int, int]:
+    if np.asarray(value).shape != (2,):
+        raise InvalidInputError(
+            f"{name} must be one (row, col) cell of shape (2,), got {describe(value)}"
+        )
+    cells = _check_cells(value, name, grid)
+    return int(cells[0, 0]), int(cells[0, 1])
+
+
+# --------------------------------------------------------------------------------------------
+# Public functions
+# --------------------------------------------------------------------------------------------
+
+
+def octile_distance(a_rc: ArrayLike, b_rc: ArrayLike) -> FloatArray:
+    """Octile distance in cells between cells (broadcasting), the obstacle-free lower bound.
+
+    Parameters
+    ----------
+    a_rc, b_rc : array-like of shape (..., 2)
+        ``(row, col)`` cells; they broadcast against each other.
+
+    Returns
+    -------
+    numpy.ndarray of shape (...), float64
+        ``max(|dr|, |dc|) + (sqrt(2) - 1) * min(|dr|, |dc|)``.
+
+    Examples
+    --------
+    >>> float(octile_distance([0, 0], [3, 1]))
+    3.414213562373095
+    """
+    a = check_array(a_rc, "a_rc", dtype=np.float64, finite=True)
+    b = check_array(b_rc, "b_rc", dtype=np.float64, finite=True)
+    if a.shape[-1:] != (2,) or b.shape[-1:] != (2,):
+        raise InvalidInputError(
+            f"a_rc and b_rc must have shape (..., 2), got {a.shape} and {b.shape}"
+        )
+    d = np.abs(a - b)
+    hi = np.maximum(d[..., 0], d[..., 1])
+    lo = np.minimum(d[..., 0], d[..., 1])
+    out: FloatArray = hi + (SQRT2 - 1.0) * lo
+    return out
+
+
+def path_length_m(cells: ArrayLike, *, resolution_m: float = 1.0) -> float:
+    """Octile length of a cell path in metres (counted step by step, exactly).
+
+    Parameters
+    ----------
+    cells : array-like of shape (N, 2), int
+        Consecutive 8-neighbour cells.
+    resolution_m : float
+        Cell side (m).
+
+    Returns
+    -------
+    float
+        ``(n_straight + sqrt(2) * n_diagonal) * resolution_m``.
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong shape, or two consecutive cells that are not 8-neighbours.
+
+    Examples
+    --------
+    >>> round(path_length_m([[0, 0], [1, 1], [1, 2]], resolution_m=0.1), 6)
+    0.241421
+    """
+    res = check_positive(resolution_m, "resolution_m")
+    c = check_array(cells, "cells", shape=(None, 2), dtype=np.int64, kinds="iu")
+    if c.shape[0] < 2:
+        return 0.0
+    step = np.abs(np.diff(c, axis=0))
+    if np.any(step.max(axis=1) != 1):
+        raise InvalidInputError("cells must be consecutive 8-neighbours (each step one cell)")
+    n_diag = int(np.count_nonzero(step.min(axis=1) == 1))
+    n_straight = step.shape[0] - n_diag
+    return float((n_straight + SQRT2 * n_diag) * res)
+
+
+def _walk_predecessors(pred: NDArray[np.int32], goal: int) -> IntArray:
+    """Node chain from the search source to ``goal`` (the loop runs over path cells only)."""
+    chain = [goal]
+    node = goal
+    while True:
+        node = int(pred[node])
+        if node < 0:
+            break
+        chain.append(node)
+    return np.array(chain[::-1], dtype=np.int64)
+
+
+def _nodes_to_path(graph: _GridGraph, nodes: IntArray, resolution_m: float) -> GridPath:
+    r, c = np.divmod(graph.flat_of_node[nodes], graph.shape[1])
+    cells = np.stack([r, c], axis=1).astype(np.int64)
+    return GridPath(cells, path_length_m(cells, resolution_m=resolution_m))
+
+
+def astar(
+    traversable: ArrayLike,
+    start_rc: ArrayLike,
+    goal_rc: ArrayLike,
+    *,
+    resolution_m: float = 1.0,
+) -> GridPath:
+    """Exact shortest 8-connected path (octile costs, no corner cutting).
+
+    Parameters
+    ----------
+    traversable : array-like of shape (R, C), bool
+        ``True`` where the robot may stand.
+    start_rc, goal_rc : array-like of shape (2,), int
+        ``(row, col)`` cells; both must be inside the grid and traversable.
+    resolution_m : float
+        Cell side (m); only scales ``length_m``.
+
+    Returns
+    -------
+    GridPath
+        ``cells`` (N, 2) from start to goal and ``length_m``; a one-cell path of length 0 when
+        the start is the goal.
+
+    Raises
+    ------
+    InvalidInputError
+        A malformed grid, a cell outside the grid or on a blocked cell, a bad resolution.
+    NoPathError
+        The goal is not connected to the start.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> grid = np.ones((3, 4), dtype=bool)
+    >>> grid[0:2, 1] = False  # a wall hanging from the top; no cutting around its end
+    >>> path = astar(grid, (0, 0), (0, 3), resolution_m=0.5)
+    >>> len(path), round(path.length_m, 4)  # 5 straight steps and one diagonal, times 0.5 m
+    (7, 3.2071)
+    """
+    res = check_positive(resolution_m, "resolution_m")
+    grid = _check_grid(traversable)
+    start = _check_cell(start_rc, "start_rc", grid)
+    goal = _check_cell(goal_rc, "goal_rc", grid)
+    if start == goal:
+        return GridPath(np.array([start], dtype=np.int64), 0.0)
+    graph = _graph(grid)
+    cols = grid.shape[1]
+    s = int(graph.node_of_flat[start[0] * cols + start[1]])
+    g = int(graph.node_of_flat[goal[0] * cols + goal[1]])
+    labels = graph.labels
+    if labels[s] != labels[g]:
+        raise NoPathError(f"no path from {start} to {goal}: they are not connected")
+    # Reduced costs w - h(u) + h(v) >= 0 with the octile heuristic h (to the goal).
+    nr, nc = np.divmod(graph.flat_of_node, cols)
+    dr = np.abs(nr - goal[0])
+    dc = np.abs(nc - goal[1])
+    h = np.maximum(dr, dc) + (SQRT2 - 1.0) * np.minimum(dr, dc)
+    reduced = graph.csr.data + h[graph.csr.indices] - h[graph.edge_src]
+    np.maximum(reduced, 0.0, out=reduced)  # rounding only: h is consistent
+    csr = csr_array((reduced, graph.csr.indices, graph.csr.indptr), shape=graph.csr.shape)
+    # The reduced distance to the goal is the excess of the path over h(start); grow the cut-off
+    # until the goal is settled (the goal is connected, so this terminates).
+    limit = 0.1 * float(h[s]) + 8.0
+    n_nodes = graph.flat_of_node.size
+    while True:
+        lim = limit if limit < 4.0 * n_nodes else np.inf
+        dist, pred = dijkstra(csr, indices=s, limit=lim, return_predecessors=True)
+        if math.isfinite(dist[g]):
+            break
+        limit *= 1.6
+    nodes = _walk_predecessors(pred, g)
+    return _nodes_to_path(graph, nodes, res)
+
+
+@dataclass(frozen=True, eq=False)
+class GeodesicField:
+    """One-to-all (or many-to-all) geodesic distances with the predecessors to walk paths back.
+
+    Attributes
+    ----------
+    distances : numpy.ndarray of shape (R, C), float64
+        Distance in metres from the nearest source; ``inf`` on blocked, unreachable or
+        beyond-limit cells.
+    predecessors : numpy.ndarray of shape (R, C), int64
+        Flat index (``row * C + col``) of the previous cell on a shortest path from the nearest
+        source; -1 on sources, -2 on cells that were not reached.
+    resolution_m : float
+        Cell side (m).
+    """
+
+    distances: FloatArray
+    predecessors: IntArray
+    resolution_m: float
+
+    def path_to(self, cell_rc: ArrayLike) -> GridPath:
+        """The shortest path from the nearest source to ``cell_rc``.
+
+        Raises
+        ------
+        InvalidInputError
+            A cell outside the grid.
+        NoPathError
+            The cell was not reached (blocked, unreachable or beyond the limit).
+        """
+        return path_from_predecessors(self.predecessors, cell_rc, resolution_m=self.resolution_m)
+
+
+def path_from_predecessors(
+    predecessors: ArrayLike, cell_rc: ArrayLike, *, resolution_m: float = 1.0
+) -> GridPath:
+    """Walk a predecessor grid (as in :class:`GeodesicField`) back from ``cell_rc``.
+
+    Parameters
+    ----------
+    predecessors : array-like of shape (R, C), int
+        Flat index (``row * C + col``) of each cell's previous cell; -1 on sources, -2 on
+        cells that were not reached.
+    cell_rc : array-like of shape (2,), int
+        The path's last cell.
+    resolution_m : float
+        Cell side (m).
+
+    Returns
+    -------
+    GridPath
+        From the source that reached ``cell_rc`` to ``cell_rc``.
+
+    Raises
+    ------
+    InvalidInputError
+        A malformed predecessor grid or a cell outside it.
+    NoPathError
+        ``cell_rc`` was not reached.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> f = geodesic_field(np.ones((1, 3), dtype=bool), (0, 0), resolution_m=1.0)
+    >>> f.path_to((0, 2)).cells.tolist()
+    [[0, 0], [0, 1], [0, 2]]
+    """
+    res = check_positive(resolution_m, "resolution_m")
+    pred = check_array(predecessors, "predecessors", ndim=2, dtype=np.int64, kinds="iu")
+    raw = np.asarray(cell_rc)
+    if raw.shape != (2,) or raw.dtype.kind not in "iu":
+        raise InvalidInputError(f"cell_rc must be one integer (row, col) cell, got {describe(raw)}")
+    rows, cols = pred.shape
+    r, c = int(raw[0]), int(raw[1])
+    if not (0 <= r < rows and 0 <= c < cols):
+        raise InvalidInputError(f"cell_rc must lie inside the ({rows}, {cols}) grid, got {[r, c]}")
+    flat = pred.ravel()
+    chain = [r * cols + c]
+    node = chain[0]
+    limit = flat.size
+    while flat[node] >= 0 and len(chain) <= limit:
+        node = int(flat[node])
+        chain.append(node)
+    if pred[r, c] < -1:
+        raise NoPathError(f"cell {(r, c)} was not reached by the geodesic search")
+    cells = np.stack(np.divmod(np.array(chain[::-1], dtype=np.int64), cols), axis=1)
+    return GridPath(cells, path_length_m(cells, resolution_m=res))
+
+
+def _run_geodesic(
+    traversable: ArrayLike,
+    sources_rc: ArrayLike,
+    resolution_m: float,
+    limit_m: float,
+    predecessors: bool,
+) -> tuple[FloatArray, IntArray | None, _GridGraph, float]:
+    res = check_positive(resolution_m, "resolution_m")
+    if not isinstance(limit_m, int | float | np.integer | np.floating) or isinstance(limit_m, bool):
+        raise InvalidInputError(f"limit_m must be a real number >= 0, got {describe(limit_m)}")
+    lim = float(limit_m)
+    if math.isnan(lim) or lim < 0.0:
+        raise InvalidInputError(f"limit_m must be >= 0 (inf for no limit), got {lim}")
+    grid = _check_grid(traversable)
+    cells = _check_cells(sources_rc, "sources_rc", grid)
+    graph = _graph(grid)
+    cols = grid.shape[1]
+    src = np.unique(graph.node_of_flat[cells[:, 0] * cols + cells[:, 1]])
+    lim_cells = lim / res
+    out = dijkstra(
+        graph.csr,
+        indices=src,
+        min_only=True,
+        limit=lim_cells,
+        return_predecessors=predecessors,
+    )
+    dist_nodes = out[0] if predecessors else out
+    flat_dist = np.full(grid.size, np.inf)
+    flat_dist[graph.flat_of_node] = dist_nodes * res
+    distances: FloatArray = flat_dist.reshape(grid.shape)
+    pred_grid: IntArray | None = None
+    if predecessors:
+        pred_nodes = np.asarray(out[1], dtype=np.int64)
+        flat_pred = np.full(grid.size, -2, dtype=np.int64)  # -2: not reached
+        has = pred_nodes >= 0
+        reached = np.isfinite(dist_nodes)
+        vals = np.where(has, graph.flat_of_node[np.maximum(pred_nodes, 0)], -1)
+        flat_pred[graph.flat_of_node[reached]] = vals[reached]
+        pred_grid = flat_pred.reshape(grid.shape)
+    return distances, pred_grid, graph, res
+
+
+def geodesic_distances(
+    traversable: ArrayLike,
+    sources_rc: ArrayLike,
+    *,
+    resolution_m: float,
+    limit_m: float = math.inf,
+) -> FloatArray:
+    """Geodesic distance from the nearest of the sources to every cell (Dijkstra, octile metric).
+
+    Parameters
+    ----------
+    traversable : array-like of shape (R, C), bool
+        ``True`` where the robot may stand.
+    sources_rc : array-like of shape (2,) or (K, 2), int
+        Source cells, inside the grid and traversable.
+    resolution_m : float
+        Cell side (m).
+    limit_m : float
+        Cells farther than this get ``inf`` (and the search stops there, which is faster).
+
+    Returns
+    -------
+    numpy.ndarray of shape (R, C), float64
+        Metres; ``inf`` on blocked, unreachable and beyond-limit cells; 0 on the sources.
+
+    Raises
+    ------
+    InvalidInputError
+        A malformed grid, sources outside the grid or on blocked cells, a bad resolution or limit.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> grid = np.ones((2, 3), dtype=bool)
+    >>> geodesic_distances(grid, (0, 0), resolution_m=1.0).round(3).tolist()
+    [[0.0, 1.0, 2.0], [1.0, 1.414, 2.414]]
+    """
+    distances, _, _, _ = _run_geodesic(traversable, sources_rc, resolution_m, limit_m, False)
+    return distances
+
+
+def geodesic_field(
+    traversable: ArrayLike,
+    sources_rc: ArrayLike,
+    *,
+    resolution_m: float,
+    limit_m: float = math.inf,
+) -> GeodesicField:
+    """Like :func:`geodesic_distances`, also keeping predecessors to extract paths.
+
+    Parameters
+    ----------
+    traversable : array-like of shape (R, C), bool
+        ``True`` where the robot may stand.
+    sources_rc : array-like of shape (2,) or (K, 2), int
+        Source cells, inside the grid and traversable.
+    resolution_m : float
+        Cell side (m).
+    limit_m : float
+        Cells farther than this are not reached.
+
+    Returns
+    -------
+    GeodesicField
+        Distances (R, C) and predecessors (R, C); ``field.path_to(cell)`` gives a
+        :class:`GridPath` from the nearest source.
+
+    Raises
+    ------
+    InvalidInputError
+        As :func:`geodesic_distances`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> grid = np.ones((3, 3), dtype=bool)
+    >>> grid[1, 1] = False
+    >>> f = geodesic_field(grid, (0, 0), resolution_m=1.0)
+    >>> f.path_to((2, 2)).length_m
+    4.0
+    """
+    distances, pred, _, res = _run_geodesic(traversable, sources_rc, resolution_m, limit_m, True)
+    assert pred is not None
+    return GeodesicField(distances, pred, res)

@@ -1,0 +1,323 @@
+"""Tests of exact grid search: A*, geodesic distances, path extraction, map loaders."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import networkx as nx
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from zonda.control import (
+    GridPath,
+    astar,
+    geodesic_distances,
+    geodesic_field,
+    load_movingai_map,
+    load_movingai_scenarios,
+    load_ros_occupancy_map,
+    octile_distance,
+    path_from_predecessors,
+    path_length_m,
+)
+from zonda.errors import InvalidInputError, NoPathError
+from zonda.testing.strategies import occupancy_grids
+
+SQRT2 = math.sqrt(2.0)
+
+
+def _reference_graph(free: np.ndarray) -> nx.Graph:
+    """networkx graph of the octile metric without corner cutting, built cell by cell."""
+    graph = nx.Graph()
+    rows, cols = free.shape
+    for r in range(rows):
+        for c in range(cols):
+            if not free[r, c]:
+                continue
+            graph.add_node((r, c))
+            for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+                rr, cc = r + dr, c + dc
+                if not (0 <= rr < rows and 0 <= cc < cols) or not free[rr, cc]:
+                    continue
+                if dr and dc and not (free[r + dr, c] and free[r, c + dc]):
+                    continue
+                graph.add_edge((r, c), (rr, cc), weight=SQRT2 if dr and dc else 1.0)
+    return graph
+
+
+def _assert_valid_path(path: GridPath, free: np.ndarray) -> None:
+    cells = path.cells
+    assert cells.dtype == np.int64 and cells.ndim == 2 and cells.shape[1] == 2
+    assert np.all(free[cells[:, 0], cells[:, 1]]), "path leaves the free cells"
+    step = np.diff(cells, axis=0)
+    assert np.all(np.abs(step).max(axis=1) == 1), "path is not 8-connected"
+    diag = np.all(step != 0, axis=1)
+    a = cells[:-1][diag]
+    s = step[diag]
+    assert np.all(free[a[:, 0] + s[:, 0], a[:, 1]]), "path cuts a corner"
+    assert np.all(free[a[:, 0], a[:, 1] + s[:, 1]]), "path cuts a corner"
+
+
+# ---------------------------------------------------------------- real data: Moving AI
+
+
+def _movingai_cases(shared: Path) -> list[tuple[str, Path, Path]]:
+    folder = shared / "movingai_grids"
+    return [(p.name, p, p.with_suffix(".map.scen")) for p in sorted(folder.glob("*.map"))]
+
+
+def test_movingai_every_scenario_matches_the_published_optimal_length(shared_data: Path) -> None:
+    cases = _movingai_cases(shared_data)
+    assert len(cases) >= 3
+    checked = 0
+    for _, map_path, scen_path in cases:
+        grid = load_movingai_map(map_path)
+        for sc in load_movingai_scenarios(scen_path):
+            assert grid.shape == (sc.height, sc.width)
+            if sc.optimal_length <= 0.0 and sc.start_rc != sc.goal_rc:
+                with pytest.raises(NoPathError, match="no path"):
+                    astar(grid, sc.start_rc, sc.goal_rc)
+                continue
+            path = astar(grid, sc.start_rc, sc.goal_rc)
+            assert path.start_rc == sc.start_rc and path.goal_rc == sc.goal_rc
+            assert path.length_m == pytest.approx(sc.optimal_length, rel=1e-5, abs=1e-9)
+            checked += 1
+    assert checked > 100
+
+
+def test_movingai_geodesic_distances_agree_with_astar(shared_data: Path) -> None:
+    for _, map_path, scen_path in _movingai_cases(shared_data):
+        grid = load_movingai_map(map_path)
+        scenarios = load_movingai_scenarios(scen_path)[::25]
+        for sc in scenarios:
+            dist = geodesic_distances(grid, sc.start_rc, resolution_m=1.0)
+            assert dist[sc.goal_rc] == pytest.approx(sc.optimal_length, rel=1e-5)
+
+
+# ---------------------------------------------------------------- real data: ROS maps
+
+
+def _pgm_pixels(path: Path) -> np.ndarray:
+    """Parse a binary P5 PGM independently of zonda's reader (header tokens, then bytes)."""
+    data = path.read_bytes()
+    fields: list[bytes] = []
+    pos = 0
+    while len(fields) < 4:
+        while data[pos : pos + 1].isspace():
+            pos += 1
+        if data[pos : pos + 1] == b"#":
+            pos = data.index(b"\n", pos) + 1
+            continue
+        end = pos
+        while not data[end : end + 1].isspace():
+            end += 1
+        fields.append(data[pos:end])
+        pos = end
+    assert fields[0] == b"P5" and int(fields[3]) == 255
+    width, height = int(fields[1]), int(fields[2])
+    raw = np.frombuffer(data[pos + 1 : pos + 1 + width * height], dtype=np.uint8)
+    return raw.reshape(height, width)
+
+
+@pytest.mark.parametrize("name", ["nav2_depot", "nav2_tb3_sandbox"])
+def test_ros_maps_load_with_resolution_origin_and_counts(shared_data: Path, name: str) -> None:
+    folder = shared_data / "ros_occupancy_maps" / name
+    yaml_path = next(folder.glob("*.yaml"))
+    meta: dict[str, str] = {}
+    for line in yaml_path.read_text().splitlines():
+        if ":" in line and not line.lstrip().startswith("#"):
+            key, value = line.split(":", 1)
+            meta[key.strip()] = value.strip()
+    origin = [float(v) for v in meta["origin"].strip("[]").split(",")]
+    pixels = _pgm_pixels(folder / meta["image"]).astype(np.float64)
+    negate = int(meta.get("negate", "0"))
+    p = pixels / 255.0 if negate else (255.0 - pixels) / 255.0
+    n_occupied = int(np.count_nonzero(p > float(meta["occupied_thresh"])))
+    n_free = int(np.count_nonzero(p < float(meta["free_thresh"])))
+
+    occ = load_ros_occupancy_map(yaml_path)
+    assert occ.grid.resolution_m == pytest.approx(float(meta["resolution"]))
+    assert occ.grid.origin_xy == pytest.approx((origin[0], origin[1]))
+    assert occ.grid.shape == pixels.shape
+    assert int(occ.free.sum()) == n_free and int(occ.occupied.sum()) == n_occupied
+    assert int(occ.unknown.sum()) == pixels.size - n_free - n_occupied
+    # The image's top row is the largest y: row 0 of the grid is the image's last row.
+    assert np.array_equal(occ.free[0], p[-1] < float(meta["free_thresh"]))
+
+
+def test_ros_map_is_searchable(shared_data: Path) -> None:
+    occ = load_ros_occupancy_map(
+        shared_data / "ros_occupancy_maps" / "nav2_tb3_sandbox" / "tb3_sandbox.yaml"
+    )
+    res = occ.grid.resolution_m
+    dist = geodesic_distances(occ.free, np.argwhere(occ.free)[0], resolution_m=res)
+    far = np.unravel_index(np.argmax(np.where(np.isfinite(dist), dist, -1.0)), dist.shape)
+    path = astar(occ.free, np.argwhere(occ.free)[0], far, resolution_m=res)
+    assert path.length_m == pytest.approx(dist[far], rel=1e-9)
+    _assert_valid_path(path, occ.free)
+
+
+# ---------------------------------------------------------------- properties
+
+
+@given(occupancy_grids(max_side=16), st.integers(0, 2**32 - 1))
+def test_astar_length_equals_dijkstra_and_paths_are_valid(free: np.ndarray, seed: int) -> None:
+    cells = np.argwhere(free)
+    if len(cells) < 2:
+        return
+    rng = np.random.default_rng(seed)
+    a, b = cells[rng.choice(len(cells), size=2, replace=False)]
+    ref = _reference_graph(free)
+    res = 0.1
+    try:
+        expected = nx.dijkstra_path_length(ref, tuple(a), tuple(b))
+    except nx.NetworkXNoPath:
+        with pytest.raises(NoPathError, match="not connected"):
+            astar(free, a, b, resolution_m=res)
+        return
+    path = astar(free, a, b, resolution_m=res)
+    assert path.length_m == pytest.approx(expected * res, rel=1e-12)
+    assert path.start_rc == tuple(a) and path.goal_rc == tuple(b)
+    _assert_valid_path(path, free)
+    assert path.length_m >= octile_distance(a, b) * res - 1e-12
+
+
+@given(occupancy_grids(max_side=14), st.integers(0, 2**32 - 1))
+def test_geodesic_distances_match_networkx(free: np.ndarray, seed: int) -> None:
+    cells = np.argwhere(free)
+    if len(cells) == 0:
+        return
+    rng = np.random.default_rng(seed)
+    sources = cells[rng.choice(len(cells), size=min(3, len(cells)), replace=False)]
+    ref = _reference_graph(free)
+    lengths = nx.multi_source_dijkstra_path_length(ref, [tuple(s) for s in sources])
+    expected = np.full(free.shape, np.inf)
+    for (r, c), d in lengths.items():
+        expected[r, c] = d * 0.05
+    dist = geodesic_distances(free, sources, resolution_m=0.05)
+    np.testing.assert_allclose(dist, expected, rtol=1e-12)
+    field = geodesic_field(free, sources, resolution_m=0.05)
+    np.testing.assert_allclose(field.distances, expected, rtol=1e-12)
+    for cell in cells[rng.choice(len(cells), size=min(4, len(cells)), replace=False)]:
+        if not np.isfinite(expected[tuple(cell)]):
+            with pytest.raises(NoPathError, match="not reached"):
+                field.path_to(cell)
+            continue
+        path = field.path_to(cell)
+        _assert_valid_path(path, free)
+        assert path.goal_rc == tuple(cell)
+        assert any(path.start_rc == tuple(s) for s in sources)
+        assert path.length_m == pytest.approx(expected[tuple(cell)], rel=1e-12)
+
+
+@given(occupancy_grids(min_side=4, max_side=20), st.floats(0.0, 3.0))
+def test_geodesic_limit_cuts_off_exactly(free: np.ndarray, limit_m: float) -> None:
+    cells = np.argwhere(free)
+    if len(cells) == 0:
+        return
+    full = geodesic_distances(free, cells[0], resolution_m=0.25)
+    cut = geodesic_distances(free, cells[0], resolution_m=0.25, limit_m=limit_m)
+    inside = full <= limit_m
+    np.testing.assert_allclose(cut[inside], full[inside])
+    assert np.all(np.isinf(cut[full > limit_m + 1e-9]))
+
+
+def test_astar_start_equals_goal_and_open_grid() -> None:
+    grid = np.ones((5, 7), dtype=bool)
+    same = astar(grid, (2, 3), (2, 3), resolution_m=0.1)
+    assert same.cells.tolist() == [[2, 3]] and same.length_m == 0.0
+    path = astar(grid, (0, 0), (4, 6), resolution_m=0.1)
+    assert path.length_m == pytest.approx((2 + 4 * SQRT2) * 0.1)
+
+
+def test_no_corner_cutting_through_a_diagonal_gap() -> None:
+    grid = np.array([[True, False], [False, True]])
+    with pytest.raises(NoPathError, match="not connected"):
+        astar(grid, (0, 0), (1, 1))
+    assert np.isinf(geodesic_distances(grid, (0, 0), resolution_m=1.0)[1, 1])
+
+
+def test_astar_on_a_cached_grid_after_a_change_sees_the_change() -> None:
+    grid = np.ones((3, 5), dtype=bool)
+    assert astar(grid, (1, 0), (1, 4)).length_m == pytest.approx(4.0)
+    grid[:, 2] = False
+    with pytest.raises(NoPathError):
+        astar(grid, (1, 0), (1, 4))
+
+
+def test_path_length_m() -> None:
+    assert path_length_m([[0, 0]]) == 0.0
+    assert path_length_m([[0, 0], [0, 1], [1, 2]], resolution_m=2.0) == pytest.approx(
+        2.0 + 2.0 * SQRT2
+    )
+    with pytest.raises(InvalidInputError, match="consecutive 8-neighbours"):
+        path_length_m([[0, 0], [0, 2]])
+    with pytest.raises(InvalidInputError, match=r"cells must have shape \(\*, 2\)"):
+        path_length_m([0, 0])
+
+
+def test_octile_distance_broadcasts() -> None:
+    d = octile_distance(np.zeros((3, 2)), [[1, 1], [0, 3], [2, 5]])
+    np.testing.assert_allclose(d, [SQRT2, 3.0, 5.0 + 2.0 * (SQRT2 - 1.0)])
+    with pytest.raises(InvalidInputError, match=r"shape \(\.\.\., 2\)"):
+        octile_distance([1, 2, 3], [0, 0])
+
+
+# ---------------------------------------------------------------- errors
+
+
+def test_astar_rejects_bad_input() -> None:
+    grid = np.ones((4, 4), dtype=bool)
+    grid[1, 1] = False
+    with pytest.raises(InvalidInputError, match="start_rc must lie inside"):
+        astar(grid, (4, 0), (0, 0))
+    with pytest.raises(InvalidInputError, match="goal_rc must lie inside"):
+        astar(grid, (0, 0), (0, -1))
+    with pytest.raises(InvalidInputError, match="goal_rc must be on traversable"):
+        astar(grid, (0, 0), (1, 1))
+    with pytest.raises(InvalidInputError, match=r"start_rc must be one \(row, col\) cell"):
+        astar(grid, (0, 0, 0), (2, 2))
+    with pytest.raises(InvalidInputError, match="start_rc must hold integer"):
+        astar(grid, (0.5, 0), (2, 2))
+    with pytest.raises(InvalidInputError, match="traversable must have 2 dimensions"):
+        astar(np.ones(4, dtype=bool), (0, 0), (1, 1))
+    with pytest.raises(InvalidInputError, match="traversable must have a dtype of kind"):
+        astar(np.ones((3, 3)), (0, 0), (1, 1))
+    with pytest.raises(InvalidInputError, match="non-empty"):
+        astar(np.ones((0, 3), dtype=bool), (0, 0), (1, 1))
+    with pytest.raises(InvalidInputError, match="resolution_m must be > 0"):
+        astar(grid, (0, 0), (2, 2), resolution_m=0.0)
+
+
+def test_geodesic_rejects_bad_input() -> None:
+    grid = np.ones((3, 3), dtype=bool)
+    grid[0, 0] = False
+    with pytest.raises(InvalidInputError, match="sources_rc must be on traversable"):
+        geodesic_distances(grid, [[1, 1], [0, 0]], resolution_m=1.0)
+    with pytest.raises(InvalidInputError, match=r"sources_rc must have shape \(2,\) or \(K, 2\)"):
+        geodesic_distances(grid, [[1, 1, 1]], resolution_m=1.0)
+    with pytest.raises(InvalidInputError, match="sources_rc must lie inside"):
+        geodesic_field(grid, [5, 5], resolution_m=1.0)
+    with pytest.raises(InvalidInputError, match="limit_m must be >= 0"):
+        geodesic_distances(grid, (1, 1), resolution_m=1.0, limit_m=-1.0)
+    with pytest.raises(InvalidInputError, match="limit_m must be a real number"):
+        geodesic_distances(grid, (1, 1), resolution_m=1.0, limit_m="far")  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match="resolution_m must be > 0"):
+        geodesic_distances(grid, (1, 1), resolution_m=-0.1)
+
+
+def test_path_from_predecessors_errors() -> None:
+    grid = np.ones((2, 3), dtype=bool)
+    grid[:, 1] = False
+    field = geodesic_field(grid, (0, 0), resolution_m=1.0)
+    assert field.path_to((1, 0)).length_m == 1.0
+    assert field.path_to((0, 0)).cells.tolist() == [[0, 0]]
+    with pytest.raises(NoPathError, match="not reached"):
+        field.path_to((0, 2))
+    with pytest.raises(InvalidInputError, match="cell_rc must lie inside"):
+        path_from_predecessors(field.predecessors, (3, 0))
+    with pytest.raises(InvalidInputError, match="cell_rc must be one integer"):
+        path_from_predecessors(field.predecessors, (0.0, 1.0))
