@@ -1,0 +1,563 @@
+"""OpenAICompatibleVLM against a real HTTP server on 127.0.0.1 (no mock of the client).
+
+The server is the standard library's ``http.server`` in a thread on an ephemeral port; each
+test scripts its answers. No test contacts a non-local address.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import socket
+import struct
+import threading
+import time
+import zlib
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+
+import numpy as np
+import pytest
+
+from zonda import FloorReasoner, RoomPrior, TargetVerifier
+from zonda.adapters.openai_compat import (
+    OpenAICompatibleVLM,
+    encode_png,
+    floor_messages,
+    parse_floor_class,
+    parse_json_object,
+    parse_room,
+    parse_verdict,
+    png_data_url,
+    room_messages,
+    subsample_image,
+    verify_messages,
+)
+from zonda.errors import InvalidInputError, ModelCallError
+from zonda.types import CameraIntrinsics, Observation, View
+
+# ---------------------------------------------------------------------------------------------
+# A scripted chat-completions server
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass
+class Reply:
+    """One scripted answer: an HTTP status, a body (dict -> JSON), headers, a delay."""
+
+    status: int = 200
+    body: object = None
+    headers: dict[str, str] = field(default_factory=dict)
+    delay_s: float = 0.0
+
+
+def completion(content: str) -> dict[str, object]:
+    return {
+        "id": "x",
+        "object": "chat.completion",
+        "choices": [{"index": 0, "message": {"role": "assistant", "content": content}}],
+    }
+
+
+class ScriptedServer:
+    """Answers POST /v1/chat/completions with the scripted replies in turn (the last repeats)."""
+
+    def __init__(self) -> None:
+        self.replies: list[Reply] = [Reply(body=completion("{}"))]
+        self.requests: list[dict[str, object]] = []
+        self.headers: list[dict[str, str]] = []
+        self.paths: list[str] = []
+        server = self
+
+        class Handler(BaseHTTPRequestHandler):
+            def do_POST(self) -> None:
+                length = int(self.headers.get("Content-Length", "0"))
+                raw = self.rfile.read(length)
+                index = len(server.requests)
+                server.requests.append(json.loads(raw))
+                server.headers.append({k.lower(): v for k, v in self.headers.items()})
+                server.paths.append(self.path)
+                reply = server.replies[min(index, len(server.replies) - 1)]
+                if reply.delay_s:
+                    time.sleep(reply.delay_s)
+                body = (
+                    reply.body.encode()
+                    if isinstance(reply.body, str)
+                    else json.dumps(reply.body).encode()
+                )
+                try:
+                    self.send_response(reply.status)
+                    self.send_header("Content-Type", "application/json")
+                    self.send_header("Content-Length", str(len(body)))
+                    for key, value in reply.headers.items():
+                        self.send_header(key, value)
+                    self.end_headers()
+                    self.wfile.write(body)
+                except (BrokenPipeError, ConnectionResetError):
+                    pass  # the client gave up (time-out test)
+
+            def log_message(self, format: str, *args: object) -> None:
+                pass
+
+        self.httpd = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+        self.httpd.daemon_threads = True
+        self.port = self.httpd.server_address[1]
+        self.base_url = f"http://127.0.0.1:{self.port}/v1"
+        self.thread = threading.Thread(
+            target=self.httpd.serve_forever, kwargs={"poll_interval": 0.01}, daemon=True
+        )
+        self.thread.start()
+
+    def script(self, *replies: Reply) -> None:
+        self.replies = list(replies)
+
+    def close(self) -> None:
+        self.httpd.shutdown()
+        self.httpd.server_close()
+
+
+@pytest.fixture
+def server() -> Iterator[ScriptedServer]:
+    pytest.importorskip("httpx")
+    srv = ScriptedServer()
+    yield srv
+    srv.close()
+
+
+def make_vlm(server: ScriptedServer, **kwargs: object) -> OpenAICompatibleVLM:
+    options: dict[str, object] = {"timeout_s": 2.0, "max_retries": 2, "backoff_s": 0.01}
+    options.update(kwargs)
+    return OpenAICompatibleVLM(server.base_url, "test-vlm", **options)  # type: ignore[arg-type]
+
+
+def make_view(distance_m: float = 1.2, image: bool = True) -> View:
+    rng = np.random.default_rng(0)
+    img = rng.integers(0, 256, size=(6, 8, 3), dtype=np.uint8) if image else None
+    return View(img, [1, 2, 5, 6], 0.3, 0.9, distance_m, np.eye(4), 0.0, 0.6)
+
+
+def make_frame(i: int, rgb: bool = True) -> Observation:
+    k = CameraIntrinsics.from_hfov(8, 6, 1.4)
+    img = np.full((6, 8, 3), i, dtype=np.uint8) if rgb else None
+    return Observation(np.ones((6, 8)), k, np.eye(4), np.eye(4), float(i), rgb=img)
+
+
+def decode_png(data: bytes) -> np.ndarray:
+    """A minimal PNG reader for unfiltered 8-bit RGB/grey files (an independent check)."""
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    pos, chunks = 8, {}
+    idat = b""
+    while pos < len(data):
+        (length,) = struct.unpack(">I", data[pos : pos + 4])
+        kind = data[pos + 4 : pos + 8]
+        payload = data[pos + 8 : pos + 8 + length]
+        (crc,) = struct.unpack(">I", data[pos + 8 + length : pos + 12 + length])
+        assert crc == zlib.crc32(kind + payload) & 0xFFFFFFFF
+        if kind == b"IDAT":
+            idat += payload
+        chunks[kind] = payload
+        pos += 12 + length
+    w, h, depth, color, _, _, _ = struct.unpack(">IIBBBBB", chunks[b"IHDR"])
+    assert depth == 8 and b"IEND" in chunks
+    channels = 3 if color == 2 else 1
+    rows = np.frombuffer(zlib.decompress(idat), dtype=np.uint8).reshape(h, 1 + w * channels)
+    assert np.all(rows[:, 0] == 0)
+    img = rows[:, 1:].reshape(h, w, channels)
+    return img if channels == 3 else img[:, :, 0]
+
+
+def image_urls(request: dict[str, object]) -> list[str]:
+    messages = request["messages"]
+    assert isinstance(messages, list)
+    content = messages[-1]["content"]
+    return [p["image_url"]["url"] for p in content if p["type"] == "image_url"]
+
+
+# ---------------------------------------------------------------------------------------------
+# PNG and data URLs
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("shape", [(1, 1, 3), (7, 5, 3), (16, 9), (3, 64, 3)])
+def test_encode_png_round_trips_through_an_independent_decoder(shape):
+    img = np.random.default_rng(1).integers(0, 256, size=shape, dtype=np.uint8)
+    assert np.array_equal(decode_png(encode_png(img)), img)
+
+
+def test_encode_png_is_readable_by_pillow_when_installed():
+    image_mod = pytest.importorskip("PIL.Image")
+    import io
+
+    img = np.random.default_rng(2).integers(0, 256, size=(5, 9, 3), dtype=np.uint8)
+    decoded = np.asarray(image_mod.open(io.BytesIO(encode_png(img))).convert("RGB"))
+    assert np.array_equal(decoded, img)
+
+
+def test_encode_png_accepts_non_contiguous_views():
+    img = np.random.default_rng(3).integers(0, 256, size=(8, 10, 3), dtype=np.uint8)
+    assert np.array_equal(decode_png(encode_png(img[::2, ::3])), img[::2, ::3])
+
+
+def test_png_data_url_decodes_to_the_shrunk_image():
+    img = np.random.default_rng(4).integers(0, 256, size=(10, 20, 3), dtype=np.uint8)
+    url = png_data_url(img, max_side=5)
+    assert url.startswith("data:image/png;base64,")
+    decoded = decode_png(base64.b64decode(url.split(",", 1)[1]))
+    assert np.array_equal(decoded, img[::4, ::4])
+
+
+def test_subsample_image_fits_max_side_with_smallest_stride():
+    img = np.zeros((481, 640, 3), dtype=np.uint8)
+    assert subsample_image(img, max_side=320).shape == (241, 320, 3)
+    assert subsample_image(img, max_side=1000) is img
+    assert subsample_image(img, max_side=None) is img
+
+
+@pytest.mark.parametrize(
+    ("image", "match"),
+    [
+        (np.zeros((4, 4, 3), dtype=np.float32), "rgb must be a uint8 array"),
+        (np.zeros((4, 4, 4), dtype=np.uint8), "rgb must be a uint8 array"),
+        (np.zeros((0, 4, 3), dtype=np.uint8), "rgb must have H, W >= 1"),
+    ],
+)
+def test_encode_png_rejects_bad_images(image, match):
+    with pytest.raises(InvalidInputError, match=match):
+        encode_png(image)
+
+
+def test_encode_png_rejects_bad_level_and_subsample_bad_side():
+    img = np.zeros((2, 2, 3), dtype=np.uint8)
+    with pytest.raises(InvalidInputError, match="compress_level must be an integer in 0-9"):
+        encode_png(img, compress_level=10)
+    with pytest.raises(InvalidInputError, match="max_side must be an integer >= 1 or None"):
+        subsample_image(img, max_side=0)
+
+
+# ---------------------------------------------------------------------------------------------
+# Parsing
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        '{"accepted": true, "confidence": 0.9}',
+        '```json\n{"accepted": true, "confidence": 0.9}\n```',
+        '```\n{"accepted": true, "confidence": 0.9}\n```',
+        'Here is my answer: {"accepted": true, "confidence": 0.9} I hope it helps.',
+        'Looking at {the image}... {"accepted": true, "confidence": 0.9}',
+        '  {"ACCEPTED": true, "Confidence": 0.9}  ',
+    ],
+)
+def test_parse_json_object_finds_the_object(text):
+    assert parse_json_object(text) == {"accepted": True, "confidence": 0.9}
+
+
+@pytest.mark.parametrize(
+    "text", ["", "no json here", '{"accepted": true,', "{'accepted': True}", "[1, 2]"]
+)
+def test_parse_json_object_rejects_replies_without_an_object(text):
+    with pytest.raises(ModelCallError, match="holds no JSON object"):
+        parse_json_object(text)
+
+
+@pytest.mark.parametrize(
+    ("text", "accepted", "confidence"),
+    [
+        ('{"accepted": false, "confidence": 0.2, "reason": "radio"}', False, 0.2),
+        ('{"Accepted": "YES", "Confidence": "0.75"}', True, 0.75),
+        ('{"answer": "no", "score": "80%"}', False, 0.8),
+        ('{"accepted": 1, "confidence": 65}', True, 0.65),
+        ('{"accepted": "True."}', True, 1.0),
+        ("Yes, that is a toilet.", True, 1.0),
+        ("no", False, 1.0),
+    ],
+)
+def test_parse_verdict_reads_lenient_forms(text, accepted, confidence):
+    verdict = parse_verdict(text)
+    assert verdict.accepted is accepted
+    assert verdict.confidence == pytest.approx(confidence)
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ('{"confidence": 0.9}', "has no 'accepted' field"),
+        ('{"accepted": "maybe"}', "must be a yes/no answer"),
+        ('{"accepted": true, "confidence": "high"}', "must be a number"),
+        ('{"accepted": true, "confidence": 250}', r"must be in \[0, 1\]"),
+        ('{"accepted": true, "confidence": -0.1}', r"must be in \[0, 1\]"),
+        ("I am not sure.", "holds no JSON object"),
+    ],
+)
+def test_parse_verdict_errors(text, match):
+    with pytest.raises(ModelCallError, match=match):
+        parse_verdict(text)
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ('{"floor": "new_floor"}', "new_floor"),
+        ('{"Floor": "New Floor"}', "new_floor"),
+        ('```json\n{"class": "LANDING"}\n```', "landing"),
+        ('{"answer": "stair-landing"}', "landing"),
+        ('I think so. {"floor": "same floor", "reason": "same rooms"}', "same_floor"),
+        ("The robot is on a new floor.", "new_floor"),
+    ],
+)
+def test_parse_floor_class(text, expected):
+    assert parse_floor_class(text) == expected
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ('{"floor": "basement"}', "must be one of new_floor, landing, same_floor"),
+        ('{"reason": "unclear"}', "must be one of new_floor, landing, same_floor"),
+        ("either a landing or a new floor", "holds no JSON object"),
+    ],
+)
+def test_parse_floor_class_errors(text, match):
+    with pytest.raises(ModelCallError, match=match):
+        parse_floor_class(text)
+
+
+def test_parse_room_and_its_errors():
+    assert parse_room('{"Room": "  Living   Room "}') == "living room"
+    assert parse_room('Answer: {"room_type": "Bathroom"}') == "bathroom"
+    with pytest.raises(ModelCallError, match="has no room name"):
+        parse_room('{"room": ""}')
+    with pytest.raises(ModelCallError, match="has no room name"):
+        parse_room('{"room": 3}')
+
+
+# ---------------------------------------------------------------------------------------------
+# Prompts
+# ---------------------------------------------------------------------------------------------
+
+
+def test_verify_messages_name_target_boxes_and_skip_imageless_views():
+    messages = verify_messages("toilet", [make_view(0.8), make_view(3.0, image=False)])
+    assert messages[0]["role"] == "system"
+    parts = messages[1]["content"]
+    texts = " ".join(p["text"] for p in parts if p["type"] == "text")
+    assert "toilet" in texts and "[1, 2, 5, 6]" in texts and "0.8 m" in texts
+    assert sum(p["type"] == "image_url" for p in parts) == 1
+
+
+def test_prompt_errors():
+    with pytest.raises(InvalidInputError, match="target must be a non-empty str"):
+        verify_messages(" ", [make_view()])
+    with pytest.raises(InvalidInputError, match="views must be a non-empty sequence of View"):
+        verify_messages("tv", [])
+    with pytest.raises(InvalidInputError, match=r"views\[0\] must be a View"):
+        verify_messages("tv", ["not a view"])  # type: ignore[list-item]
+    with pytest.raises(ModelCallError, match="none of the views has an image"):
+        verify_messages("tv", [make_view(image=False)])
+    with pytest.raises(InvalidInputError, match="panorama must be a non-empty sequence"):
+        floor_messages([])
+    with pytest.raises(InvalidInputError, match=r"panorama\[1\] must be an Observation"):
+        floor_messages([make_frame(0), "frame"])  # type: ignore[list-item]
+    with pytest.raises(InvalidInputError, match="max_images must be an integer >= 1"):
+        floor_messages([make_frame(0)], max_images=0)
+    with pytest.raises(ModelCallError, match="no panorama frame has an RGB image"):
+        floor_messages([make_frame(0, rgb=False)])
+    with pytest.raises(InvalidInputError, match="target must be a non-empty str"):
+        room_messages(3)  # type: ignore[arg-type]
+
+
+def test_floor_messages_spread_frames_over_the_panorama():
+    frames = [make_frame(i) for i in range(12)]
+    parts = floor_messages(frames, max_images=4, max_side=None)[1]["content"]
+    urls = [p["image_url"]["url"] for p in parts if p["type"] == "image_url"]
+    firsts = [int(decode_png(base64.b64decode(u.split(",")[1]))[0, 0, 0]) for u in urls]
+    assert firsts == [0, 4, 7, 11]
+
+
+# ---------------------------------------------------------------------------------------------
+# The client against the local server
+# ---------------------------------------------------------------------------------------------
+
+
+def test_implements_the_three_protocols(server):
+    vlm = make_vlm(server)
+    assert isinstance(vlm, TargetVerifier)
+    assert isinstance(vlm, FloorReasoner)
+    assert isinstance(vlm, RoomPrior)
+    vlm.close()
+
+
+def test_verify_well_formed_answer_and_request_contents(server):
+    server.script(Reply(body=completion('{"accepted": true, "confidence": 0.85, "reason": "ok"}')))
+    with make_vlm(server, api_key="secret-key", max_image_side=4) as vlm:
+        verdict = vlm.verify("toilet", [make_view(0.8), make_view(2.5)])
+    assert (verdict.accepted, verdict.confidence, verdict.reason) == (True, 0.85, "ok")
+    assert server.paths == ["/v1/chat/completions"]
+    request = server.requests[0]
+    assert request["model"] == "test-vlm" and request["temperature"] == 0.0
+    assert server.headers[0]["authorization"] == "Bearer secret-key"
+    urls = image_urls(request)
+    assert len(urls) == 2
+    decoded = decode_png(base64.b64decode(urls[0].split(",", 1)[1]))
+    assert np.array_equal(decoded, make_view().image[::2, ::2])  # type: ignore[index]
+
+
+def test_verify_answer_in_code_fence(server):
+    server.script(Reply(body=completion('```json\n{"accepted": false, "confidence": 0.9}\n```')))
+    with make_vlm(server) as vlm:
+        verdict = vlm.verify("tv", [make_view()])
+    assert (verdict.accepted, verdict.confidence) == (False, 0.9)
+
+
+def test_verify_answer_with_prose_and_wrong_case(server):
+    server.script(
+        Reply(body=completion('Sure. {"ACCEPTED": "Yes", "CONFIDENCE": "0.6"} That is all.'))
+    )
+    with make_vlm(server) as vlm:
+        verdict = vlm.verify("tv", [make_view()])
+    assert (verdict.accepted, verdict.confidence) == (True, 0.6)
+
+
+def test_malformed_json_raises_model_call_error_without_retry(server):
+    server.script(Reply(body=completion('{"accepted": tru, "confidence": 0.6')))
+    with make_vlm(server) as vlm, pytest.raises(ModelCallError, match="holds no JSON object"):
+        vlm.verify("tv", [make_view()])
+    assert len(server.requests) == 1
+
+
+def test_non_json_body_and_non_completion_raise(server):
+    server.script(Reply(body="<html>gateway</html>"))
+    with make_vlm(server) as vlm, pytest.raises(ModelCallError, match="answered with non-JSON"):
+        vlm.likely_room("bed")
+    server.script(Reply(body={"error": "nope"}))
+    with make_vlm(server) as vlm, pytest.raises(ModelCallError, match="not a chat completion"):
+        vlm.likely_room("bed")
+
+
+def test_content_as_list_of_parts(server):
+    body = completion("")
+    body["choices"][0]["message"]["content"] = [  # type: ignore[index]
+        {"type": "text", "text": '{"room": '},
+        {"type": "text", "text": '"Bedroom"}'},
+    ]
+    server.script(Reply(body=body))
+    with make_vlm(server) as vlm:
+        assert vlm.likely_room("bed") == "bedroom"
+
+
+def test_http_500_then_success_is_retried(server):
+    server.script(
+        Reply(status=500, body={"error": "overloaded"}),
+        Reply(status=503, body={"error": "warming up"}),
+        Reply(body=completion('{"floor": "landing"}')),
+    )
+    with make_vlm(server, max_retries=2) as vlm:
+        assert vlm.classify([make_frame(i) for i in range(12)]) == "landing"
+    assert len(server.requests) == 3
+    assert server.requests[0] == server.requests[2]  # the same request is re-sent
+
+
+def test_http_500_exhausts_retries(server):
+    server.script(Reply(status=500, body={"error": "down"}))
+    vlm = make_vlm(server, max_retries=1)
+    with vlm, pytest.raises(ModelCallError, match=r"failed after 2 attempt\(s\): HTTP 500"):
+        vlm.likely_room("sofa")
+    assert len(server.requests) == 2
+
+
+def test_http_429_is_retried_honouring_retry_after(server):
+    server.script(
+        Reply(status=429, body={"error": "rate"}, headers={"Retry-After": "0.05"}),
+        Reply(body=completion('{"room": "living room"}')),
+    )
+    with make_vlm(server) as vlm:
+        assert vlm.likely_room("sofa") == "living room"
+    assert len(server.requests) == 2
+
+
+def test_http_429_every_time_raises(server):
+    server.script(Reply(status=429, body={"error": "rate"}))
+    vlm = make_vlm(server, max_retries=2)
+    with vlm, pytest.raises(ModelCallError, match=r"failed after 3 attempt\(s\): HTTP 429"):
+        vlm.likely_room("sofa")
+    assert len(server.requests) == 3
+
+
+def test_client_errors_are_not_retried(server):
+    server.script(Reply(status=401, body={"error": "bad key"}))
+    with (
+        make_vlm(server) as vlm,
+        pytest.raises(ModelCallError, match="refused the request: HTTP 401"),
+    ):
+        vlm.likely_room("sofa")
+    assert len(server.requests) == 1
+
+
+def test_server_slower_than_the_time_out(server):
+    server.script(Reply(body=completion('{"room": "kitchen"}'), delay_s=1.0))
+    vlm = make_vlm(server, timeout_s=0.2, max_retries=1)
+    with vlm, pytest.raises(ModelCallError, match=r"failed after 2 attempt\(s\): timed out"):
+        vlm.likely_room("fridge")
+
+
+def test_time_out_then_success(server):
+    server.script(
+        Reply(body=completion('{"room": "kitchen"}'), delay_s=1.0),
+        Reply(body=completion('{"room": "kitchen"}')),
+    )
+    with make_vlm(server, timeout_s=0.3, max_retries=1) as vlm:
+        assert vlm.likely_room("fridge") == "kitchen"
+
+
+def test_connection_refused():
+    pytest.importorskip("httpx")
+    # A socket bound on 127.0.0.1 but not listening: connecting to it is refused.
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+        vlm = OpenAICompatibleVLM(
+            f"http://127.0.0.1:{port}/v1", "m", timeout_s=1.0, max_retries=1, backoff_s=0.01
+        )
+        with pytest.raises(ModelCallError, match=r"failed after 2 attempt\(s\): connection failed"):
+            vlm.verify("tv", [make_view()])
+        vlm.close()
+
+
+def test_json_mode_and_extra_headers_are_sent(server):
+    server.script(Reply(body=completion('{"room": "bathroom"}')))
+    with make_vlm(server, json_mode=True, extra_headers={"X-Trace": "7"}) as vlm:
+        vlm.likely_room("toilet")
+    assert server.requests[0]["response_format"] == {"type": "json_object"}
+    assert server.headers[0]["x-trace"] == "7"
+    assert "authorization" not in server.headers[0]
+
+
+def test_classify_without_rgb_raises_before_any_request(server):
+    with make_vlm(server) as vlm, pytest.raises(ModelCallError, match="no panorama frame"):
+        vlm.classify([make_frame(0, rgb=False)])
+    assert server.requests == []
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"base_url": "localhost:8000"}, "base_url must be an http"),
+        ({"model": ""}, "model must be a non-empty str"),
+        ({"api_key": 5}, "api_key must be a str or None"),
+        ({"timeout_s": 0.0}, "timeout_s must be > 0"),
+        ({"max_retries": -1}, "max_retries must be an integer >= 0"),
+        ({"max_tokens": 0}, "max_tokens must be an integer >= 1"),
+        ({"backoff_s": -1.0}, "backoff_s must be >= 0"),
+        ({"max_backoff_s": float("nan")}, "max_backoff_s must be a finite real number"),
+        ({"max_image_side": 0}, "max_image_side must be an integer >= 1 or None"),
+        ({"max_panorama_images": 0}, "max_panorama_images must be an integer >= 1"),
+    ],
+)
+def test_constructor_errors(kwargs, match):
+    args: dict[str, object] = {"base_url": "http://127.0.0.1:9/v1", "model": "m"}
+    args.update(kwargs)
+    with pytest.raises(InvalidInputError, match=match):
+        OpenAICompatibleVLM(**args)  # type: ignore[arg-type]
