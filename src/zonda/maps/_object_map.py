@@ -1,0 +1,816 @@
+"""The object map: a sparse voxel store of per-class detection evidence (DESIGN.md 4.1).
+
+Each detection's mask pixels with valid depth become world points, voxelised at
+``voxel_size_m`` (0.1 m) with packed ``int64`` keys ``(iy * CV + ix) * ZV + iz`` (no dense 3D
+array, no per-voxel Python objects). A detection adds its confidence
+
+``delta = clip(S_det * f_fov * f_dist, 0, 1)``
+
+once per frame to every voxel it covers (several detections of one label in a frame: the
+largest delta). Every voxel that received any valid depth point in a frame counts one
+observation ``n_obs``, detected or not, so ``V(v, c) = sum_delta(v, c) / n_obs(v)`` lies in
+[0, 1] and falls when the voxel is seen again without the detection.
+
+Bird's-eye view: ``C(x, y) = argmax_c sum_z V(x, y, z, c)`` (ties go to the label seen first),
+confidence ``max_z V(x, y, z, C(x, y))``. Instances are 8-connected components of same-label
+cells with confidence >= 0.1; ids persist across refreshes (largest cell overlap first, then the
+nearest unmatched centroid within 0.5 m), and a refresh happens on access and at least every 64
+integrated frames.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy import ndimage
+
+from zonda._typing import ArrayLike, BoolArray, FloatArray, IntArray
+from zonda._validation import check_array, check_in_range, check_positive, describe
+from zonda.errors import InvalidInputError
+from zonda.geometry import GridSpec
+from zonda.maps._common import SortedStore, check_band, check_height
+from zonda.types import CameraIntrinsics
+
+__all__ = [
+    "ObjectInstance",
+    "ObjectMap",
+    "detection_confidence",
+    "distance_factor",
+    "fov_factor",
+]
+
+_CLASS_BITS = 20
+_CLASS_MOD = 1 << _CLASS_BITS
+_MAX_LOCAL_BINS = 8_000_000
+_LOG_FRAMES = 64
+
+
+def fov_factor(
+    boxes_xyxy: ArrayLike,
+    intrinsics: CameraIntrinsics,
+    *,
+    full_rho: float = 0.5,
+    edge_factor: float = 0.3,
+) -> FloatArray:
+    """``f_fov``: penalty of detections whose box centre is near the image border.
+
+    With ``rho = max(|u - cx| / (W / 2), |v - cy| / (H / 2))`` of the box centre ``(u, v)``:
+    1 for ``rho <= full_rho``, falling linearly to ``edge_factor`` at ``rho = 1`` (and
+    ``edge_factor`` beyond).
+
+    Parameters
+    ----------
+    boxes_xyxy : array-like of shape (N, 4)
+        Boxes ``(x_min, y_min, x_max, y_max)`` in pixels.
+    intrinsics : CameraIntrinsics
+        Gives ``cx, cy, W, H``.
+    full_rho, edge_factor : float, keyword-only
+        Shape of the penalty, both in [0, 1].
+
+    Returns
+    -------
+    numpy.ndarray of shape (N,), float64
+
+    Raises
+    ------
+    InvalidInputError
+        Malformed boxes, intrinsics or factors.
+
+    Examples
+    --------
+    >>> k = CameraIntrinsics(500.0, 500.0, 320.0, 240.0, 640, 480)
+    >>> fov_factor([[300, 220, 340, 260], [560, 220, 640, 260]], k).round(3).tolist()
+    [1.0, 0.475]
+    """
+    boxes = check_array(boxes_xyxy, "boxes_xyxy", shape=(None, 4), finite=True, kinds="biuf")
+    if not isinstance(intrinsics, CameraIntrinsics):
+        raise InvalidInputError(
+            f"intrinsics must be a CameraIntrinsics, got {describe(intrinsics)}"
+        )
+    full = check_in_range(full_rho, "full_rho", 0.0, 1.0)
+    edge = check_in_range(edge_factor, "edge_factor", 0.0, 1.0)
+    u = 0.5 * (boxes[:, 0] + boxes[:, 2])
+    v = 0.5 * (boxes[:, 1] + boxes[:, 3])
+    rho = np.maximum(
+        np.abs(u - intrinsics.cx) / (intrinsics.width / 2.0),
+        np.abs(v - intrinsics.cy) / (intrinsics.height / 2.0),
+    )
+    if full >= 1.0:
+        out: FloatArray = np.where(rho <= 1.0, 1.0, edge)
+        return out
+    frac = np.clip((rho - full) / (1.0 - full), 0.0, 1.0)
+    result: FloatArray = 1.0 - (1.0 - edge) * frac
+    return result
+
+
+def distance_factor(
+    depth_m: ArrayLike,
+    *,
+    full_m: tuple[float, float] = (0.5, 3.5),
+    zero_m: tuple[float, float] = (0.2, 5.0),
+) -> FloatArray:
+    """``f_dist``: 1 on ``full_m``, linear to 0 at ``zero_m`` on either side, 0 beyond.
+
+    Parameters
+    ----------
+    depth_m : array-like of shape (N,)
+        Median mask depths (m); NaN gives 0.
+    full_m, zero_m : tuple of float, keyword-only
+        ``zero_m[0] <= full_m[0] < full_m[1] <= zero_m[1]``.
+
+    Returns
+    -------
+    numpy.ndarray of shape (N,), float64
+
+    Raises
+    ------
+    InvalidInputError
+        When the intervals are not nested as above.
+
+    Examples
+    --------
+    >>> distance_factor([0.2, 0.35, 2.0, 4.25, 6.0]).round(3).tolist()
+    [0.0, 0.5, 1.0, 0.5, 0.0]
+    """
+    d = check_array(depth_m, "depth_m", ndim=(0, 1), kinds="biuf")
+    lo, hi = (float(v) for v in check_array(full_m, "full_m", shape=(2,), finite=True))
+    zlo, zhi = (float(v) for v in check_array(zero_m, "zero_m", shape=(2,), finite=True))
+    if not zlo <= lo < hi <= zhi:
+        raise InvalidInputError(
+            f"need zero_m[0] <= full_m[0] < full_m[1] <= zero_m[1], got {full_m} and {zero_m}"
+        )
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rise = np.where(lo > zlo, (d - zlo) / (lo - zlo if lo > zlo else 1.0), 1.0)
+        fall = np.where(zhi > hi, (zhi - d) / (zhi - hi if zhi > hi else 1.0), 1.0)
+        f = np.clip(np.minimum(rise, fall), 0.0, 1.0)
+        f = np.where((d >= zlo) & (d <= zhi), f, 0.0)
+    out: FloatArray = np.where(np.isfinite(d), f, 0.0)
+    return out
+
+
+def detection_confidence(scores: ArrayLike, f_fov: ArrayLike, f_dist: ArrayLike) -> FloatArray:
+    """``delta = clip(S_det * f_fov * f_dist, 0, 1)`` for N detections.
+
+    Raises
+    ------
+    InvalidInputError
+        When the three arrays are not (N,) of one length or not finite.
+
+    Examples
+    --------
+    >>> detection_confidence([0.9, 0.5], [1.0, 0.44], [1.0, 0.5]).round(3).tolist()
+    [0.9, 0.11]
+    """
+    s = check_array(scores, "scores", ndim=1, finite=True, kinds="biuf")
+    n = s.shape[0]
+    a = check_array(f_fov, "f_fov", shape=(n,), finite=True, kinds="biuf")
+    b = check_array(f_dist, "f_dist", shape=(n,), finite=True, kinds="biuf")
+    out: FloatArray = np.clip(s * a * b, 0.0, 1.0)
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectInstance:
+    """One object instance of the bird's-eye object map.
+
+    Attributes
+    ----------
+    id : int
+        Stable across frames.
+    label : str
+    cells : numpy.ndarray of shape (M, 2), int64
+        Its cells ``(row, col)``, row-major order.
+    centroid_world : numpy.ndarray of shape (3,), float64
+        Confidence-weighted mean of its voxel centres (world frame).
+    confidence : float
+        Largest BEV confidence over its cells.
+    frames_seen : int
+        Frames whose detections of this label hit its cells.
+    """
+
+    id: int
+    label: str
+    cells: IntArray
+    centroid_world: FloatArray
+    confidence: float
+    frames_seen: int
+
+
+class ObjectMap:
+    """Sparse voxel map of per-class detection evidence with a BEV and instances.
+
+    Parameters
+    ----------
+    grid : GridSpec
+        The floor's 2D grid; voxel columns are aligned with its origin.
+    base_height_m : float
+        The floor's base height (world z); voxels span ``height_band_m`` around it.
+    voxel_size_m : float, keyword-only
+        Voxel side (m).
+    height_band_m : tuple of float, keyword-only
+        ``(low, high)`` relative to the base height; points outside are dropped.
+    instance_min_confidence : float, keyword-only
+        BEV cells below this confidence belong to no instance.
+    instance_match_radius_m : float, keyword-only
+        Centroid distance that keeps an unmatched instance's id (m).
+
+    Attributes
+    ----------
+    class_names : list of str
+        Labels in the order first seen; ``bev_labels`` indexes into it.
+
+    Raises
+    ------
+    InvalidInputError
+        Bad grid or parameters, or a grid too large for 64-bit voxel keys.
+
+    Examples
+    --------
+    >>> g = GridSpec((0.0, 0.0), 0.1, (10, 10))
+    >>> omap = ObjectMap(g, 0.0)
+    >>> pts = np.array([[0.55, 0.55, 0.45], [0.55, 0.55, 0.05]])
+    >>> omap.integrate(pts, labels=["chair"], delta=[0.8], membership=[[True, False]])
+    2
+    >>> omap.class_names, int(omap.bev_labels()[5, 5]), round(float(omap.bev_confidence()[5, 5]), 2)
+    (['chair'], 0, 0.8)
+    >>> [(i.id, i.label, i.frames_seen) for i in omap.instances()]
+    [(0, 'chair', 1)]
+    """
+
+    def __init__(
+        self,
+        grid: GridSpec,
+        base_height_m: float,
+        *,
+        voxel_size_m: float = 0.1,
+        height_band_m: tuple[float, float] = (-1.5, 2.6),
+        instance_min_confidence: float = 0.1,
+        instance_match_radius_m: float = 0.5,
+    ) -> None:
+        if not isinstance(grid, GridSpec):
+            raise InvalidInputError(f"grid must be a GridSpec, got {type(grid).__name__}")
+        self.grid = grid
+        self.base_height_m = check_height(base_height_m, "base_height_m")
+        self.voxel_size_m = check_positive(voxel_size_m, "voxel_size_m")
+        self.height_band_m = check_band(height_band_m)
+        self.instance_min_confidence = check_in_range(
+            instance_min_confidence, "instance_min_confidence", 0.0, 1.0
+        )
+        self.instance_match_radius_m = check_positive(
+            instance_match_radius_m, "instance_match_radius_m", allow_zero=True
+        )
+        rows, cols = grid.shape
+        vs = self.voxel_size_m
+        self._aligned = abs(vs - grid.resolution_m) <= 1e-12 * max(vs, 1.0)
+        self._cv = cols if self._aligned else math.ceil(cols * grid.resolution_m / vs - 1e-9)
+        self._rv = rows if self._aligned else math.ceil(rows * grid.resolution_m / vs - 1e-9)
+        low, high = self.height_band_m
+        self._zv = max(1, math.ceil((high - low) / vs - 1e-9))
+        if self._rv * self._cv * self._zv * _CLASS_MOD >= 2**62:
+            raise InvalidInputError(
+                f"grid {grid.shape} with voxel_size_m {vs} has too many voxels for 64-bit keys"
+            )
+        self.class_names: list[str] = []
+        self._class_index: dict[str, int] = {}
+        self._obs = SortedStore({"n": np.int32})
+        self._ev = SortedStore({"sum": np.float64, "ndet": np.int32}, pending_min=4096)
+        self._frame = 0
+        self._bev: tuple[IntArray, FloatArray] | None = None
+        # instance tracking
+        self._inst_grid = np.full(grid.shape, -1, dtype=np.int32)
+        self._instances: dict[int, ObjectInstance] = {}
+        self._next_id = 0
+        self._log: list[tuple[int, int, IntArray]] = []
+        self._inst_dirty = False
+
+    # ------------------------------------------------------------------ integration
+    def integrate(
+        self,
+        points_world: ArrayLike,
+        *,
+        labels: Sequence[str],
+        delta: ArrayLike,
+        membership: ArrayLike,
+    ) -> int:
+        """Add one frame: every valid point counts an observation, detections add evidence.
+
+        Parameters
+        ----------
+        points_world : array-like of shape (N, 3)
+            All valid depth points of the frame (world frame); points outside the grid or the
+            height band are dropped.
+        labels : sequence of str, length D, keyword-only
+            Label of each detection.
+        delta : array-like of shape (D,), keyword-only
+            Confidence of each detection (see :func:`detection_confidence`), in [0, 1].
+        membership : array-like of shape (D, N), bool, keyword-only
+            ``membership[d, i]``: point ``i`` belongs to detection ``d``'s mask.
+
+        Returns
+        -------
+        int
+            Points used (inside the grid and band).
+
+        Raises
+        ------
+        InvalidInputError
+            Mismatched lengths, deltas outside [0, 1] or non-string labels.
+        """
+        pts = check_array(points_world, "points_world", shape=(None, 3), shape_hint="(N, 3)")
+        n = pts.shape[0]
+        if isinstance(labels, str) or not all(isinstance(lab, str) for lab in labels):
+            raise InvalidInputError(f"labels must be a sequence of str, got {describe(labels)}")
+        d = len(labels)
+        deltas = check_array(
+            delta, "delta", shape=(d,), finite=True, kinds="biuf", shape_hint=f"(D,) = ({d},)"
+        )
+        if np.any((deltas < 0.0) | (deltas > 1.0)):
+            raise InvalidInputError(f"delta must be in [0, 1], got {deltas.tolist()}")
+        member = check_array(
+            np.reshape(membership, (d, n)) if np.size(membership) == 0 else membership,
+            "membership",
+            shape=(d, n),
+            dtype=bool,
+            kinds="b",
+            shape_hint=f"(D, N) = ({d}, {n})",
+        )
+        finite = np.all(np.isfinite(pts), axis=1)
+        x0, y0 = self.grid.origin_xy
+        xl = pts[:, 0] - x0
+        yl = pts[:, 1] - y0
+        zr = pts[:, 2] - self.base_height_m
+        rows, cols = self.grid.shape
+        res = self.grid.resolution_m
+        low, high = self.height_band_m
+        with np.errstate(invalid="ignore"):
+            keep = (
+                finite
+                & (xl >= 0)
+                & (xl < cols * res)
+                & (yl >= 0)
+                & (yl < rows * res)
+                & (zr >= low)
+                & (zr <= high)
+            )
+        rank = np.cumsum(keep) - 1
+        det_points = [rank[np.flatnonzero(member[i] & keep)] for i in range(d)]
+        gr = np.minimum((yl[keep] / res).astype(np.int64), rows - 1)
+        gc = np.minimum((xl[keep] / res).astype(np.int64), cols - 1)
+        self.integrate_local(xl[keep], yl[keep], zr[keep], gr, gc, det_points, list(labels), deltas)
+        return int(keep.sum())
+
+    def integrate_local(
+        self,
+        x_local: Any,
+        y_local: Any,
+        z_rel: Any,
+        rows: Any,
+        cols: Any,
+        det_points: Sequence[IntArray],
+        labels: Sequence[str],
+        deltas: FloatArray,
+        window: tuple[int, int, int, int] | None = None,
+    ) -> None:
+        """Fast path for points already filtered to the grid and band (used by FloorMap).
+
+        Parameters
+        ----------
+        x_local, y_local : numpy.ndarray of shape (N,)
+            ``x - x0`` and ``y - y0`` of the grid origin (m).
+        z_rel : numpy.ndarray of shape (N,)
+            Height above the base height, inside the band.
+        rows, cols : numpy.ndarray of shape (N,), int
+            Grid cells of the points.
+        det_points : sequence of D int arrays
+            Indices (into the N points) of each detection's points.
+        labels : sequence of D str
+        deltas : numpy.ndarray of shape (D,)
+        window : tuple of int, optional
+            ``(r0, r1, c0, c1)`` inclusive cell bounds of the points.
+        """
+        self._frame += 1
+        self._bev = None
+        if rows.size == 0:
+            return
+        vs = self.voxel_size_m
+        iz = ((z_rel - self.height_band_m[0]) * (1.0 / vs)).astype(np.int64)
+        np.clip(iz, 0, self._zv - 1, out=iz)
+        if self._aligned:
+            iy, ix = rows.astype(np.int64, copy=False), cols.astype(np.int64, copy=False)
+            if window is None:
+                window = (int(iy.min()), int(iy.max()), int(ix.min()), int(ix.max()))
+        else:
+            iy = np.minimum((y_local / vs).astype(np.int64), self._rv - 1)
+            ix = np.minimum((x_local / vs).astype(np.int64), self._cv - 1)
+            window = (int(iy.min()), int(iy.max()), int(ix.min()), int(ix.max()))
+        r0, r1, c0, c1 = window
+        wc = c1 - c0 + 1
+        zv = self._zv
+        size = (r1 - r0 + 1) * wc * zv
+        local: IntArray | None = None
+        inverse: IntArray | None = None
+        if size <= _MAX_LOCAL_BINS:
+            local = ((iy - r0) * wc + (ix - c0)) * zv + iz
+            occupied = np.bincount(local, minlength=size) > 0
+            u = np.flatnonzero(occupied)
+            lz = u % zv
+            col_local = u // zv
+            keys = ((col_local // wc + r0) * self._cv + (col_local % wc + c0)) * zv + lz
+        else:
+            occupied = None
+            keys, inverse = np.unique((iy * self._cv + ix) * zv + iz, return_inverse=True)
+        self._obs.add(keys, {"n": np.ones(keys.size, dtype=np.int32)})
+        active = [i for i, p in enumerate(det_points) if p.size and deltas[i] > 0.0]
+        if not active:
+            return
+        lut: IntArray | None = None
+        if occupied is not None and local is not None:
+            lut = np.cumsum(occupied) - 1
+        per_class: dict[int, FloatArray] = {}
+        for i in active:
+            pts = det_points[i]
+            if lut is not None and local is not None:
+                vox = lut[local[pts]]
+            elif inverse is not None:
+                vox = inverse[pts]
+            c = self._class_of(labels[i])
+            best = per_class.get(c)
+            if best is None:
+                best = per_class[c] = np.zeros(keys.size)
+            best[vox] = np.maximum(best[vox], deltas[i])
+        for c in sorted(per_class):
+            nz = np.flatnonzero(per_class[c])
+            vkeys = keys[nz]
+            self._ev.add(
+                vkeys * _CLASS_MOD + c,
+                {"sum": per_class[c][nz], "ndet": np.ones(nz.size, dtype=np.int32)},
+            )
+            self._log.append((self._frame, c, self._cells_of_voxels(vkeys)))
+        self._inst_dirty = True
+        if len({f for f, _, _ in self._log}) > _LOG_FRAMES:
+            self._refresh_instances()
+
+    def _class_of(self, label: str) -> int:
+        idx = self._class_index.get(label)
+        if idx is None:
+            if len(self.class_names) >= _CLASS_MOD:
+                raise InvalidInputError(f"too many labels (at most {_CLASS_MOD})")
+            idx = len(self.class_names)
+            self._class_index[label] = idx
+            self.class_names.append(label)
+        return idx
+
+    def _cells_of_voxels(self, vkeys: IntArray) -> IntArray:
+        """Unique sorted flat grid cells of voxel keys."""
+        column = vkeys // self._zv
+        iy, ix = column // self._cv, column % self._cv
+        if self._aligned:
+            flat = iy * self.grid.shape[1] + ix
+        else:
+            rows, cols = self.grid.shape
+            scale = self.voxel_size_m / self.grid.resolution_m
+            r = np.minimum(((iy + 0.5) * scale).astype(np.int64), rows - 1)
+            c = np.minimum(((ix + 0.5) * scale).astype(np.int64), cols - 1)
+            flat = r * cols + c
+        out: IntArray = np.unique(flat)
+        return out
+
+    # ------------------------------------------------------------------ queries
+    def _entries(self) -> tuple[IntArray, IntArray, FloatArray, IntArray]:
+        """Evidence entries: voxel keys, class, V = sum_delta / n_obs, flat grid cell."""
+        ekeys = self._ev.all_keys()
+        vkeys = ekeys // _CLASS_MOD
+        cls = (ekeys % _CLASS_MOD).astype(np.int64)
+        n_obs = self._obs.lookup(vkeys, "n").astype(np.float64)
+        conf = self._ev.all_values("sum") / np.maximum(n_obs, 1.0)
+        column = vkeys // self._zv
+        iy, ix = column // self._cv, column % self._cv
+        if self._aligned:
+            flat = iy * self.grid.shape[1] + ix
+        else:
+            rows, cols = self.grid.shape
+            scale = self.voxel_size_m / self.grid.resolution_m
+            r = np.minimum(((iy + 0.5) * scale).astype(np.int64), rows - 1)
+            c = np.minimum(((ix + 0.5) * scale).astype(np.int64), cols - 1)
+            flat = r * cols + c
+        return vkeys, cls, conf, flat
+
+    def _compute_bev(self) -> tuple[IntArray, FloatArray]:
+        if self._bev is not None:
+            return self._bev
+        rows, cols = self.grid.shape
+        labels = np.full(rows * cols, -1, dtype=np.int64)
+        conf_grid = np.zeros(rows * cols)
+        _, cls, conf, flat = self._entries()
+        if cls.size:
+            nc = max(len(self.class_names), 1)
+            pair = flat * nc + cls
+            order = np.argsort(pair, kind="stable")
+            sp = pair[order]
+            starts = np.flatnonzero(np.r_[True, sp[1:] != sp[:-1]])
+            sums = np.add.reduceat(conf[order], starts)
+            pu = sp[starts]
+            pcell, pcls = pu // nc, pu % nc
+            best = np.lexsort((pcls, -sums, pcell))
+            first = np.r_[True, pcell[best][1:] != pcell[best][:-1]]
+            chosen = best[first]
+            labels[pcell[chosen]] = pcls[chosen]
+            sel = cls == labels[flat]
+            np.maximum.at(conf_grid, flat[sel], conf[sel])
+        self._bev = (labels.reshape(rows, cols), conf_grid.reshape(rows, cols))
+        return self._bev
+
+    def bev_labels(self) -> IntArray:
+        """(R, C) int64 label index into :attr:`class_names` per cell, -1 where none.
+
+        ``C(x, y) = argmax_c sum_z V(x, y, z, c)``; ties go to the label seen first.
+        """
+        return self._compute_bev()[0].copy()
+
+    def bev_confidence(self) -> FloatArray:
+        """(R, C) float64 ``max_z V(x, y, z, C(x, y))``, 0 where no label."""
+        return self._compute_bev()[1].copy()
+
+    def bev_label_names(self) -> Any:
+        """(R, C) array of label strings, ``""`` where a cell has no label.
+
+        Returns
+        -------
+        numpy.ndarray of shape (R, C), dtype str
+        """
+        labels = self._compute_bev()[0]
+        table = np.array([*self.class_names, ""], dtype=str)
+        return table[np.where(labels >= 0, labels, len(self.class_names))]
+
+    def label_mask(self, label: str, *, min_confidence: float = 0.0) -> BoolArray:
+        """(R, C) bool: cells whose BEV label is ``label`` with confidence >= ``min_confidence``.
+
+        An unknown label gives an all-false mask.
+
+        Raises
+        ------
+        InvalidInputError
+            When ``label`` is not a str or the confidence is outside [0, 1].
+        """
+        if not isinstance(label, str):
+            raise InvalidInputError(f"label must be a str, got {describe(label)}")
+        threshold = check_in_range(min_confidence, "min_confidence", 0.0, 1.0)
+        labels, conf = self._compute_bev()
+        idx = self._class_index.get(label)
+        if idx is None:
+            return np.zeros(self.grid.shape, dtype=bool)
+        out: BoolArray = (labels == idx) & (conf >= threshold)
+        return out
+
+    def voxel_confidence(self) -> tuple[FloatArray, list[str], FloatArray]:
+        """Every evidence entry: voxel centres (E, 3) world, labels (E), ``V`` (E,)."""
+        vkeys, cls, conf, _ = self._entries()
+        centres = self._voxel_centres(vkeys)
+        return centres, [self.class_names[c] for c in cls.tolist()], conf
+
+    def _voxel_centres(self, vkeys: IntArray) -> FloatArray:
+        iz = vkeys % self._zv
+        column = vkeys // self._zv
+        iy, ix = column // self._cv, column % self._cv
+        vs = self.voxel_size_m
+        x0, y0 = self.grid.origin_xy
+        z0 = self.base_height_m + self.height_band_m[0]
+        return np.stack([x0 + (ix + 0.5) * vs, y0 + (iy + 0.5) * vs, z0 + (iz + 0.5) * vs], axis=1)
+
+    @property
+    def voxels_aligned(self) -> bool:
+        """Whether voxel columns coincide with grid cells (voxel size == resolution)."""
+        return bool(self._aligned)
+
+    @property
+    def n_observed_voxels(self) -> int:
+        """Voxels that received at least one valid depth point."""
+        return len(self._obs)
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the sparse stores and the instance grid."""
+        return int(self._obs.nbytes + self._ev.nbytes + self._inst_grid.nbytes)
+
+    # ------------------------------------------------------------------ instances
+    def instances(self) -> list[ObjectInstance]:
+        """Current instances, sorted by id."""
+        if self._inst_dirty:
+            self._refresh_instances()
+        return [self._instances[k] for k in sorted(self._instances)]
+
+    def instance(self, instance_id: int) -> ObjectInstance:
+        """The instance with this id.
+
+        Raises
+        ------
+        InvalidInputError
+            When no current instance has this id.
+        """
+        if self._inst_dirty:
+            self._refresh_instances()
+        found = self._instances.get(int(instance_id)) if isinstance(instance_id, int) else None
+        if found is None:
+            raise InvalidInputError(
+                f"instance_id must be one of the current ids {sorted(self._instances)}, "
+                f"got {instance_id!r}"
+            )
+        return found
+
+    def instance_grid(self) -> Any:
+        """(R, C) int32 instance id per cell, -1 where none."""
+        if self._inst_dirty:
+            self._refresh_instances()
+        return self._inst_grid.copy()
+
+    def _refresh_instances(self) -> None:
+        labels, conf = self._compute_bev()
+        rows, cols = self.grid.shape
+        mask = (labels >= 0) & (conf >= self.instance_min_confidence)
+        comp = np.full((rows, cols), -1, dtype=np.int64)
+        comp_label: list[int] = []
+        if mask.any():
+            rr = np.flatnonzero(mask.any(axis=1))
+            cc = np.flatnonzero(mask.any(axis=0))
+            r0, r1, c0, c1 = rr[0], rr[-1] + 1, cc[0], cc[-1] + 1
+            sub_labels = labels[r0:r1, c0:c1]
+            sub_mask = mask[r0:r1, c0:c1]
+            sub = comp[r0:r1, c0:c1]
+            for c in np.unique(sub_labels[sub_mask]).tolist():
+                lab, n = ndimage.label(sub_mask & (sub_labels == c), structure=np.ones((3, 3)))
+                hit = lab > 0
+                sub[hit] = lab[hit] - 1 + len(comp_label)
+                comp_label.extend([c] * n)
+        n_comp = len(comp_label)
+        comp_flat = comp.reshape(-1)
+        comp_cls = np.array(comp_label, dtype=np.int64)
+        # centroids and confidences of components
+        vkeys, cls, vconf, flat = self._entries()
+        cid = comp_flat[flat] if flat.size else np.zeros(0, dtype=np.int64)
+        ok = cid >= 0
+        ok[ok] = cls[ok] == comp_cls[cid[ok]]
+        centres = self._voxel_centres(vkeys[ok])
+        w = vconf[ok]
+        wsum = np.bincount(cid[ok], weights=w, minlength=n_comp)
+        cent = (
+            np.stack(
+                [
+                    np.bincount(cid[ok], weights=w * centres[:, k], minlength=n_comp)
+                    for k in range(3)
+                ],
+                axis=1,
+            )
+            / np.maximum(wsum, 1e-300)[:, None]
+        )
+        cconf = np.zeros(n_comp)
+        in_comp = comp_flat >= 0
+        np.maximum.at(cconf, comp_flat[in_comp], conf.reshape(-1)[in_comp])
+        # match with previous instances: overlap first
+        prev_flat = self._inst_grid.reshape(-1)
+        both = in_comp & (prev_flat >= 0)
+        assigned = np.full(n_comp, -1, dtype=np.int64)
+        used: set[int] = set()
+        if both.any():
+            prev_labels = {k: self._class_index[v.label] for k, v in self._instances.items()}
+            pairs = comp_flat[both] * (self._next_id + 1) + prev_flat[both]
+            upairs, counts = np.unique(pairs, return_counts=True)
+            pc, pp = upairs // (self._next_id + 1), upairs % (self._next_id + 1)
+            for k in np.lexsort((pp, pc, -counts)).tolist():
+                a, b = int(pc[k]), int(pp[k])
+                if assigned[a] >= 0 or b in used or prev_labels.get(b) != comp_label[a]:
+                    continue
+                assigned[a] = b
+                used.add(b)
+        # then nearest unmatched centroid of the same label
+        radius = self.instance_match_radius_m
+        for a in range(n_comp):
+            if assigned[a] >= 0:
+                continue
+            best_id, best_d = -1, math.inf
+            for k, inst in self._instances.items():
+                if k in used or self._class_index[inst.label] != comp_label[a]:
+                    continue
+                dist = float(np.linalg.norm(inst.centroid_world - cent[a]))
+                if dist <= radius and (dist < best_d or (dist == best_d and k < best_id)):
+                    best_id, best_d = k, dist
+            if best_id >= 0:
+                assigned[a] = best_id
+                used.add(best_id)
+        for a in range(n_comp):
+            if assigned[a] < 0:
+                assigned[a] = self._next_id
+                self._next_id += 1
+        # frames seen: log entries that hit a component of their label
+        hits = np.zeros(n_comp, dtype=np.int64)
+        if self._log and n_comp:
+            frames = np.concatenate([np.full(e[2].size, e[0]) for e in self._log])
+            lcls = np.concatenate([np.full(e[2].size, e[1]) for e in self._log])
+            cells = np.concatenate([e[2] for e in self._log])
+            lc = comp_flat[cells]
+            good = lc >= 0
+            good[good] = comp_cls[lc[good]] == lcls[good]
+            fc = np.unique(frames[good] * n_comp + lc[good])
+            hits = np.bincount(fc % n_comp, minlength=n_comp)
+        self._log = []
+        instances: dict[int, ObjectInstance] = {}
+        inst_grid = np.full(rows * cols, -1, dtype=np.int32)
+        order = np.argsort(comp_flat, kind="stable")
+        sorted_comp = comp_flat[order]
+        bounds = np.searchsorted(sorted_comp, np.arange(n_comp + 1))
+        for a in range(n_comp):
+            new_id = int(assigned[a])
+            cell_flat = np.sort(order[bounds[a] : bounds[a + 1]])
+            inst_grid[cell_flat] = new_id
+            prev = self._instances.get(new_id)
+            instances[new_id] = ObjectInstance(
+                id=new_id,
+                label=self.class_names[comp_label[a]],
+                cells=np.stack([cell_flat // cols, cell_flat % cols], axis=1),
+                centroid_world=cent[a],
+                confidence=float(cconf[a]),
+                frames_seen=(prev.frames_seen if prev is not None else 0) + int(hits[a]),
+            )
+        self._instances = instances
+        self._inst_grid = inst_grid.reshape(rows, cols)
+        self._inst_dirty = False
+
+    # ------------------------------------------------------------------ persistence
+    def state(self) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Arrays and JSON-ready metadata that define the map (for saving)."""
+        self._obs.consolidate()
+        self._ev.consolidate()
+        ids = sorted(self._instances)
+        insts = [self._instances[k] for k in ids]
+        log_cells = [e[2] for e in self._log]
+        arrays = {
+            "obs_keys": self._obs.keys,
+            "obs_n": self._obs.values["n"],
+            "ev_keys": self._ev.keys,
+            "ev_sum": self._ev.values["sum"],
+            "ev_ndet": self._ev.values["ndet"],
+            "inst_grid": self._inst_grid,
+            "inst_centroids": np.array([i.centroid_world for i in insts]).reshape(-1, 3),
+            "inst_confidence": np.array([i.confidence for i in insts], dtype=np.float64),
+            "log_cells": np.concatenate(log_cells) if log_cells else np.zeros(0, np.int64),
+        }
+        meta = {
+            "class_names": list(self.class_names),
+            "frame": self._frame,
+            "next_id": self._next_id,
+            "inst_dirty": self._inst_dirty,
+            "instances": [[i.id, i.label, i.frames_seen] for i in insts],
+            "log": [[e[0], e[1], int(e[2].size)] for e in self._log],
+        }
+        return arrays, meta
+
+    def set_state(self, arrays: dict[str, Any], meta: dict[str, Any]) -> None:
+        """Restore :meth:`state` output.
+
+        Raises
+        ------
+        InvalidInputError
+            When arrays or metadata are missing or inconsistent.
+        """
+        try:
+            self._obs.set_state(np.asarray(arrays["obs_keys"]), {"n": arrays["obs_n"]})
+            self._ev.set_state(
+                np.asarray(arrays["ev_keys"]),
+                {"sum": arrays["ev_sum"], "ndet": arrays["ev_ndet"]},
+            )
+            inst_grid = np.asarray(arrays["inst_grid"])
+            if inst_grid.shape != self.grid.shape:
+                raise InvalidInputError(
+                    f"inst_grid must have shape {self.grid.shape}, got {inst_grid.shape}"
+                )
+            self._inst_grid = inst_grid.astype(np.int32)
+            self.class_names = [str(s) for s in meta["class_names"]]
+            self._class_index = {s: i for i, s in enumerate(self.class_names)}
+            self._frame = int(meta["frame"])
+            self._next_id = int(meta["next_id"])
+            self._inst_dirty = bool(meta["inst_dirty"])
+            cols = self.grid.shape[1]
+            flat_grid = self._inst_grid.reshape(-1)
+            self._instances = {}
+            for k, (iid, label, seen) in enumerate(meta["instances"]):
+                cell_flat = np.flatnonzero(flat_grid == iid)
+                self._instances[int(iid)] = ObjectInstance(
+                    id=int(iid),
+                    label=str(label),
+                    cells=np.stack([cell_flat // cols, cell_flat % cols], axis=1),
+                    centroid_world=np.asarray(arrays["inst_centroids"][k], dtype=np.float64),
+                    confidence=float(arrays["inst_confidence"][k]),
+                    frames_seen=int(seen),
+                )
+            cells = np.asarray(arrays["log_cells"], dtype=np.int64)
+            self._log = []
+            pos = 0
+            for frame, c, size in meta["log"]:
+                self._log.append((int(frame), int(c), cells[pos : pos + int(size)]))
+                pos += int(size)
+        except KeyError as exc:
+            raise InvalidInputError(f"object map state is missing {exc.args[0]!r}") from None
+        self._bev = None

@@ -1,0 +1,541 @@
+"""The height-difference traversable map (DESIGN.md 4.3).
+
+Every point updates its cell's column. Scanning a column up from its lowest point, the first
+vertical gap larger than the overhead gap (robot clearance + margin, 0.98 m by default) starts
+overhead structure (ceilings, table tops the robot fits under) and the points above it are
+dropped. The ground height ``h`` is the mean of the remaining points and
+
+``dh(x, y) = max over the 8 neighbours of |h(x, y) - h(neighbour)|`` (unknown neighbours ignored).
+
+A cell is traversable when observed and ``dh < H_agent`` (``max_step_m``), an obstacle when
+observed otherwise, unknown when never observed.
+
+Storage is exact and bounded: a column only needs its *segments* (runs of points separated by
+gaps larger than the overhead gap), each summarised by ``(z_min, z_max, count, sum z)``. Two
+segments must be more than one gap apart, so a height band of width ``B`` holds at most
+``floor(B / gap) + 1`` of them (5 with the defaults): the map keeps that many slots per cell,
+whatever the number of frames. Merging a frame is vectorised: points are binned per cell into
+bins one gap tall (points in one bin are never split), bins and stored segments are sorted per
+column and re-segmented with a running maximum.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from scipy import ndimage
+
+from zonda._typing import ArrayLike, BoolArray, FloatArray, IntArray
+from zonda._validation import check_array, check_positive
+from zonda.errors import InvalidInputError
+from zonda.geometry import GridSpec
+from zonda.maps._common import IntegrationStats, check_band, check_height, readonly
+
+__all__ = [
+    "TraversableMap",
+    "disk_offsets",
+    "height_difference",
+    "merge_column_segments",
+    "planning_mask",
+]
+
+_MAX_SEGMENTS = 32
+
+
+def height_difference(ground_height: ArrayLike) -> FloatArray:
+    """The 8-neighbour height difference of a ground-height grid.
+
+    ``dh = max over the 8 neighbours of |h - h_neighbour|``; unknown (NaN) neighbours are
+    ignored, an observed cell without observed neighbours gets 0 and unknown cells get NaN.
+
+    Parameters
+    ----------
+    ground_height : array-like of shape (R, C)
+        Ground heights in metres, NaN where unknown.
+
+    Returns
+    -------
+    numpy.ndarray of shape (R, C), float64
+
+    Raises
+    ------
+    InvalidInputError
+        When the input is not two-dimensional.
+
+    Examples
+    --------
+    >>> h = np.array([[0.0, 0.0, 0.3], [0.0, np.nan, 0.0]])
+    >>> height_difference(h).tolist()
+    [[0.0, 0.3, 0.3], [0.0, nan, 0.3]]
+    """
+    h = check_array(ground_height, "ground_height", ndim=2, shape_hint="(R, C)")
+    padded = np.full((h.shape[0] + 2, h.shape[1] + 2), np.nan)
+    padded[1:-1, 1:-1] = h
+    return _dh_of_padded(padded)
+
+
+def _dh_of_padded(padded: FloatArray) -> FloatArray:
+    """dh of the interior of a NaN-padded (R + 2, C + 2) height grid."""
+    centre = padded[1:-1, 1:-1]
+    rows, cols = centre.shape
+    acc = np.zeros_like(centre)
+    with np.errstate(invalid="ignore"):
+        for dr in (0, 1, 2):
+            for dc in (0, 1, 2):
+                if dr == 1 and dc == 1:
+                    continue
+                diff = np.abs(centre - padded[dr : dr + rows, dc : dc + cols])
+                np.fmax(acc, diff, out=acc)
+    acc[np.isnan(centre)] = np.nan
+    return acc
+
+
+def disk_offsets(radius_m: float, resolution_m: float) -> IntArray:
+    """Cell offsets ``(dr, dc)`` whose centres lie within ``radius_m`` of a cell centre.
+
+    Returns
+    -------
+    numpy.ndarray of shape (M, 2), int64
+        Always contains ``(0, 0)``.
+
+    Raises
+    ------
+    InvalidInputError
+        When ``radius_m < 0`` or ``resolution_m <= 0``.
+
+    Examples
+    --------
+    >>> disk_offsets(0.1, 0.1).tolist()
+    [[-1, 0], [0, -1], [0, 0], [0, 1], [1, 0]]
+    """
+    r = check_positive(radius_m, "radius_m", allow_zero=True)
+    res = check_positive(resolution_m, "resolution_m")
+    n = math.floor(r / res + 1e-9)
+    dr, dc = np.mgrid[-n : n + 1, -n : n + 1]
+    inside = (dr * dr + dc * dc) * res * res <= r * r + 1e-12
+    return np.stack([dr[inside], dc[inside]], axis=1).astype(np.int64)
+
+
+def planning_mask(
+    traversable: ArrayLike, obstacle: ArrayLike, *, robot_radius_m: float, resolution_m: float
+) -> BoolArray:
+    """Traversable cells farther than the robot radius from every obstacle cell.
+
+    A cell is plannable when it is traversable and no obstacle cell's centre lies within
+    ``robot_radius_m`` of its centre. Unknown cells neither block nor are plannable, so frontier
+    cells next to unknown space stay plannable.
+
+    Parameters
+    ----------
+    traversable, obstacle : array-like of shape (R, C), bool
+    robot_radius_m : float, keyword-only
+        Robot footprint radius (m), >= 0.
+    resolution_m : float, keyword-only
+        Cell side (m).
+
+    Returns
+    -------
+    numpy.ndarray of shape (R, C), bool
+
+    Raises
+    ------
+    InvalidInputError
+        Mismatched shapes, non-boolean masks or a negative radius.
+
+    Examples
+    --------
+    >>> trav = np.ones((1, 5), bool); trav[0, 0] = False
+    >>> planning_mask(trav, ~trav, robot_radius_m=0.18, resolution_m=0.1).tolist()
+    [[False, False, True, True, True]]
+    """
+    trav = check_array(traversable, "traversable", ndim=2, dtype=bool, kinds="b")
+    obst = check_array(
+        obstacle, "obstacle", shape=trav.shape, dtype=bool, kinds="b", shape_hint=str(trav.shape)
+    )
+    offsets = disk_offsets(robot_radius_m, resolution_m)
+    n = int(np.abs(offsets).max()) if offsets.size else 0
+    if n == 0 or not obst.any():
+        out: BoolArray = trav & ~obst
+        return out
+    footprint = np.zeros((2 * n + 1, 2 * n + 1), dtype=bool)
+    footprint[offsets[:, 0] + n, offsets[:, 1] + n] = True
+    rows = np.flatnonzero(trav.any(axis=1))
+    cols = np.flatnonzero(trav.any(axis=0))
+    result = np.zeros_like(trav)
+    if rows.size == 0:
+        return result
+    r0, r1 = max(rows[0] - n, 0), min(rows[-1] + n + 1, trav.shape[0])
+    c0, c1 = max(cols[0] - n, 0), min(cols[-1] + n + 1, trav.shape[1])
+    blocked = ndimage.binary_dilation(obst[r0:r1, c0:c1], structure=footprint)
+    result[r0:r1, c0:c1] = trav[r0:r1, c0:c1] & ~blocked
+    return result
+
+
+def merge_column_segments(
+    zmin: FloatArray,
+    zmax: FloatArray,
+    count: FloatArray,
+    zsum: FloatArray,
+    *,
+    gap_m: float,
+    max_segments: int,
+) -> tuple[Any, Any, Any, Any, IntArray]:
+    """Re-segment T columns of candidate runs by the overhead gap.
+
+    Parameters
+    ----------
+    zmin, zmax, count, zsum : numpy.ndarray of shape (T, W)
+        Runs of points per column (empty runs have ``count == 0``, ``zmin = inf``,
+        ``zmax = -inf``). Runs may overlap.
+    gap_m : float
+        A vertical gap larger than this separates two segments.
+    max_segments : int
+        ``K``: segments kept per column (extra ones are merged into the last).
+
+    Returns
+    -------
+    zmin, zmax, count, zsum : numpy.ndarray of shape (T, K)
+        Segments sorted upwards; empty slots as above.
+    n_segments : numpy.ndarray of shape (T,), int64
+
+    Examples
+    --------
+    >>> inf = np.inf
+    >>> out = merge_column_segments(
+    ...     np.array([[0.0, 2.0, 0.5]]), np.array([[0.1, 2.1, 0.6]]),
+    ...     np.array([[2.0, 1.0, 1.0]]), np.array([[0.1, 2.1, 0.55]]),
+    ...     gap_m=0.98, max_segments=3)
+    >>> out[2].tolist(), out[4].tolist()
+    ([[3.0, 1.0, 0.0]], [2])
+    """
+    t, w = zmin.shape
+    order = np.argsort(zmin, axis=1, kind="stable")
+    zmin = np.take_along_axis(zmin, order, axis=1)
+    zmax = np.take_along_axis(zmax, order, axis=1)
+    count = np.take_along_axis(count, order, axis=1)
+    zsum = np.take_along_axis(zsum, order, axis=1)
+    occupied = count > 0
+    running = np.maximum.accumulate(zmax, axis=1)
+    start = occupied.copy()
+    start[:, 1:] &= (zmin[:, 1:] - running[:, :-1]) > gap_m
+    seg = np.cumsum(start, axis=1) - 1
+    np.minimum(seg, max_segments - 1, out=seg)
+    rows = np.broadcast_to(np.arange(t)[:, None], (t, w))
+    target = (rows * max_segments + seg)[occupied]
+    size = t * max_segments
+    out_count = np.bincount(target, weights=count[occupied], minlength=size)
+    out_sum = np.bincount(target, weights=zsum[occupied], minlength=size)
+    out_min = np.full(size, np.inf)
+    out_max = np.full(size, -np.inf)
+    np.minimum.at(out_min, target, zmin[occupied])
+    np.maximum.at(out_max, target, zmax[occupied])
+    n_seg = np.minimum(start.sum(axis=1), max_segments)
+    shape = (t, max_segments)
+    return (
+        out_min.reshape(shape),
+        out_max.reshape(shape),
+        out_count.reshape(shape),
+        out_sum.reshape(shape),
+        n_seg.astype(np.int64),
+    )
+
+
+class TraversableMap:
+    """Per-cell ground height, height difference and traversability of one floor.
+
+    Parameters
+    ----------
+    grid : GridSpec
+        The floor's grid ``(R, C)``.
+    base_height_m : float
+        The floor's base height (world z, m); heights are kept relative to it.
+    height_band_m : tuple of float, keyword-only
+        ``(low, high)`` relative to the base height; points outside are dropped and counted.
+    overhead_gap_m : float, keyword-only
+        Vertical gap that starts overhead structure (robot clearance + margin).
+    max_step_m : float, keyword-only
+        ``H_agent``: cells with ``dh < max_step_m`` are traversable.
+
+    Attributes
+    ----------
+    traversable, obstacle, observed : numpy.ndarray of shape (R, C), bool
+        Read-only views, current after every integration.
+    ground_height : numpy.ndarray of shape (R, C), float64
+        World z of the ground (NaN where unknown).
+    height_difference : numpy.ndarray of shape (R, C), float64
+        ``dh`` (NaN where unknown).
+
+    Raises
+    ------
+    InvalidInputError
+        Bad grid, band or thresholds, or a gap so small that a column would need more than 32
+        segments.
+
+    Examples
+    --------
+    >>> g = GridSpec((0.0, 0.0), 0.1, (4, 4))
+    >>> tmap = TraversableMap(g, 0.0)
+    >>> xy = g.cell_to_world(np.argwhere(np.ones((4, 4), bool)))
+    >>> pts = np.column_stack([xy, np.zeros(16)])
+    >>> pts[5, 2] = 0.5  # one raised cell
+    >>> stats = tmap.integrate_points(pts)
+    >>> int(tmap.traversable.sum()), int(tmap.obstacle.sum()), stats.points_used
+    (7, 9, 16)
+    """
+
+    def __init__(
+        self,
+        grid: GridSpec,
+        base_height_m: float,
+        *,
+        height_band_m: tuple[float, float] = (-1.5, 2.6),
+        overhead_gap_m: float = 0.98,
+        max_step_m: float = 0.2,
+    ) -> None:
+        if not isinstance(grid, GridSpec):
+            raise InvalidInputError(f"grid must be a GridSpec, got {type(grid).__name__}")
+        self.grid = grid
+        self.base_height_m = check_height(base_height_m, "base_height_m")
+        self.height_band_m = check_band(height_band_m)
+        self.overhead_gap_m = check_positive(overhead_gap_m, "overhead_gap_m")
+        self.max_step_m = check_positive(max_step_m, "max_step_m")
+        low, high = self.height_band_m
+        n_slots = math.floor((high - low) / self.overhead_gap_m) + 1
+        if n_slots > _MAX_SEGMENTS:
+            raise InvalidInputError(
+                f"overhead_gap_m must be at least (band width) / {_MAX_SEGMENTS - 1} = "
+                f"{(high - low) / (_MAX_SEGMENTS - 1):.4g} m, got {self.overhead_gap_m}"
+            )
+        self.n_slots = n_slots
+        self.n_bins = max(1, math.ceil((high - low) / self.overhead_gap_m - 1e-9))
+        rows, cols = grid.shape
+        n = rows * cols
+        self._zmin = np.full((n, n_slots), np.inf, dtype=np.float32)
+        self._zmax = np.full((n, n_slots), -np.inf, dtype=np.float32)
+        self._count = np.zeros((n, n_slots), dtype=np.int32)
+        self._zsum = np.zeros((n, n_slots), dtype=np.float64)
+        self._ground = np.full(grid.shape, np.nan)
+        self._dh = np.full(grid.shape, np.nan)
+        self._observed = np.zeros(grid.shape, dtype=bool)
+        self._traversable = np.zeros(grid.shape, dtype=bool)
+        self._obstacle = np.zeros(grid.shape, dtype=bool)
+
+    # ------------------------------------------------------------------ views
+    @property
+    def traversable(self) -> BoolArray:
+        """(R, C) bool: observed and ``dh < max_step_m`` (read-only)."""
+        return readonly(self._traversable)
+
+    @property
+    def obstacle(self) -> BoolArray:
+        """(R, C) bool: observed and not traversable (read-only)."""
+        return readonly(self._obstacle)
+
+    @property
+    def observed(self) -> BoolArray:
+        """(R, C) bool: cells that received at least one point in the band (read-only)."""
+        return readonly(self._observed)
+
+    @property
+    def ground_height(self) -> FloatArray:
+        """(R, C) float64 world z of the ground, NaN where unknown (read-only)."""
+        return readonly(self._ground)
+
+    @property
+    def height_difference(self) -> FloatArray:
+        """(R, C) float64 ``dh``, NaN where unknown (read-only)."""
+        return readonly(self._dh)
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of map state."""
+        arrays = (self._zmin, self._zmax, self._count, self._zsum, self._ground, self._dh)
+        return int(sum(a.nbytes for a in arrays) + 3 * self._observed.nbytes)
+
+    def planning_mask(self, robot_radius_m: float) -> BoolArray:
+        """Traversable cells with no obstacle centre within ``robot_radius_m`` (R, C) bool.
+
+        Raises
+        ------
+        InvalidInputError
+            When the radius is negative or not finite.
+        """
+        return planning_mask(
+            self._traversable,
+            self._obstacle,
+            robot_radius_m=robot_radius_m,
+            resolution_m=self.grid.resolution_m,
+        )
+
+    # ------------------------------------------------------------------ updates
+    def integrate_points(self, points_world: ArrayLike) -> IntegrationStats:
+        """Add world points (person points already removed) to the map.
+
+        Parameters
+        ----------
+        points_world : array-like of shape (N, 3)
+            Points in the world frame (z up). Non-finite rows are ignored.
+
+        Returns
+        -------
+        IntegrationStats
+            Points used and dropped (outside the grid, outside the height band).
+
+        Raises
+        ------
+        InvalidInputError
+            When the points are not an (N, 3) numeric array.
+        """
+        pts = check_array(points_world, "points_world", shape=(None, 3), shape_hint="(N, 3)")
+        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        x0, y0 = self.grid.origin_xy
+        inv = 1.0 / self.grid.resolution_m
+        colf = (pts[:, 0] - x0) * inv
+        rowf = (pts[:, 1] - y0) * inv
+        zrel = pts[:, 2] - self.base_height_m
+        rows, cols = self.grid.shape
+        in_grid = (colf >= 0) & (colf < cols) & (rowf >= 0) & (rowf < rows)
+        low, high = self.height_band_m
+        keep = in_grid & (zrel >= low) & (zrel <= high)
+        n_grid = int(in_grid.sum())
+        self.integrate_cells(rowf[keep].astype(np.int64), colf[keep].astype(np.int64), zrel[keep])
+        return IntegrationStats(
+            points_valid=int(pts.shape[0]),
+            points_used=int(keep.sum()),
+            points_outside_grid=int(pts.shape[0] - n_grid),
+            points_outside_band=int(n_grid - keep.sum()),
+        )
+
+    def integrate_cells(
+        self,
+        rows: IntArray,
+        cols: IntArray,
+        z_rel: FloatArray,
+        *,
+        window: tuple[int, int, int, int] | None = None,
+    ) -> IntArray:
+        """Add points already binned to in-grid cells, heights relative to the base height.
+
+        Parameters
+        ----------
+        rows, cols : numpy.ndarray of shape (N,), int
+            Cells of the points (must be inside the grid).
+        z_rel : numpy.ndarray of shape (N,)
+            Heights above the base height, inside the band.
+        window : tuple of int, optional
+            ``(r0, r1, c0, c1)`` inclusive bounds of the cells (computed when omitted).
+
+        Returns
+        -------
+        numpy.ndarray of shape (T,), int64
+            Sorted flat indices of the cells that received points.
+        """
+        if rows.size == 0:
+            return np.zeros(0, dtype=np.int64)
+        if window is None:
+            window = (int(rows.min()), int(rows.max()), int(cols.min()), int(cols.max()))
+        r0, r1, c0, c1 = window
+        wc = c1 - c0 + 1
+        n_win = (r1 - r0 + 1) * wc
+        nb = self.n_bins
+        low = self.height_band_m[0]
+        zb = ((z_rel - low) * (1.0 / self.overhead_gap_m)).astype(np.int64)
+        np.clip(zb, 0, nb - 1, out=zb)
+        local_cell = (rows - r0) * wc + (cols - c0)
+        bins = local_cell * nb + zb
+        size = n_win * nb
+        z64 = z_rel.astype(np.float64, copy=False)
+        cnt = np.bincount(bins, minlength=size)
+        zs = np.bincount(bins, weights=z64, minlength=size)
+        mn = np.full(size, np.inf)
+        mx = np.full(size, -np.inf)
+        np.minimum.at(mn, bins, z64)
+        np.maximum.at(mx, bins, z64)
+        cnt2 = cnt.reshape(n_win, nb)
+        touched_local = np.flatnonzero(cnt2.any(axis=1))
+        t_rows = touched_local // wc + r0
+        t_cols = touched_local % wc + c0
+        flat = t_rows * self.grid.shape[1] + t_cols
+        self._merge(
+            flat,
+            mn.reshape(n_win, nb)[touched_local],
+            mx.reshape(n_win, nb)[touched_local],
+            cnt2[touched_local].astype(np.float64),
+            zs.reshape(n_win, nb)[touched_local],
+        )
+        self._refresh((r0, r1, c0, c1))
+        return flat.astype(np.int64)
+
+    def _merge(self, flat: IntArray, mn: Any, mx: Any, cnt: Any, zs: Any) -> None:
+        zmin = np.concatenate([self._zmin[flat].astype(np.float64), mn], axis=1)
+        zmax = np.concatenate([self._zmax[flat].astype(np.float64), mx], axis=1)
+        count = np.concatenate([self._count[flat].astype(np.float64), cnt], axis=1)
+        zsum = np.concatenate([self._zsum[flat], zs], axis=1)
+        smin, smax, scount, ssum, _ = merge_column_segments(
+            zmin, zmax, count, zsum, gap_m=self.overhead_gap_m, max_segments=self.n_slots
+        )
+        self._zmin[flat] = smin
+        self._zmax[flat] = smax
+        self._count[flat] = scount
+        self._zsum[flat] = ssum
+        cols = self.grid.shape[1]
+        r, c = flat // cols, flat % cols
+        self._ground[r, c] = self.base_height_m + ssum[:, 0] / scount[:, 0]
+        self._observed[r, c] = True
+
+    def _refresh(self, window: tuple[int, int, int, int]) -> None:
+        """Recompute dh and the masks for the window grown by one cell."""
+        rows, cols = self.grid.shape
+        r0, r1 = max(window[0] - 1, 0), min(window[1] + 1, rows - 1)
+        c0, c1 = max(window[2] - 1, 0), min(window[3] + 1, cols - 1)
+        pr0, pr1 = r0 - 1, r1 + 1
+        pc0, pc1 = c0 - 1, c1 + 1
+        padded = np.full((pr1 - pr0 + 1, pc1 - pc0 + 1), np.nan)
+        sr0, sr1 = max(pr0, 0), min(pr1, rows - 1)
+        sc0, sc1 = max(pc0, 0), min(pc1, cols - 1)
+        padded[sr0 - pr0 : sr1 - pr0 + 1, sc0 - pc0 : sc1 - pc0 + 1] = self._ground[
+            sr0 : sr1 + 1, sc0 : sc1 + 1
+        ]
+        dh = _dh_of_padded(padded)
+        self._dh[r0 : r1 + 1, c0 : c1 + 1] = dh
+        observed = self._observed[r0 : r1 + 1, c0 : c1 + 1]
+        with np.errstate(invalid="ignore"):
+            trav = observed & (dh < self.max_step_m)
+        self._traversable[r0 : r1 + 1, c0 : c1 + 1] = trav
+        self._obstacle[r0 : r1 + 1, c0 : c1 + 1] = observed & ~trav
+
+    # ------------------------------------------------------------------ persistence
+    def state(self) -> dict[str, Any]:
+        """The arrays that define the map (for saving)."""
+        return {
+            "zmin": self._zmin,
+            "zmax": self._zmax,
+            "count": self._count,
+            "zsum": self._zsum,
+            "ground": self._ground,
+            "dh": self._dh,
+            "observed": self._observed,
+            "traversable": self._traversable,
+            "obstacle": self._obstacle,
+        }
+
+    def set_state(self, arrays: dict[str, Any]) -> None:
+        """Restore :meth:`state` arrays (shapes and dtypes are checked).
+
+        Raises
+        ------
+        InvalidInputError
+            When an array is missing or has the wrong shape or dtype.
+        """
+        for name, current in self.state().items():
+            if name not in arrays:
+                raise InvalidInputError(f"traversable map state is missing {name!r}")
+            value = np.asarray(arrays[name])
+            if value.shape != current.shape or value.dtype != current.dtype:
+                raise InvalidInputError(
+                    f"traversable map {name!r} must have shape {current.shape} and dtype "
+                    f"{current.dtype}, got {value.shape} {value.dtype}"
+                )
+            setattr(self, "_" + name, value.copy())
