@@ -227,6 +227,9 @@ class FloorsConfig(_Section):
     reasoner_fallback: Literal["trust_height", "new_floor", "landing"] = Field(
         "trust_height", description="Decision when the floor reasoner fails."
     )
+    reasoner_time_budget_s: float = Field(
+        30.0, gt=0.0, description="A floor reasoner answer that took longer counts as failed (s)."
+    )
 
 
 class VerifyConfig(_Section):

@@ -1,0 +1,1059 @@
+"""Cross-floor traversal: go to stairs, climb or descend them, look around, decide, register.
+
+:class:`CrossFloorPlanner` is a small state machine driven one step at a time by an agent; it
+never touches a simulator. Phases::
+
+    GO_TO_STAIRS -> TRAVERSE -> PANORAMA -> (FloorReasoner) -+-> LANDING -> TRAVERSE ...
+                                                             +-> NEW_FLOOR (done)
+                                                             +-> same floor: RETREAT
+    FOLLOW_EDGE (return to a known floor along a stored stair path) -> KNOWN_FLOOR (done)
+
+Every command names the map the agent integrates observations into and plans on
+(:attr:`CrossFloorCommand.floor_map`). While the robot is on the stairs and its base height has
+moved ``floor_change_m`` away from that map's base height, the planner switches to a transit map
+centred on the robot's height (or to the archived map of a known floor at that height), so the
+rest of the flight stays inside a map's height band.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import time
+from collections.abc import Callable, Collection
+from dataclasses import dataclass, field
+from typing import Any, Literal, get_args
+
+import numpy as np
+
+from zonda._typing import ArrayLike, BoolArray, FloatArray, IntArray
+from zonda._validation import check_array, check_pose, check_positive, describe
+from zonda.config import FloorsConfig, ZondaConfig
+from zonda.control import astar
+from zonda.errors import InvalidInputError, NoPathError
+from zonda.geometry import GridSpec
+from zonda.protocols import FloorClass, FloorReasoner
+from zonda.topology._graph import FloorGraph, StairEdge
+from zonda.topology._stairs import StairRegion, stair_candidates
+from zonda.types import Observation
+
+__all__ = [
+    "CrossFloorCommand",
+    "CrossFloorOutcome",
+    "CrossFloorPhase",
+    "CrossFloorPlanner",
+    "resolve_floor_answer",
+    "stair_traversal_path",
+]
+
+_FLOOR_CLASSES: tuple[str, ...] = get_args(FloorClass)
+
+
+class CrossFloorPhase(enum.Enum):
+    """What the planner is doing."""
+
+    IDLE = "idle"
+    GO_TO_STAIRS = "go_to_stairs"
+    TRAVERSE = "traverse"
+    PANORAMA = "panorama"
+    RETREAT = "retreat"
+    GO_TO_EGRESS = "go_to_egress"
+    FOLLOW_EDGE = "follow_edge"
+    DONE = "done"
+
+
+class CrossFloorOutcome(enum.Enum):
+    """How a cross-floor episode ended."""
+
+    NEW_FLOOR = "new_floor"
+    """Arrived on a floor not known before; a new floor map was started."""
+    KNOWN_FLOOR = "known_floor"
+    """Arrived on a known floor; its archived map is active again."""
+    FAILED = "failed"
+    """Every stair tried failed (blocked, no progress, leads nowhere)."""
+    NO_STAIRS = "no_stairs"
+    """No usable stairs (none seen, all disabled or unreachable, or cross-floor disabled)."""
+
+
+@dataclass(frozen=True, eq=False)
+class CrossFloorCommand:
+    """What the agent should do next.
+
+    Parameters
+    ----------
+    kind : {"follow", "turn", "done"}
+        ``"follow"``: drive along ``waypoints_world``; ``"turn"``: turn in place by
+        ``turn_rad`` (counter-clockwise positive); ``"done"``: the episode ended with ``outcome``.
+    phase : CrossFloorPhase
+        The phase that issued the command.
+    floor_map : object
+        The map to integrate observations into and to plan on from now on.
+    waypoints_world : numpy.ndarray of shape (M, 3)
+        World waypoints still ahead (empty for turns and done).
+    path_rc : numpy.ndarray of shape (M, 2), int64, or None
+        The same waypoints as cells of ``floor_map``'s grid when they were planned on it.
+    turn_rad : float
+        Turn angle of a ``"turn"`` command.
+    outcome : CrossFloorOutcome or None
+        Set on ``"done"``.
+    floor_id : int or None
+        The active floor's id in the graph (None while on a transit map).
+    base_height_m : float or None
+        Base height of ``floor_map`` (m).
+    reason : str
+        A short human-readable reason for ``"done"`` and phase changes.
+    """
+
+    kind: Literal["follow", "turn", "done"]
+    phase: CrossFloorPhase
+    floor_map: Any
+    waypoints_world: FloatArray = field(default_factory=lambda: np.zeros((0, 3)))
+    path_rc: IntArray | None = None
+    turn_rad: float = 0.0
+    outcome: CrossFloorOutcome | None = None
+    floor_id: int | None = None
+    base_height_m: float | None = None
+    reason: str = ""
+
+    @property
+    def done(self) -> bool:
+        """Whether the cross-floor episode ended."""
+        return self.kind == "done"
+
+    @property
+    def goal_world(self) -> FloatArray | None:
+        """The last waypoint, or None."""
+        return None if self.waypoints_world.shape[0] == 0 else self.waypoints_world[-1]
+
+
+# --------------------------------------------------------------------------- functions
+def _shortest_path(
+    mask: BoolArray, start_rc: IntArray, goal_rc: IntArray, resolution_m: float
+) -> tuple[IntArray, float]:
+    """The one place the planner computes paths: :func:`zonda.control.astar` on ``mask``.
+
+    Returns ``(cells (M, 2), length_m)``; raises :class:`NoPathError` when start or goal is not
+    free or they are not connected.
+    """
+    if not (mask[start_rc[0], start_rc[1]] and mask[goal_rc[0], goal_rc[1]]):
+        raise NoPathError("start or goal cell is not free")
+    path = astar(mask, start_rc, goal_rc, resolution_m=resolution_m)
+    return path.cells, path.length_m
+
+
+def _nearest_true(mask: BoolArray, cell: IntArray) -> IntArray | None:
+    """The ``mask`` cell nearest ``cell`` (clipped into the grid), or None for an empty mask."""
+    if not mask.any():
+        return None
+    r = int(np.clip(cell[0], 0, mask.shape[0] - 1))
+    c = int(np.clip(cell[1], 0, mask.shape[1] - 1))
+    if mask[r, c]:
+        return np.array([r, c], dtype=np.int64)
+    rows, cols = np.nonzero(mask)
+    k = int(np.argmin((rows - r) ** 2 + (cols - c) ** 2))
+    return np.array([rows[k], cols[k]], dtype=np.int64)
+
+
+def stair_traversal_path(
+    stair_mask: ArrayLike,
+    start_rc: ArrayLike,
+    goal_rc: ArrayLike,
+    *,
+    resolution_m: float,
+    planning_mask: ArrayLike | None = None,
+) -> IntArray:
+    """A shortest 8-connected path from ``start_rc`` to ``goal_rc`` that stays on stair cells.
+
+    Parameters
+    ----------
+    stair_mask : array-like of shape (R, C), bool
+        Traversable stair cells (a :class:`~zonda.topology.StairRegion` mask).
+    start_rc, goal_rc : array-like of shape (2,), int
+        Cells; each is moved to the nearest stair cell first.
+    resolution_m : float
+        Cell side (m).
+    planning_mask : array-like of shape (R, C), bool, optional
+        The robot-radius-eroded traversable mask; when the stair cells inside it still join
+        start and goal the path keeps that clearance, else it uses every stair cell.
+
+    Returns
+    -------
+    numpy.ndarray of shape (M, 2), int64
+        Cells from start to goal, each a stair cell.
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong shapes or an empty ``stair_mask``.
+    NoPathError
+        When no chain of stair cells joins start and goal.
+
+    Examples
+    --------
+    >>> stairs = np.zeros((3, 6), dtype=bool); stairs[1, :] = True
+    >>> stair_traversal_path(stairs, (0, 0), (2, 5), resolution_m=0.1).tolist()
+    [[1, 0], [1, 1], [1, 2], [1, 3], [1, 4], [1, 5]]
+    """
+    mask = check_array(stair_mask, "stair_mask", ndim=2, dtype=bool, kinds="b", shape_hint="(R, C)")
+    start = check_array(start_rc, "start_rc", shape=(2,), dtype=np.int64, kinds="iu")
+    goal = check_array(goal_rc, "goal_rc", shape=(2,), dtype=np.int64, kinds="iu")
+    res = check_positive(resolution_m, "resolution_m")
+    if not mask.any():
+        raise InvalidInputError("stair_mask must have at least one True cell, got none")
+    masks = [mask]
+    if planning_mask is not None:
+        plan = check_array(
+            planning_mask,
+            "planning_mask",
+            shape=mask.shape,
+            dtype=bool,
+            kinds="b",
+            shape_hint=f"(R, C) = {mask.shape} like stair_mask",
+        )
+        if (mask & plan).any():
+            masks.insert(0, mask & plan)
+    last: NoPathError | None = None
+    for m in masks:
+        s = _nearest_true(m, start)
+        g = _nearest_true(m, goal)
+        assert s is not None and g is not None
+        try:
+            return _shortest_path(m, s, g, res)[0]
+        except NoPathError as exc:
+            last = exc
+    assert last is not None
+    raise last
+
+
+def resolve_floor_answer(
+    answer: object,
+    height_change_m: float,
+    *,
+    config: FloorsConfig | None = None,
+) -> FloorClass:
+    """Turn a floor reasoner's answer (or its failure) into a decision.
+
+    Parameters
+    ----------
+    answer : object
+        What :meth:`FloorReasoner.classify` returned, or None when it raised or timed out.
+        Anything that is not one of ``"new_floor"``, ``"landing"``, ``"same_floor"`` counts as
+        a failure.
+    height_change_m : float
+        The robot's base height minus the base height of the floor it left (m).
+    config : FloorsConfig, optional
+        ``reasoner_fallback`` decides failures: ``"trust_height"`` (default) answers
+        ``"new_floor"`` when ``|height_change_m| >= floor_change_m`` and ``"landing"`` otherwise;
+        ``"new_floor"`` and ``"landing"`` answer that.
+
+    Returns
+    -------
+    {"new_floor", "landing", "same_floor"}
+        A valid answer is kept, except ``"new_floor"`` when the height has changed by less than
+        ``floor_match_tolerance_m`` (the robot is still on its floor): that is ``"same_floor"``.
+
+    Examples
+    --------
+    >>> resolve_floor_answer("landing", 1.4), resolve_floor_answer(None, 2.9)
+    ('landing', 'new_floor')
+    >>> resolve_floor_answer("new_floor", 0.1), resolve_floor_answer("banana", 0.8)
+    ('same_floor', 'landing')
+    """
+    cfg = config or FloorsConfig()
+    dz = abs(float(height_change_m))
+    decided: FloorClass
+    if isinstance(answer, str) and answer in _FLOOR_CLASSES:
+        decided = answer  # type: ignore[assignment]
+    elif cfg.reasoner_fallback == "trust_height":
+        decided = "new_floor" if dz >= cfg.floor_change_m else "landing"
+    else:
+        decided = cfg.reasoner_fallback
+    if decided == "new_floor" and dz < cfg.floor_match_tolerance_m:
+        return "same_floor"
+    return decided
+
+
+# --------------------------------------------------------------------------- map access
+def _grid(floor_map: Any) -> GridSpec:
+    grid = getattr(floor_map, "grid", None)
+    if not isinstance(grid, GridSpec):
+        raise InvalidInputError(
+            f"floor_map must have a GridSpec attribute 'grid', got {describe(floor_map)}"
+        )
+    return grid
+
+
+def _map_stairs(floor_map: Any, cfg: FloorsConfig) -> list[StairRegion]:
+    objects = floor_map.objects
+    trav = floor_map.traversable
+    return stair_candidates(
+        objects.label_mask(cfg.stair_label),
+        objects.bev_confidence(),
+        np.asarray(trav.traversable, dtype=bool),
+        ground_height=trav.ground_height,
+        stair_label=cfg.stair_label,
+        delta_stair=cfg.delta_stair,
+        grid=_grid(floor_map),
+    )
+
+
+@dataclass
+class _Watchdog:
+    """Counts steps without progress: distance to the goal shrinking or height advancing."""
+
+    limit: int
+    best_remaining: float = math.inf
+    best_height: float = -math.inf
+    stale: int = 0
+
+    def reset(self) -> None:
+        self.best_remaining, self.best_height, self.stale = math.inf, -math.inf, 0
+
+    def update(self, remaining_m: float, height_m: float = -math.inf) -> bool:
+        """Record a step; True once ``limit`` steps passed without progress."""
+        progressed = False
+        if remaining_m < self.best_remaining - 0.05:
+            self.best_remaining, progressed = remaining_m, True
+        if height_m > self.best_height + 0.02:
+            self.best_height, progressed = height_m, True
+        self.stale = 0 if progressed else self.stale + 1
+        return self.stale >= self.limit
+
+
+# --------------------------------------------------------------------------- the planner
+class CrossFloorPlanner:
+    """Stateful cross-floor traversal over a :class:`FloorGraph` (DESIGN.md 4.6).
+
+    Parameters
+    ----------
+    graph : FloorGraph, optional
+        The multi-floor memory; a new empty one by default (see :attr:`graph`).
+    reasoner : FloorReasoner, optional
+        Classifies the panorama; without one every decision is the configured fallback.
+    config : ZondaConfig, optional
+        Uses ``floors`` (every threshold), ``robot.radius_m`` and ``maps``.
+    new_map : callable, optional
+        ``new_map(base_height_m, robot_pose) -> floor map`` starts a floor (or transit) map.
+        Defaults to a :class:`zonda.maps.FloorMap` centred on the robot.
+    reach_m : float
+        A waypoint goal this close (horizontally) counts as reached (m).
+    replan_m : float
+        The robot farther than this from its path triggers a re-plan (m).
+    clock : callable
+        Seconds, for the reasoner's time budget (``floors.reasoner_time_budget_s``).
+
+    Notes
+    -----
+    Drive it with :meth:`begin` then :meth:`step` until a command is ``done``. The agent moves
+    along ``waypoints_world`` of ``"follow"`` commands, turns for ``"turn"`` commands, keeps
+    integrating observations into ``command.floor_map``, and on ``done`` with
+    ``NEW_FLOOR``/``KNOWN_FLOOR`` explores ``command.floor_map``.
+    """
+
+    def __init__(
+        self,
+        graph: FloorGraph | None = None,
+        reasoner: FloorReasoner | None = None,
+        *,
+        config: ZondaConfig | None = None,
+        new_map: Callable[[float, FloatArray], Any] | None = None,
+        reach_m: float = 0.3,
+        replan_m: float = 0.6,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.config = config or ZondaConfig()
+        self.floors = self.config.floors
+        self.graph = (
+            graph
+            if graph is not None
+            else FloorGraph(floor_match_tolerance_m=self.floors.floor_match_tolerance_m)
+        )
+        self.reasoner = reasoner
+        self._new_map = new_map or self._default_new_map
+        self.reach_m = check_positive(reach_m, "reach_m")
+        self.replan_m = check_positive(replan_m, "replan_m")
+        self._clock = clock
+        self.robot_radius_m = self.config.robot.radius_m
+        self.phase = CrossFloorPhase.IDLE
+        self.current_floor: int | None = None
+        self.active_map: Any = None
+        self.reasoner_failures = 0
+        self._disabled: dict[int, BoolArray] = {}
+        self._exhausted: set[int] = set()
+        self._explored: set[int] = set()
+        self._failures = 0
+        self._last: CrossFloorCommand | None = None
+        self._watch = _Watchdog(self.floors.climb_no_progress_steps)
+        self._reset_crossing()
+
+    # ---------------------------------------------------------------- helpers
+    def _default_new_map(self, base_height_m: float, robot_pose: FloatArray) -> Any:
+        from zonda.maps import FloorMap
+
+        grid = GridSpec.centered_on(
+            float(robot_pose[0, 3]),
+            float(robot_pose[1, 3]),
+            self.config.maps.extent_m,
+            self.config.maps.resolution_m,
+        )
+        return FloorMap(grid, base_height_m, self.config)
+
+    def _reset_crossing(self) -> None:
+        self._region: StairRegion | None = None
+        self._origin_region: BoolArray | None = None
+        self._origin_floor: int | None = None
+        self._origin_map: Any = None
+        self._direction = 1.0
+        self._egress: FloatArray | None = None
+        self._trace: list[FloatArray] = []
+        self._visited: BoolArray | None = None
+        self._landings = 0
+        self._frames: list[Observation] = []
+        self._exit_z: float | None = None
+        self._turns = 0
+        self._waypoints = np.zeros((0, 3))
+        self._path_rc: IntArray | None = None
+        self._wp_index = 0
+        self._route: list[StairEdge] = []
+        self._target_floor: int | None = None
+
+    def disabled_mask(self, floor_id: int) -> BoolArray | None:
+        """Cells of ``floor_id``'s map in stair regions marked as failed, or None."""
+        return self._disabled.get(floor_id)
+
+    def _base(self) -> float:
+        return float(self.active_map.base_height_m)
+
+    def _active_floor_id(self) -> int | None:
+        for fid in self.graph.floor_ids:
+            if self.graph.floor_map(fid) is self.active_map:
+                return fid
+        return None
+
+    def _command(
+        self,
+        kind: Literal["follow", "turn", "done"],
+        *,
+        turn_rad: float = 0.0,
+        outcome: CrossFloorOutcome | None = None,
+        reason: str = "",
+    ) -> CrossFloorCommand:
+        if kind == "follow":
+            wps = self._waypoints[self._wp_index :].copy()
+            rc = None if self._path_rc is None else self._path_rc[self._wp_index :].copy()
+        else:
+            wps, rc = np.zeros((0, 3)), None
+        cmd = CrossFloorCommand(
+            kind=kind,
+            phase=self.phase,
+            floor_map=self.active_map,
+            waypoints_world=wps,
+            path_rc=rc,
+            turn_rad=turn_rad,
+            outcome=outcome,
+            floor_id=self._active_floor_id(),
+            base_height_m=None if self.active_map is None else self._base(),
+            reason=reason,
+        )
+        self._last = cmd
+        return cmd
+
+    def _done(self, outcome: CrossFloorOutcome, reason: str) -> CrossFloorCommand:
+        self.phase = CrossFloorPhase.DONE
+        return self._command("done", outcome=outcome, reason=reason)
+
+    def _cells_to_world(self, cells: IntArray, z_default: float) -> FloatArray:
+        grid = _grid(self.active_map)
+        xy = grid.cell_to_world(cells)
+        z = np.asarray(self.active_map.traversable.ground_height, dtype=np.float64)[
+            cells[:, 0], cells[:, 1]
+        ]
+        z = np.where(np.isfinite(z), z, z_default)
+        return np.column_stack([xy, z])
+
+    def _set_path(self, cells: IntArray, z_default: float) -> None:
+        self._path_rc = cells
+        self._waypoints = self._cells_to_world(cells, z_default)
+        self._wp_index = 0
+
+    def _set_world_path(self, waypoints: FloatArray) -> None:
+        self._path_rc = None
+        self._waypoints = np.asarray(waypoints, dtype=np.float64).copy()
+        self._wp_index = 0
+
+    def _advance(self, pos: FloatArray) -> float:
+        """Skip the waypoints behind the robot; returns its distance to the path ahead.
+
+        The robot is matched to the nearest segment of the remaining path; the waypoint index
+        moves to that segment's end.
+        """
+        wps = self._waypoints[self._wp_index :, :2]
+        if wps.shape[0] == 0:
+            return 0.0
+        if wps.shape[0] == 1:
+            return float(np.linalg.norm(wps[0] - pos[:2]))
+        a, b = wps[:-1], wps[1:]
+        ab = b - a
+        denom = np.maximum((ab**2).sum(axis=1), 1e-12)
+        t = np.clip(((pos[:2] - a) * ab).sum(axis=1) / denom, 0.0, 1.0)
+        d = np.linalg.norm(a + t[:, None] * ab - pos[:2], axis=1)
+        k = int(np.argmin(d))
+        self._wp_index += k + 1
+        return float(d[k])
+
+    def _remaining(self, pos: FloatArray) -> float:
+        if self._waypoints.shape[0] == 0:
+            return 0.0
+        return float(np.linalg.norm(self._waypoints[-1, :2] - pos[:2]))
+
+    def _planning_mask(self) -> BoolArray:
+        trav = self.active_map.traversable
+        if hasattr(trav, "planning_mask"):
+            return np.asarray(trav.planning_mask(self.robot_radius_m), dtype=bool)
+        return np.asarray(trav.traversable, dtype=bool)
+
+    def _cell_of(self, pos: FloatArray) -> IntArray:
+        cell: IntArray = _grid(self.active_map).world_to_cell(pos[None, :2])[0]
+        return cell
+
+    def _path_to(self, pos: FloatArray, goal_rc: IntArray, extra: BoolArray | None) -> IntArray:
+        """A path on the active map's planning mask (plus ``extra`` cells) to ``goal_rc``."""
+        grid = _grid(self.active_map)
+        free = self._planning_mask()
+        if extra is not None:
+            free = free | extra
+        start = _nearest_true(free, self._cell_of(pos))
+        goal = _nearest_true(free, goal_rc)
+        if start is None or goal is None:
+            raise NoPathError("the active map has no free cells")
+        return _shortest_path(free, start, goal, grid.resolution_m)[0]
+
+    # ---------------------------------------------------------------- begin
+    def begin(
+        self,
+        floor_map: Any,
+        robot_pose: ArrayLike,
+        explored_floor_ids: Collection[int] = (),
+        *,
+        target_floor: int | None = None,
+    ) -> CrossFloorCommand:
+        """Start a cross-floor episode from the floor of ``floor_map``; returns the first command.
+
+        Parameters
+        ----------
+        floor_map : object
+            The active floor map (a :class:`zonda.maps.FloorMap`). When the graph does not hold
+            it yet, it is added as a floor at its ``base_height_m``.
+        robot_pose : array-like of shape (4, 4)
+            ``base2world`` of the robot.
+        explored_floor_ids : collection of int
+            Floors already explored; stairs known to lead only there are not taken.
+        target_floor : int, optional
+            Go to this known floor along the stored stair edges instead of searching.
+
+        Raises
+        ------
+        InvalidInputError
+            A malformed pose or map, or an unknown ``target_floor``.
+        """
+        pose = check_pose(robot_pose, "robot_pose")
+        _grid(floor_map)
+        self._reset_crossing()
+        self.active_map = floor_map
+        fid = self._active_floor_id()
+        if fid is None:
+            known = self.graph.find_floor(float(floor_map.base_height_m))
+            if known is not None:
+                self.graph.set_floor_map(known, floor_map)
+                fid = known
+            else:
+                fid = self.graph.add_floor(float(floor_map.base_height_m), floor_map)
+        self.current_floor = fid
+        self._explored = {int(f) for f in explored_floor_ids}
+        self._failures = 0
+        if target_floor is not None:
+            self.graph._check_floor(target_floor, "target_floor")
+            if not self.floors.enable_cross_floor:
+                return self._done(CrossFloorOutcome.NO_STAIRS, "cross-floor navigation disabled")
+            return self._start_route(pose[:3, 3], int(target_floor))
+        return self._select(pose[:3, 3])
+
+    def _region_edges(self, region: StairRegion, grid: GridSpec, floor_id: int) -> list[StairEdge]:
+        """Known edges leaving ``floor_id`` whose egress lies on or near ``region``."""
+        out = []
+        xy = grid.cell_to_world(region.cells)
+        for edge in self.graph.edges_from(floor_id):
+            if np.min(np.linalg.norm(xy - edge.egress[:2], axis=1)) <= self.graph.merge_radius_m:
+                out.append(edge)
+        return out
+
+    def _untried_regions(self, floor_map: Any, floor_id: int) -> list[StairRegion]:
+        """Regions of a floor's map not disabled and not matched by a known edge."""
+        grid = _grid(floor_map)
+        disabled = self._disabled.get(floor_id)
+        if disabled is not None and disabled.shape != grid.shape:
+            disabled = None
+        out = []
+        for region in _map_stairs(floor_map, self.floors):
+            if disabled is not None and disabled[region.cells[:, 0], region.cells[:, 1]].any():
+                continue
+            if not self._region_edges(region, grid, floor_id):
+                out.append(region)
+        return out
+
+    def _select(self, pos: FloatArray) -> CrossFloorCommand:
+        """Choose where to go from the current floor (see the module docs)."""
+        failed = self._failures > 0
+        if not self.floors.enable_cross_floor:
+            return self._done(CrossFloorOutcome.NO_STAIRS, "cross-floor navigation disabled")
+        assert self.current_floor is not None
+        base = self._base()
+        best: tuple[float, StairRegion, IntArray] | None = None
+        for region in self._untried_regions(self.active_map, self.current_floor):
+            near_rc, _ = region.near_end(base)
+            try:
+                cells = self._path_to(pos, near_rc, region.mask(_grid(self.active_map).shape))
+            except NoPathError:
+                continue
+            length = float(np.linalg.norm(np.diff(cells, axis=0), axis=1).sum())
+            if best is None or length < best[0]:
+                best = (length, region, cells)
+        if best is not None:
+            _, region, cells = best
+            self._start_stairs(region, cells, pos)
+            return self._command("follow", reason=f"stair region {region.id}")
+        self._exhausted.add(self.current_floor)
+        # A known floor not explored yet, else a known floor with untried stairs.
+        for wanted in (self._unexplored_floors, self._floors_with_untried_stairs):
+            target = self._nearest_reachable(wanted())
+            if target is not None:
+                return self._start_route(pos, target)
+        if failed:
+            return self._done(CrossFloorOutcome.FAILED, "every stair tried failed")
+        return self._done(CrossFloorOutcome.NO_STAIRS, "no usable stairs")
+
+    def _unexplored_floors(self) -> list[int]:
+        return [
+            f for f in self.graph.floor_ids if f != self.current_floor and f not in self._explored
+        ]
+
+    def _floors_with_untried_stairs(self) -> list[int]:
+        out = []
+        for f in self.graph.floor_ids:
+            if f == self.current_floor or f in self._exhausted:
+                continue
+            fmap = self.graph.floor_map(f)
+            if fmap is not None and self._untried_regions(fmap, f):
+                out.append(f)
+        return out
+
+    def _nearest_reachable(self, floors: list[int]) -> int | None:
+        assert self.current_floor is not None
+        best: tuple[float, int] | None = None
+        for f in floors:
+            try:
+                route = self.graph.route(self.current_floor, f)
+            except NoPathError:
+                continue
+            length = sum(e.length_m for e in route)
+            if best is None or length < best[0]:
+                best = (length, f)
+        return None if best is None else best[1]
+
+    # ---------------------------------------------------------------- stairs
+    def _start_stairs(self, region: StairRegion, cells: IntArray, pos: FloatArray) -> None:
+        base = self._base()
+        lo, hi = region.height_range_m
+        self._direction = 1.0 if hi - base >= base - lo else -1.0
+        self._region = region
+        shape = _grid(self.active_map).shape
+        self._origin_region = region.mask(shape)
+        self._origin_floor = self.current_floor
+        self._origin_map = self.active_map
+        self._visited = np.zeros(shape, dtype=bool)
+        self.phase = CrossFloorPhase.GO_TO_STAIRS
+        self._set_path(cells, float(pos[2]))
+        self._watch.reset()
+
+    def _far_goal(self, region: StairRegion) -> IntArray:
+        return region.high_cell if self._direction > 0 else region.low_cell
+
+    def _plan_traverse(self, pos: FloatArray) -> bool:
+        """Re-detect the stair region under the robot and plan to its far end; False if none."""
+        regions = _map_stairs(self.active_map, self.floors)
+        cell = self._cell_of(pos)
+        shape = _grid(self.active_map).shape
+        best: tuple[float, StairRegion] | None = None
+        for region in regions:
+            d = float(np.min(np.linalg.norm(region.cells - cell, axis=1)))
+            grid_d = d * _grid(self.active_map).resolution_m
+            if grid_d > max(self.reach_m, 2 * _grid(self.active_map).resolution_m) + 1e-9:
+                continue
+            far = self._far_goal(region)
+            gain = self._direction * (
+                float(region.heights_m[np.all(region.cells == far, axis=1)][0]) - float(pos[2])
+            )
+            if best is None or gain > best[0]:
+                best = (gain, region)
+        if best is None or best[0] <= 0.02:
+            return False
+        region = best[1]
+        self._region = region
+        mask = region.mask(shape)
+        if self._visited is not None and self._visited.shape == shape:
+            self._visited |= mask
+        far, exit_rc = self._exit_cell(region, mask)
+        try:
+            cells = stair_traversal_path(
+                mask,
+                cell,
+                far,
+                resolution_m=_grid(self.active_map).resolution_m,
+                planning_mask=self._planning_mask(),
+            )
+        except NoPathError:
+            return False
+        self._exit_z = None
+        if exit_rc is not None:
+            cells = np.vstack([cells, exit_rc[None, :]])
+            self._exit_z = float(self.active_map.traversable.ground_height[exit_rc[0], exit_rc[1]])
+        self._set_path(cells, float(pos[2]))
+        return True
+
+    def _exit_cell(
+        self, region: StairRegion, stair_mask: BoolArray
+    ) -> tuple[IntArray, IntArray | None]:
+        """The far-end goal cell and the floor cell one step beyond it (or None).
+
+        The exit is a traversable non-stair 8-neighbour of a far-end cell (within 0.05 m of the
+        far end's height) that continues the traversal's direction by less than one robot step;
+        the goal is the far-end cell beside it. Without an exit the goal is the far end.
+        """
+        far = self._far_goal(region)
+        far_h = float(region.heights_m[np.all(region.cells == far, axis=1)][0])
+        ends = region.cells[np.abs(region.heights_m - far_h) <= 0.05]
+        trav = np.asarray(self.active_map.traversable.traversable, dtype=bool)
+        heights = np.asarray(self.active_map.traversable.ground_height, dtype=np.float64)
+        offsets = np.array([(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if dr or dc])
+        nb = (ends[:, None, :] + offsets[None, :, :]).reshape(-1, 2)
+        src = np.repeat(ends, offsets.shape[0], axis=0)
+        inside = _grid(self.active_map).contains(nb)
+        nb, src = nb[inside], src[inside]
+        keep = trav[nb[:, 0], nb[:, 1]] & ~stair_mask[nb[:, 0], nb[:, 1]]
+        nb, src = nb[keep], src[keep]
+        rise = self._direction * (heights[nb[:, 0], nb[:, 1]] - far_h)
+        ok = np.isfinite(rise) & (rise >= -0.02) & (rise < self.config.robot.max_step_m)
+        if not ok.any():
+            return far, None
+        nb, src, rise = nb[ok], src[ok], rise[ok]
+        # Highest onward step first, then the exit nearest the middle of the far end.
+        d2 = ((nb - far) ** 2).sum(axis=1)
+        k = int(np.lexsort((d2, -np.round(rise, 3)))[0])
+        goal: IntArray = src[k]
+        out: IntArray = nb[k]
+        return goal, out
+
+    def _begin_traverse(self, pos: FloatArray) -> CrossFloorCommand:
+        if self._egress is None:
+            self._egress = pos.copy()
+            self._trace = [pos.copy()]
+        self.phase = CrossFloorPhase.TRAVERSE
+        self._watch.reset()
+        if not self._plan_traverse(pos):
+            return self._fail_stairs(pos, "the stair region leads nowhere from here")
+        return self._command("follow", reason="traversing stairs")
+
+    def _switch_transit_map(self, pos: FloatArray, pose: FloatArray) -> bool:
+        """Move to a map around the robot's height once it is ``floor_change_m`` off the active
+        map's base height; True when it switched."""
+        if abs(float(pos[2]) - self._base()) < self.floors.floor_change_m:
+            return False
+        known = self.graph.find_floor(float(pos[2]))
+        if known is not None and self.graph.floor_map(known) is not None:
+            self.active_map = self.graph.floor_map(known)
+        else:
+            self.active_map = self._new_map(float(pos[2]), pose)
+        self._visited = np.zeros(_grid(self.active_map).shape, dtype=bool)
+        return True
+
+    def _fail_stairs(self, pos: FloatArray, reason: str) -> CrossFloorCommand:
+        """Disable the stair region of the origin floor and walk back to the egress."""
+        self._failures += 1
+        assert self._origin_floor is not None and self._origin_region is not None
+        old = self._disabled.get(self._origin_floor)
+        self._disabled[self._origin_floor] = (
+            self._origin_region.copy() if old is None else old | self._origin_region
+        )
+        if self._egress is None or len(self._trace) < 2:
+            return self._return_to_origin(pos)
+        self.phase = CrossFloorPhase.RETREAT
+        self._set_world_path(np.array(self._trace[::-1]))
+        self._watch.reset()
+        return self._command("follow", reason=f"stair failed ({reason}); going back")
+
+    def _return_to_origin(self, pos: FloatArray) -> CrossFloorCommand:
+        self.active_map = self._origin_map if self._origin_map is not None else self.active_map
+        self._egress = None
+        self._trace = []
+        self._landings = 0
+        return self._select(pos)
+
+    def _decide(self, pos: FloatArray, pose: FloatArray) -> CrossFloorCommand:
+        assert self._origin_map is not None and self._origin_floor is not None
+        origin_base = self.graph.base_height(self._origin_floor)
+        answer: object = None
+        if self.reasoner is not None:
+            started = self._clock()
+            try:
+                answer = self.reasoner.classify(tuple(self._frames))
+            except Exception:  # any model failure goes to the fallback
+                answer = None
+            if self._clock() - started > self.floors.reasoner_time_budget_s:
+                answer = None  # too late: a time-out
+        if not (isinstance(answer, str) and answer in _FLOOR_CLASSES):
+            self.reasoner_failures += 1
+        decision = resolve_floor_answer(answer, float(pos[2]) - origin_base, config=self.floors)
+        self._frames = []
+        if decision == "same_floor":
+            return self._fail_stairs(pos, "the stairs end on the same floor")
+        if decision == "landing":
+            self._landings += 1
+            if self._landings > self.floors.max_landings:
+                return self._fail_stairs(pos, f"more than {self.floors.max_landings} landings")
+            if self._continue_next_flight(pos):
+                return self._command("follow", reason=f"landing {self._landings}: next flight")
+            if abs(float(pos[2]) - origin_base) < self.floors.floor_change_m:
+                return self._fail_stairs(pos, "a landing with no next flight")
+        return self._arrive(pos, pose)
+
+    def _continue_next_flight(self, pos: FloatArray) -> bool:
+        """From a landing, plan to the near end of a not yet walked flight leading onward."""
+        assert self._visited is not None
+        base_z = float(pos[2])
+        best: tuple[float, StairRegion, IntArray] | None = None
+        for region in _map_stairs(self.active_map, self.floors):
+            if self._visited[region.cells[:, 0], region.cells[:, 1]].mean() > 0.5:
+                continue
+            far = self._far_goal(region)
+            far_h = float(region.heights_m[np.all(region.cells == far, axis=1)][0])
+            if self._direction * (far_h - base_z) <= 0.3:
+                continue
+            near = region.low_cell if self._direction > 0 else region.high_cell
+            try:
+                cells = self._path_to(pos, near, region.mask(_grid(self.active_map).shape))
+            except NoPathError:
+                continue
+            length = float(np.linalg.norm(np.diff(cells, axis=0), axis=1).sum())
+            if best is None or length < best[0]:
+                best = (length, region, cells)
+        if best is None:
+            return False
+        self._region = best[1]
+        self.phase = CrossFloorPhase.GO_TO_STAIRS
+        self._set_path(best[2], base_z)
+        self._watch.reset()
+        return True
+
+    def _arrive(self, pos: FloatArray, pose: FloatArray) -> CrossFloorCommand:
+        """Register the stair and switch to the new (or re-activated) floor."""
+        assert self._origin_floor is not None and self._egress is not None
+        self.graph.set_floor_map(self._origin_floor, self._origin_map)
+        z = float(pos[2])
+        entry = pos.copy()
+        if self._exit_z is not None and self._remaining(pos) <= self.reach_m:
+            # The floor cell beyond the last step, not the step the robot stopped on.
+            z = self._exit_z
+            entry = np.array([*self._waypoints[-1, :2], z])
+        known = self.graph.find_floor(z)
+        if known is not None and known != self._origin_floor:
+            fid, outcome = known, CrossFloorOutcome.KNOWN_FLOOR
+            fmap = self.graph.floor_map(known)
+            if fmap is None:
+                fmap = self._new_map(self.graph.base_height(known), pose)
+                self.graph.set_floor_map(known, fmap)
+        elif known is None:
+            fmap = self._new_map(z, pose)
+            fid, outcome = self.graph.add_floor(z, fmap), CrossFloorOutcome.NEW_FLOOR
+        else:  # pragma: no cover - resolve_floor_answer turns this into same_floor
+            return self._fail_stairs(pos, "back on the floor it left")
+        trace = np.array([*self._trace, entry])
+        self.graph.add_edge(self._origin_floor, fid, self._egress, entry, trace)
+        self.active_map = fmap
+        self.current_floor = fid
+        return self._done(outcome, f"arrived on floor {fid}")
+
+    # ---------------------------------------------------------------- routes
+    def _start_route(self, pos: FloatArray, target: int) -> CrossFloorCommand:
+        assert self.current_floor is not None
+        self._target_floor = target
+        self._route = self.graph.route(self.current_floor, target)
+        return self._next_edge(pos)
+
+    def _next_edge(self, pos: FloatArray) -> CrossFloorCommand:
+        if not self._route:
+            return self._done(
+                CrossFloorOutcome.KNOWN_FLOOR, f"arrived on floor {self.current_floor}"
+            )
+        edge = self._route[0]
+        self.phase = CrossFloorPhase.GO_TO_EGRESS
+        goal = self._cell_of(edge.egress)
+        try:
+            cells = self._path_to(pos, goal, None)
+        except NoPathError:
+            return self._done(CrossFloorOutcome.FAILED, "the stored stair egress is unreachable")
+        self._set_path(cells, float(edge.egress[2]))
+        self._watch.reset()
+        return self._command("follow", reason=f"to the stairs toward floor {edge.to_floor}")
+
+    # ---------------------------------------------------------------- step
+    def step(self, observation: Observation | None, robot_pose: ArrayLike) -> CrossFloorCommand:
+        """Advance one step from the latest observation and the robot's pose.
+
+        Parameters
+        ----------
+        observation : Observation or None
+            The latest frame; collected during the panorama (None frames are skipped).
+        robot_pose : array-like of shape (4, 4)
+            ``base2world`` of the robot now.
+
+        Returns
+        -------
+        CrossFloorCommand
+
+        Raises
+        ------
+        InvalidInputError
+            A malformed pose, a non-Observation frame, or :meth:`step` before :meth:`begin`.
+        """
+        pose = check_pose(robot_pose, "robot_pose")
+        if observation is not None and not isinstance(observation, Observation):
+            raise InvalidInputError(
+                f"observation must be an Observation or None, got {describe(observation)}"
+            )
+        if self.phase is CrossFloorPhase.IDLE:
+            raise InvalidInputError("step() needs a cross-floor episode: call begin() first")
+        if self.phase is CrossFloorPhase.DONE:
+            assert self._last is not None
+            return self._last
+        pos = pose[:3, 3].copy()
+        if (
+            self._egress is not None
+            and self.phase
+            in (
+                CrossFloorPhase.TRAVERSE,
+                CrossFloorPhase.GO_TO_STAIRS,
+            )
+            and np.linalg.norm(pos - self._trace[-1]) > 1e-9
+        ):
+            self._trace.append(pos.copy())
+        handler = {
+            CrossFloorPhase.GO_TO_STAIRS: self._step_go_to_stairs,
+            CrossFloorPhase.TRAVERSE: self._step_traverse,
+            CrossFloorPhase.PANORAMA: self._step_panorama,
+            CrossFloorPhase.RETREAT: self._step_retreat,
+            CrossFloorPhase.GO_TO_EGRESS: self._step_go_to_egress,
+            CrossFloorPhase.FOLLOW_EDGE: self._step_follow_edge,
+        }[self.phase]
+        return handler(observation, pos, pose)
+
+    def _step_go_to_stairs(
+        self, observation: Observation | None, pos: FloatArray, pose: FloatArray
+    ) -> CrossFloorCommand:
+        dist = self._advance(pos)
+        remaining = self._remaining(pos)
+        if remaining <= self.reach_m:
+            return self._begin_traverse(pos)
+        if self._watch.update(remaining):
+            return self._fail_stairs(pos, "no progress toward the stairs")
+        if dist > self.replan_m:
+            assert self._region is not None
+            goal = (
+                self._path_rc[-1]
+                if self._path_rc is not None
+                else self._cell_of(self._waypoints[-1])
+            )
+            try:
+                cells = self._path_to(pos, goal, self._region.mask(_grid(self.active_map).shape))
+            except NoPathError:
+                return self._fail_stairs(pos, "the stairs became unreachable")
+            self._set_path(cells, float(pos[2]))
+        return self._command("follow", reason="to the stairs")
+
+    def _step_traverse(
+        self, observation: Observation | None, pos: FloatArray, pose: FloatArray
+    ) -> CrossFloorCommand:
+        switched = self._switch_transit_map(pos, pose)
+        self._advance(pos)
+        if switched or self._remaining(pos) <= self.reach_m:
+            if not self._plan_traverse(pos) or self._remaining(pos) <= self.reach_m:
+                self.phase = CrossFloorPhase.PANORAMA
+                self._turns = 0
+                self._frames = []
+                return self._step_panorama(observation, pos, pose)
+        elif self._path_stale(pos) and not self._plan_traverse(pos):
+            return self._fail_stairs(pos, "lost the stair region")
+        if self._watch.update(self._remaining(pos), self._direction * float(pos[2])):
+            return self._fail_stairs(pos, "no progress on the stairs")
+        return self._command("follow", reason="traversing stairs")
+
+    def _path_stale(self, pos: FloatArray) -> bool:
+        wps = self._waypoints[self._wp_index :, :2]
+        return bool(wps.shape[0] and np.min(np.linalg.norm(wps - pos[:2], axis=1)) > self.replan_m)
+
+    def _step_panorama(
+        self, observation: Observation | None, pos: FloatArray, pose: FloatArray
+    ) -> CrossFloorCommand:
+        if self._turns < self.floors.panorama_turns:
+            if observation is not None:
+                self._frames.append(observation)
+            self._turns += 1
+            return self._command(
+                "turn", turn_rad=2.0 * math.pi / self.floors.panorama_turns, reason="panorama"
+            )
+        return self._decide(pos, pose)
+
+    def _step_retreat(
+        self, observation: Observation | None, pos: FloatArray, pose: FloatArray
+    ) -> CrossFloorCommand:
+        self._advance(pos)
+        remaining = self._remaining(pos)
+        if remaining <= self.reach_m or self._watch.update(remaining):
+            return self._return_to_origin(pos)
+        return self._command("follow", reason="going back to the floor")
+
+    def _step_go_to_egress(
+        self, observation: Observation | None, pos: FloatArray, pose: FloatArray
+    ) -> CrossFloorCommand:
+        self._advance(pos)
+        remaining = self._remaining(pos)
+        if remaining <= self.reach_m:
+            self.phase = CrossFloorPhase.FOLLOW_EDGE
+            self._set_world_path(self._route[0].path)
+            self._watch.reset()
+            return self._step_follow_edge(observation, pos, pose)
+        if self._watch.update(remaining):
+            return self._done(CrossFloorOutcome.FAILED, "no progress toward the stored stairs")
+        return self._command("follow", reason="to the stored stairs")
+
+    def _step_follow_edge(
+        self, observation: Observation | None, pos: FloatArray, pose: FloatArray
+    ) -> CrossFloorCommand:
+        edge = self._route[0]
+        self._advance(pos)
+        remaining = self._remaining(pos)
+        arrived = self.graph.find_floor(float(pos[2])) == edge.to_floor
+        if remaining <= self.reach_m and arrived:
+            self.graph.set_floor_map(edge.from_floor, self.active_map)
+            fmap = self.graph.floor_map(edge.to_floor)
+            if fmap is None:
+                fmap = self._new_map(self.graph.base_height(edge.to_floor), pose)
+                self.graph.set_floor_map(edge.to_floor, fmap)
+            self.active_map = fmap
+            self.current_floor = edge.to_floor
+            self._route.pop(0)
+            return self._next_edge(pos)
+        if self._watch.update(
+            remaining, -abs(float(pos[2]) - self.graph.base_height(edge.to_floor))
+        ):
+            return self._done(CrossFloorOutcome.FAILED, "the stored stair path is blocked")
+        return self._command("follow", reason=f"stored stairs to floor {edge.to_floor}")
