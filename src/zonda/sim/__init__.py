@@ -1,0 +1,74 @@
+"""The built-in multi-floor simulator: buildings, a ray-cast RGB-D camera, pedestrians,
+simulated perception, episodes and metrics.
+
+Not Habitat: a small, fast, honest test bed so that the whole agent runs anywhere (no GPU, no
+dataset, no network). See ``docs/sim.md``.
+"""
+
+from __future__ import annotations
+
+from zonda.sim._building import (
+    CLASSES,
+    LOOKALIKES,
+    ROOM_CONTENTS,
+    ROOM_TYPES,
+    TARGET_CATEGORIES,
+    Building,
+    ObjectInstance,
+    Room,
+    Stairs,
+    building_from_occupancy_map,
+    class_id,
+    generate_building,
+)
+from zonda.sim._config import PerceptionConfig, SimConfig
+from zonda.sim._env import PEDESTRIAN_ID_BASE, SimEnv, StepInfo
+from zonda.sim._episodes import SUITES, Episode, make_episodes
+from zonda.sim._metrics import FAILURE_KINDS, EpisodeResult, score_episode, spl_term, summarize
+from zonda.sim._palette import PALETTE, colour_lut, decode_colours
+from zonda.sim._pedestrians import Pedestrian, advance_pedestrian, position_at, spawn_pedestrian
+from zonda.sim._scene import BuildingSpec, Scene, load_scene
+from zonda.sim._world import RayHits, WalkGraph, build_walk_graph, cast_rays, walkable_mask
+
+__all__ = [
+    "CLASSES",
+    "FAILURE_KINDS",
+    "LOOKALIKES",
+    "PALETTE",
+    "PEDESTRIAN_ID_BASE",
+    "ROOM_CONTENTS",
+    "ROOM_TYPES",
+    "SUITES",
+    "TARGET_CATEGORIES",
+    "Building",
+    "BuildingSpec",
+    "Episode",
+    "EpisodeResult",
+    "ObjectInstance",
+    "Pedestrian",
+    "PerceptionConfig",
+    "RayHits",
+    "Room",
+    "Scene",
+    "SimConfig",
+    "SimEnv",
+    "Stairs",
+    "StepInfo",
+    "WalkGraph",
+    "advance_pedestrian",
+    "build_walk_graph",
+    "building_from_occupancy_map",
+    "cast_rays",
+    "class_id",
+    "colour_lut",
+    "decode_colours",
+    "generate_building",
+    "load_scene",
+    "make_episodes",
+    "position_at",
+    "score_episode",
+    "spawn_pedestrian",
+    "spl_term",
+    "summarize",
+    "walkable_mask",
+]

@@ -1,0 +1,1018 @@
+"""Simulated buildings: a layered 2.5D world with rooms, objects and stairs.
+
+A building is stored per floor as a *layer* of the grid: for each cell ``(row, col)`` of floor
+``f`` the free gap is ``ground_z[f] < z < ceil_z[f]`` (absolute metres). Walls and the outside
+are cells with no gap (``ground_z == ceil_z``). A stairwell opens the floor above: in those cells
+the upper layer repeats the lower one, so one stair surface joins the two layers. Each cell also
+carries the instance id (``-1`` for structure), semantic class and room type of its ground
+surface. Stairs have real step geometry (rise ``floor_height / 18`` ~ 0.167 m, run 0.28 m):
+straight flights or two flights with a half landing.
+
+Dimension names: ``F`` floors, ``(R, C)`` grid.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from zonda._typing import BoolArray, FloatArray, IntArray
+from zonda._validation import check_choice, check_positive, describe
+from zonda.errors import InvalidInputError
+from zonda.geometry import GridSpec
+
+__all__ = [
+    "CLASSES",
+    "LOOKALIKES",
+    "ROOM_CONTENTS",
+    "ROOM_TYPES",
+    "TARGET_CATEGORIES",
+    "Building",
+    "ObjectInstance",
+    "Room",
+    "Stairs",
+    "building_from_occupancy_map",
+    "class_id",
+    "generate_building",
+]
+
+CLASSES: tuple[str, ...] = (
+    "floor",
+    "wall",
+    "ceiling",
+    "stairs",
+    "person",
+    "bed",
+    "chair",
+    "sofa",
+    "toilet",
+    "tv",
+    "plant",
+    "radio",
+    "stool",
+    "bench",
+    "sink",
+    "crib",
+    "vase",
+    "table",
+    "cabinet",
+)
+"""Semantic classes of the simulator (index = class id)."""
+
+ROOM_TYPES: tuple[str, ...] = (
+    "hallway",
+    "living room",
+    "kitchen",
+    "dining room",
+    "bedroom",
+    "bathroom",
+    "office",
+    "staircase",
+)
+"""Room types (index = room id)."""
+
+TARGET_CATEGORIES: tuple[str, ...] = ("bed", "chair", "sofa", "toilet", "tv", "plant")
+"""The HM3D ObjectNav categories."""
+
+LOOKALIKES: dict[str, str] = {
+    "radio": "tv",
+    "stool": "chair",
+    "bench": "sofa",
+    "sink": "toilet",
+    "crib": "bed",
+    "vase": "plant",
+}
+"""Distractor class -> the target class it is confused with."""
+
+ROOM_CONTENTS: dict[str, tuple[tuple[str, float, int], ...]] = {
+    "living room": (
+        ("sofa", 1.0, 1),
+        ("tv", 0.9, 1),
+        ("plant", 0.6, 1),
+        ("chair", 0.4, 1),
+        ("bench", 0.3, 1),
+        ("radio", 0.4, 1),
+        ("table", 0.5, 1),
+    ),
+    "kitchen": (
+        ("stool", 0.9, 2),
+        ("table", 0.8, 1),
+        ("sink", 0.9, 1),
+        ("vase", 0.4, 1),
+        ("radio", 0.3, 1),
+        ("cabinet", 0.6, 1),
+    ),
+    "dining room": (
+        ("table", 1.0, 1),
+        ("chair", 1.0, 3),
+        ("plant", 0.4, 1),
+        ("vase", 0.4, 1),
+        ("cabinet", 0.4, 1),
+    ),
+    "bedroom": (
+        ("bed", 1.0, 1),
+        ("crib", 0.2, 1),
+        ("chair", 0.4, 1),
+        ("plant", 0.4, 1),
+        ("tv", 0.3, 1),
+        ("cabinet", 0.6, 1),
+    ),
+    "bathroom": (("toilet", 1.0, 1), ("sink", 1.0, 1), ("plant", 0.2, 1)),
+    "office": (
+        ("chair", 1.0, 1),
+        ("table", 1.0, 1),
+        ("tv", 0.4, 1),
+        ("plant", 0.5, 1),
+        ("cabinet", 0.5, 1),
+        ("radio", 0.2, 1),
+    ),
+    "hallway": (),
+    "staircase": (),
+}
+"""Room type -> (class, probability, maximum count) of the objects placed in it."""
+
+_SIZES: dict[str, tuple[float, float, float]] = {
+    "bed": (2.0, 1.5, 0.6),
+    "chair": (0.5, 0.5, 0.9),
+    "sofa": (2.0, 0.9, 0.8),
+    "toilet": (0.4, 0.7, 0.75),
+    "tv": (1.0, 0.4, 1.2),
+    "plant": (0.4, 0.4, 1.0),
+    "radio": (0.4, 0.3, 0.8),
+    "stool": (0.4, 0.4, 0.6),
+    "bench": (1.4, 0.5, 0.5),
+    "sink": (0.6, 0.5, 0.9),
+    "crib": (1.3, 0.7, 0.9),
+    "vase": (0.3, 0.3, 0.7),
+    "table": (1.2, 0.8, 0.75),
+    "cabinet": (1.0, 0.5, 1.0),
+}
+
+_CLASS_INDEX = {name: i for i, name in enumerate(CLASSES)}
+_ROOM_INDEX = {name: i for i, name in enumerate(ROOM_TYPES)}
+
+REGION_SOLID = -1
+REGION_FLOOR = 0
+REGION_STAIRS = 1
+REGION_LANDING = 2
+
+_RUN_M = 0.28
+_N_RISERS = 18
+_SLAB_M = 0.1
+
+
+def class_id(name: str) -> int:
+    """The class id of ``name`` in :data:`CLASSES`.
+
+    Raises
+    ------
+    InvalidInputError
+        When ``name`` is not a simulator class.
+
+    Examples
+    --------
+    >>> class_id("stairs")
+    3
+    """
+    check_choice(name, "name", CLASSES)
+    return _CLASS_INDEX[name]
+
+
+@dataclass(frozen=True)
+class ObjectInstance:
+    """A box-shaped object standing on a floor.
+
+    Attributes
+    ----------
+    instance_id : int
+        Unique id, the value of the ``instance_id`` image channel on its pixels.
+    label : str
+        Class name (one of :data:`CLASSES`).
+    floor : int
+        Floor index.
+    box_xy : tuple of 4 floats
+        Footprint ``(x_min, y_min, x_max, y_max)`` in metres (the union of its cells).
+    z_min_m, z_max_m : float
+        Bottom and top height (absolute, m).
+    room : str
+        Room type the object stands in.
+    """
+
+    instance_id: int
+    label: str
+    floor: int
+    box_xy: tuple[float, float, float, float]
+    z_min_m: float
+    z_max_m: float
+    room: str = ""
+
+    @property
+    def center_xyz(self) -> FloatArray:
+        """Centre of the box (3,)."""
+        x0, y0, x1, y1 = self.box_xy
+        return np.array([(x0 + x1) / 2, (y0 + y1) / 2, (self.z_min_m + self.z_max_m) / 2])
+
+    def distance_xy(self, xy: Any) -> FloatArray:
+        """Horizontal distance from points ``xy`` (..., 2) to the footprint (0 inside)."""
+        p = np.asarray(xy, dtype=np.float64)
+        x0, y0, x1, y1 = self.box_xy
+        dx = np.maximum(np.maximum(x0 - p[..., 0], p[..., 0] - x1), 0.0)
+        dy = np.maximum(np.maximum(y0 - p[..., 1], p[..., 1] - y1), 0.0)
+        out: FloatArray = np.hypot(dx, dy)
+        return out
+
+
+@dataclass(frozen=True)
+class Room:
+    """A room: floor index, type and axis-aligned box ``(x_min, y_min, x_max, y_max)`` (m)."""
+
+    floor: int
+    room_type: str
+    box_xy: tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class Stairs:
+    """A stair between ``lower_floor`` and ``lower_floor + 1``.
+
+    ``kind`` is ``"straight"`` or ``"landing"``; ``box_xy`` the footprint of the steps (and the
+    landing); ``instance_id`` the id of its pixels (label ``"stairs"``).
+    """
+
+    instance_id: int
+    lower_floor: int
+    kind: str
+    box_xy: tuple[float, float, float, float]
+
+    @property
+    def upper_floor(self) -> int:
+        """Index of the floor the stair leads up to."""
+        return self.lower_floor + 1
+
+
+@dataclass(frozen=True, eq=False)
+class Building:
+    """A multi-floor building on one grid.
+
+    Attributes
+    ----------
+    grid : GridSpec
+        The ``(R, C)`` grid shared by all floors.
+    floor_z_m : tuple of float, length F
+        Base height of each floor (m).
+    ground_z, ceil_z : numpy.ndarray of shape (F, R, C), float64
+        Bottom and top of the free gap of each floor's layer (absolute m); equal where solid.
+    ground_id : numpy.ndarray of shape (F, R, C), int32
+        Instance id of the ground surface (-1 for floor, wall and other structure).
+    ground_class : numpy.ndarray of shape (F, R, C), int16
+        Class id (:data:`CLASSES`) of the ground surface.
+    room_index : numpy.ndarray of shape (F, R, C), int16
+        Room type id (:data:`ROOM_TYPES`) of each cell, -1 outside rooms.
+    region : numpy.ndarray of shape (F, R, C), int8
+        -1 solid, 0 floor, 1 stair steps, 2 stair landing.
+    objects, rooms, stairs : tuples
+        :class:`ObjectInstance`, :class:`Room` and :class:`Stairs` records.
+    name : str
+        Where the building came from.
+    """
+
+    grid: GridSpec
+    floor_z_m: tuple[float, ...]
+    ground_z: FloatArray
+    ceil_z: FloatArray
+    ground_id: Any
+    ground_class: Any
+    room_index: Any
+    region: Any
+    objects: tuple[ObjectInstance, ...]
+    rooms: tuple[Room, ...] = ()
+    stairs: tuple[Stairs, ...] = ()
+    name: str = "building"
+    _by_id: dict[int, ObjectInstance] = field(default_factory=dict, repr=False)
+
+    def __post_init__(self) -> None:
+        shape = (len(self.floor_z_m), *self.grid.shape)
+        for name in ("ground_z", "ceil_z", "ground_id", "ground_class", "room_index", "region"):
+            arr = np.asarray(getattr(self, name))
+            if arr.shape != shape:
+                raise InvalidInputError(
+                    f"{name} must have shape (F, R, C) = {shape}, got {describe(arr)}"
+                )
+        self._by_id.update({o.instance_id: o for o in self.objects})
+
+    @property
+    def num_floors(self) -> int:
+        """Number of floors ``F``."""
+        return len(self.floor_z_m)
+
+    def instance(self, instance_id: int) -> ObjectInstance | None:
+        """The object with ``instance_id`` (``None`` for structure, stairs or people)."""
+        return self._by_id.get(int(instance_id))
+
+    def label_of(self, instance_id: int) -> str | None:
+        """Class label of a static instance id (objects and stairs), else ``None``."""
+        obj = self._by_id.get(int(instance_id))
+        if obj is not None:
+            return obj.label
+        if any(s.instance_id == int(instance_id) for s in self.stairs):
+            return "stairs"
+        return None
+
+    def objects_of(self, label: str) -> tuple[ObjectInstance, ...]:
+        """All objects with class ``label``."""
+        return tuple(o for o in self.objects if o.label == label)
+
+    def floor_of_height(self, z: float) -> int:
+        """Index of the floor whose base height is nearest to ``z``."""
+        return int(np.argmin(np.abs(np.asarray(self.floor_z_m) - z)))
+
+
+# --------------------------------------------------------------------------- plans
+
+
+@dataclass
+class _Plan:
+    """Mutable per-floor plan before extrusion (cells of one grid)."""
+
+    shape: tuple[int, int]
+    floors: int
+    solid: BoolArray = field(init=False)
+    hole: BoolArray = field(init=False)
+    stair_offset: FloatArray = field(init=False)
+    stair_region: Any = field(init=False)
+    stair_id: Any = field(init=False)
+    room: Any = field(init=False)
+    obj_height: FloatArray = field(init=False)
+    obj_id: Any = field(init=False)
+    obj_class: Any = field(init=False)
+
+    def __post_init__(self) -> None:
+        full = (self.floors, *self.shape)
+        self.solid = np.ones(full, dtype=bool)
+        self.hole = np.zeros(full, dtype=bool)
+        self.stair_offset = np.full(full, np.nan)
+        self.stair_region = np.zeros(full, dtype=np.int8)
+        self.stair_id = np.full(full, -1, dtype=np.int32)
+        self.room = np.full(full, -1, dtype=np.int16)
+        self.obj_height = np.zeros(full)
+        self.obj_id = np.full(full, -1, dtype=np.int32)
+        self.obj_class = np.full(full, -1, dtype=np.int16)
+
+
+def _stair_local(kind: str, res: float, rise: float) -> dict[str, Any]:
+    """Step geometry of a stair in its own frame: ``u`` along the climb, ``v`` across.
+
+    Lane 1 (``v`` in [0, lane)) borders the entry side ``v = -1``. Returns arrays of shape
+    (NU, NV): ``offset`` (height above the lower floor, NaN off the steps), ``region``
+    (1 steps, 2 landing), ``hole`` (opened in the upper floor), and boolean masks ``entry_lower``
+    / ``entry_upper`` of the cells at which the lower / upper floor reaches the stair.
+    """
+    bottom_m = 1.2
+    if kind == "straight":
+        lane = round(1.2 / res)
+        nv = lane
+        flight_m = (_N_RISERS - 1) * _RUN_M
+        nu = round(bottom_m / res) + math.ceil(flight_m / res) + round(1.2 / res)
+        p = (np.arange(nu) + 0.5) * res - bottom_m
+        on = (p >= 0.0) & (p < flight_m)
+        off_u = np.where(on, (np.floor(np.where(on, p, 0.0) / _RUN_M) + 1.0) * rise, np.nan)
+        offset = np.repeat(off_u[:, None], nv, axis=1)
+        region = np.where(np.isnan(offset), 0, 1).astype(np.int8)
+        hole = ~np.isnan(offset)
+        entry_lower = np.repeat((p < 0.0)[:, None], nv, axis=1)
+        entry_upper = np.repeat((p >= flight_m)[:, None], nv, axis=1)
+    elif kind == "landing":
+        lane = round(1.0 / res)
+        nv = 2 * lane
+        half = _N_RISERS // 2
+        flight_m = (half - 1) * _RUN_M
+        nu = round(bottom_m / res) + math.ceil(flight_m / res) + round(1.1 / res)
+        p = (np.arange(nu) + 0.5) * res - bottom_m
+        pp = np.repeat(p[:, None], nv, axis=1)
+        lane1 = np.repeat((np.arange(nv) < lane)[None, :], nu, axis=0)
+        steps = (pp >= 0.0) & (pp < flight_m)
+        landing = pp >= flight_m
+        k1 = np.floor(np.clip(pp, 0.0, None) / _RUN_M) + 1.0
+        k2 = half + 1.0 + np.floor(np.clip(flight_m - pp, 0.0, None) / _RUN_M)
+        k2 = np.minimum(k2, _N_RISERS - 1)
+        offset = np.full((nu, nv), np.nan)
+        offset[steps & lane1] = (k1 * rise)[steps & lane1]
+        offset[steps & ~lane1] = (k2 * rise)[steps & ~lane1]
+        offset[landing] = half * rise
+        region = np.zeros((nu, nv), dtype=np.int8)
+        region[steps] = 1
+        region[landing] = 2
+        hole = pp >= 0.0
+        entry_lower = (pp < 0.0) & lane1
+        entry_upper = (pp < 0.0) & lane1
+    else:  # pragma: no cover - checked by callers
+        raise InvalidInputError(f"stair kind must be 'straight' or 'landing', got {kind!r}")
+    return {
+        "offset": offset,
+        "region": region,
+        "hole": hole,
+        "entry_lower": entry_lower,
+        "entry_upper": entry_upper,
+    }
+
+
+def _orient(local: dict[str, Any], k: int) -> dict[str, Any]:
+    """Rotate every local stair array by ``k`` quarter turns (u along +col for k = 0)."""
+    return {key: np.rot90(val, k) for key, val in local.items()}
+
+
+def _place_stairs(
+    plan: _Plan,
+    local: dict[str, Any],
+    r0: int,
+    c0: int,
+    lower: int,
+    stair_id: int,
+) -> tuple[int, int, int, int]:
+    """Write oriented local stair arrays (rows = v, cols = u after transposition) into the plan."""
+    offset = local["offset"]
+    nr, nc = offset.shape
+    sl = (slice(r0, r0 + nr), slice(c0, c0 + nc))
+    on = ~np.isnan(offset)
+    plan.solid[lower][sl] = False
+    plan.solid[lower + 1][sl] = False
+    plan.stair_offset[lower][sl] = np.where(on, offset, plan.stair_offset[lower][sl])
+    plan.stair_region[lower][sl] = np.where(on, local["region"], plan.stair_region[lower][sl])
+    plan.stair_id[lower][sl] = np.where(on, stair_id, plan.stair_id[lower][sl])
+    plan.hole[lower + 1][sl] |= local["hole"]
+    rows, cols = np.nonzero(on)
+    return (r0 + rows.min(), c0 + cols.min(), r0 + rows.max(), c0 + cols.max())
+
+
+def _place_objects(
+    plan: _Plan,
+    floor: int,
+    room_type: str,
+    interior: tuple[int, int, int, int],
+    reserved: BoolArray,
+    res: float,
+    rng: np.random.Generator,
+    next_id: int,
+) -> list[tuple[int, str, int, tuple[int, int, int, int], float]]:
+    """Place the objects of one room (cells ``[r0, r1) x [c0, c1)``); returns the placed ones."""
+    r0, c0, r1, c1 = interior
+    placed = []
+    gap = round(0.6 / res)
+    for label, prob, count in ROOM_CONTENTS[room_type]:
+        n = int(rng.integers(1, count + 1)) if rng.random() < prob else 0
+        for _ in range(n):
+            w_m, d_m, h_m = _SIZES[label]
+            if rng.random() < 0.5:
+                w_m, d_m = d_m, w_m
+            h = max(1, round(d_m / res))
+            w = max(1, round(w_m / res))
+            if h > r1 - r0 or w > c1 - c0:
+                continue
+            for _attempt in range(30):
+                side = int(rng.integers(0, 5))
+                rr = int(rng.integers(r0, r1 - h + 1))
+                cc = int(rng.integers(c0, c1 - w + 1))
+                if side == 0:
+                    rr = r0
+                elif side == 1:
+                    rr = r1 - h
+                elif side == 2:
+                    cc = c0
+                elif side == 3:
+                    cc = c1 - w
+                box = reserved[max(rr - gap, 0) : rr + h + gap, max(cc - gap, 0) : cc + w + gap]
+                if box.any():
+                    continue
+                plan.obj_height[floor, rr : rr + h, cc : cc + w] = h_m
+                plan.obj_id[floor, rr : rr + h, cc : cc + w] = next_id
+                plan.obj_class[floor, rr : rr + h, cc : cc + w] = _CLASS_INDEX[label]
+                reserved[rr : rr + h, cc : cc + w] = True
+                placed.append((next_id, label, floor, (rr, cc, rr + h, cc + w), h_m))
+                next_id += 1
+                break
+    return placed
+
+
+def _extrude(
+    plan: _Plan,
+    grid: GridSpec,
+    floor_z: Sequence[float],
+    ceiling_m: float,
+) -> dict[str, Any]:
+    """Turn a plan into the layered arrays of a :class:`Building`."""
+    nf = plan.floors
+    full = plan.solid.shape
+    ground = np.zeros(full)
+    ceil = np.zeros(full)
+    gid = np.full(full, -1, dtype=np.int32)
+    gcls = np.full(full, _CLASS_INDEX["floor"], dtype=np.int16)
+    region = np.zeros(full, dtype=np.int8)
+    for f in range(nf):
+        base = floor_z[f]
+        top = floor_z[f + 1] - _SLAB_M if f + 1 < nf else base + ceiling_m
+        ceil[f] = top
+        ground[f] = base
+        stairs = ~np.isnan(plan.stair_offset[f])
+        ground[f][stairs] = base + plan.stair_offset[f][stairs]
+        gid[f][stairs] = plan.stair_id[f][stairs]
+        gcls[f][stairs] = _CLASS_INDEX["stairs"]
+        region[f][stairs] = plan.stair_region[f][stairs]
+        objs = plan.obj_id[f] >= 0
+        ground[f][objs] = base + plan.obj_height[f][objs]
+        gid[f][objs] = plan.obj_id[f][objs]
+        gcls[f][objs] = plan.obj_class[f][objs]
+        solid = plan.solid[f] & ~plan.hole[f]
+        ground[f][solid] = top
+        gid[f][solid] = -1
+        gcls[f][solid] = _CLASS_INDEX["wall"]
+        region[f][solid] = REGION_SOLID
+    room = plan.room.copy()
+    for f in range(1, nf):
+        h = plan.hole[f]
+        ground[f][h] = ground[f - 1][h]
+        gid[f][h] = gid[f - 1][h]
+        gcls[f][h] = gcls[f - 1][h]
+        region[f][h] = region[f - 1][h]
+        room[f][h] = room[f - 1][h]
+        ceil[f - 1][h] = ceil[f][h]
+    return {
+        "ground_z": ground,
+        "ceil_z": ceil,
+        "ground_id": gid,
+        "ground_class": gcls,
+        "room_index": room,
+        "region": region,
+    }
+
+
+def _cells_box(grid: GridSpec, rc: tuple[int, int, int, int]) -> tuple[float, float, float, float]:
+    r0, c0, r1, c1 = rc
+    x0, y0 = grid.origin_xy
+    res = grid.resolution_m
+    return (x0 + c0 * res, y0 + r0 * res, x0 + c1 * res, y0 + r1 * res)
+
+
+def _finish(
+    plan: _Plan,
+    grid: GridSpec,
+    floor_z: Sequence[float],
+    ceiling_m: float,
+    placed: list[tuple[int, str, int, tuple[int, int, int, int], float]],
+    rooms: list[Room],
+    stairs: list[Stairs],
+    name: str,
+) -> Building:
+    arrays = _extrude(plan, grid, floor_z, ceiling_m)
+    objects = []
+    for iid, label, f, rc, h_m in placed:
+        r0, c0, r1, c1 = rc
+        room_id = int(plan.room[f, r0, c0])
+        objects.append(
+            ObjectInstance(
+                iid,
+                label,
+                f,
+                _cells_box(grid, rc),
+                float(floor_z[f]),
+                float(floor_z[f] + h_m),
+                ROOM_TYPES[room_id] if room_id >= 0 else "",
+            )
+        )
+    return Building(
+        grid=grid,
+        floor_z_m=tuple(float(z) for z in floor_z),
+        objects=tuple(objects),
+        rooms=tuple(rooms),
+        stairs=tuple(stairs),
+        name=name,
+        **arrays,
+    )
+
+
+# --------------------------------------------------------------------------- generator
+
+
+def _room_types_for(floors: int, f: int, n: int, rng: np.random.Generator) -> list[str]:
+    if floors == 1:
+        must = ["living room", "kitchen", "bedroom", "bathroom"]
+        extra = ["dining room", "office", "bedroom"]
+    elif f == 0:
+        must = ["living room", "kitchen", "dining room", "bathroom"]
+        extra = ["office", "living room", "dining room"]
+    else:
+        must = ["bedroom", "bathroom", "office"]
+        extra = ["bedroom", "living room", "office"]
+    types = must[:n] + [extra[int(rng.integers(0, len(extra)))] for _ in range(n - len(must))]
+    order = rng.permutation(len(types))
+    return [types[i] for i in order]
+
+
+def _slot_widths(total: int, lo: int, hi: int, rng: np.random.Generator) -> list[int]:
+    widths: list[int] = []
+    left = total
+    while left > 0:
+        if left <= hi:
+            widths.append(left)
+            break
+        w = int(rng.integers(lo, hi + 1))
+        if left - w < lo:
+            w = left - lo
+        widths.append(w)
+        left -= w
+    return widths
+
+
+def _slots(widths: list[int], start: int, wt: int) -> list[tuple[int, int]]:
+    """Interior column ranges ``[a, b)`` of consecutive slots (a wall ends every slot but the
+    last)."""
+    out, x = [], start
+    for i, w in enumerate(widths):
+        out.append((x, x + w - (wt if i < len(widths) - 1 else 0)))
+        x += w
+    return out
+
+
+def generate_building(
+    rng: np.random.Generator | int | None = None,
+    *,
+    floors: int = 2,
+    stair_kind: Literal["straight", "landing", "random"] = "random",
+    resolution_m: float = 0.1,
+    floor_height_m: float = 3.0,
+    ceiling_m: float = 2.9,
+    length_m: tuple[float, float] = (16.0, 20.0),
+) -> Building:
+    """Generate a building: a corridor with rooms on both sides, on 1-3 floors.
+
+    Every floor has the same outer walls; rooms open onto the corridor through 1 m doors. Each
+    pair of consecutive floors is joined by its own stairwell (straight flight, or two flights
+    with a half landing; 18 risers of ``floor_height_m / 18`` and 0.28 m treads). Rooms get
+    types (living room, kitchen, bedroom, ...) and objects of fitting classes, including the
+    look-alike distractors of :data:`LOOKALIKES`.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator or int or None
+        Source of randomness; the same seed gives the same building.
+    floors : int
+        Number of floors, 1 to 3.
+    stair_kind : {"straight", "landing", "random"}
+        Stair geometry (``"random"`` picks one per stairwell).
+    resolution_m : float
+        Grid cell side (m), 0.05 to 0.2.
+    floor_height_m : float
+        Distance between floors (m).
+    ceiling_m : float
+        Ceiling height above each floor (m); must leave room for the 0.1 m slab.
+    length_m : tuple of float
+        Range of the building's length along x (m).
+
+    Returns
+    -------
+    Building
+
+    Raises
+    ------
+    InvalidInputError
+        On a floor count outside 1-3, an unknown stair kind or bad sizes.
+
+    Examples
+    --------
+    >>> b = generate_building(0, floors=2)
+    >>> b.num_floors, len(b.stairs), b.ground_z.shape[0]
+    (2, 1, 2)
+    """
+    gen = np.random.default_rng(rng)
+    if isinstance(floors, bool) or not isinstance(floors, int) or not 1 <= floors <= 3:
+        raise InvalidInputError(f"floors must be an integer from 1 to 3, got {describe(floors)}")
+    check_choice(stair_kind, "stair_kind", ("straight", "landing", "random"))
+    res = check_positive(resolution_m, "resolution_m")
+    if not 0.05 - 1e-9 <= res <= 0.2 + 1e-9:
+        raise InvalidInputError(f"resolution_m must be in [0.05, 0.2], got {res}")
+    fh = check_positive(floor_height_m, "floor_height_m")
+    ceiling = check_positive(ceiling_m, "ceiling_m")
+    if ceiling > fh - _SLAB_M + 1e-9:
+        raise InvalidInputError(
+            f"ceiling_m must be <= floor_height_m - {_SLAB_M} = {fh - _SLAB_M}, got {ceiling}"
+        )
+    lo_len, hi_len = (check_positive(v, "length_m") for v in length_m)
+    if lo_len > hi_len or lo_len < 10.0:
+        raise InvalidInputError(f"length_m must be (low, high) with 10 <= low <= high, got {length_m}")
+
+    cells = lambda m: max(1, round(m / res))  # noqa: E731
+    wt = cells(0.2)
+    margin = 2
+    south = cells(gen.uniform(3.6, 4.6))
+    corridor = cells(gen.uniform(1.6, 2.0))
+    north = cells(gen.uniform(3.6, 4.6))
+    nx = cells(gen.uniform(lo_len, hi_len))
+    ny = wt + south + wt + corridor + wt + north + wt
+    shape = (ny + 2 * margin, nx + 2 * margin)
+    grid = GridSpec((-margin * res, -margin * res), res, shape)
+    plan = _Plan(shape, floors)
+    rise = fh / _N_RISERS
+    floor_z = [f * fh for f in range(floors)]
+
+    # strips (rows) in building cell coordinates, before the margin offset
+    y_south = (wt, wt + south)
+    y_corr = (wt + south + wt, wt + south + wt + corridor)
+    y_north = (y_corr[1] + wt, y_corr[1] + wt + north)
+
+    kinds: list[str] = []
+    for _ in range(floors - 1):
+        kinds.append(
+            stair_kind if stair_kind != "random" else ("straight", "landing")[int(gen.integers(2))]
+        )
+    locals_ = [_stair_local(k, res, rise) for k in kinds]
+    # the stair arrays are (NU, NV) with u along +x: transpose to rows = v (y), cols = u (x)
+    stair_len = [loc["offset"].shape[0] for loc in locals_]
+
+    # north strip: stairwell of floors (0, 1) at the left end, of (1, 2) at the right end
+    inner = nx - 2 * wt
+    lo_w, hi_w = cells(3.0), cells(5.0)
+    left = [stair_len[0] + wt] if floors >= 2 else []
+    right = [stair_len[1]] if floors >= 3 else []
+    need = sum(left) + sum(right) + 2 * lo_w
+    if inner < need:
+        nx += need - inner
+        inner = need
+        shape = (ny + 2 * margin, nx + 2 * margin)
+        grid = GridSpec((-margin * res, -margin * res), res, shape)
+        plan = _Plan(shape, floors)
+    middle = _slot_widths(inner - sum(left) - sum(right), lo_w, hi_w, gen)
+    if right:
+        middle[-1] += wt
+    south_slots = _slots(_slot_widths(inner, lo_w, hi_w, gen), wt, wt)
+    north_all = _slots([*left, *middle, *right], wt, wt)
+    stair_cols = []
+    if left:
+        stair_cols.append(north_all[0])
+    if right:
+        stair_cols.append(north_all[-1])
+    north_slots = north_all[len(left) : len(north_all) - len(right)]
+
+    def carve(f: int, r: tuple[int, int], c: tuple[int, int], room: str | None) -> None:
+        sl = (slice(r[0] + margin, r[1] + margin), slice(c[0] + margin, c[1] + margin))
+        plan.solid[f][sl] = False
+        if room is not None:
+            plan.room[f][sl] = _ROOM_INDEX[room]
+
+    rooms: list[Room] = []
+    placed: list[tuple[int, str, int, tuple[int, int, int, int], float]] = []
+    stairs: list[Stairs] = []
+    next_id = 0
+    door = cells(1.0)
+    # stair instance ids first, so object ids are stable
+    stair_ids = list(range(floors - 1))
+    next_id = floors - 1
+
+    for f in range(floors):
+        carve(f, y_corr, (wt, wt + inner), "hallway")
+        rooms.append(Room(f, "hallway", _cells_box(grid, (y_corr[0] + margin, wt + margin,
+                                                           y_corr[1] + margin, wt + inner + margin))))
+        all_slots = [(y_south, s, 0) for s in south_slots] + [(y_north, s, 1) for s in north_slots]
+        # stairwell slots that are plain rooms on this floor
+        for i, cols in enumerate(stair_cols):
+            if f not in (i, i + 1):
+                all_slots.append((y_north, cols, 1))
+        types = _room_types_for(floors, f, len(all_slots), gen)
+        reserved = plan.solid[f].copy()
+        reserved[:] = False
+        door_spans = []
+        for (ys, cs, north_side), rtype in zip(all_slots, types, strict=True):
+            carve(f, ys, cs, rtype)
+            a, b = cs
+            if b - a < door + 4:
+                continue
+            d0 = int(gen.integers(a + 2, b - door - 1))
+            wall_rows = (ys[0] - wt, ys[0]) if north_side else (ys[1], ys[1] + wt)
+            carve(f, wall_rows, (d0, d0 + door), None)
+            plan.room[f][wall_rows[0] + margin : wall_rows[1] + margin,
+                         d0 + margin : d0 + door + margin] = _ROOM_INDEX[rtype]
+            door_spans.append((ys, (d0, d0 + door), north_side))
+            rooms.append(Room(f, rtype, _cells_box(grid, (ys[0] + margin, a + margin,
+                                                          ys[1] + margin, b + margin))))
+        for ys, (d0, d1), north_side in door_spans:
+            depth = cells(1.2)
+            rr = (ys[0], ys[0] + depth) if north_side else (ys[1] - depth, ys[1])
+            reserved[rr[0] + margin : rr[1] + margin, d0 - 2 + margin : d1 + 2 + margin] = True
+        for (ys, cs, _n), rtype in zip(all_slots, types, strict=True):
+            interior = (ys[0] + margin, cs[0] + margin, ys[1] + margin, cs[1] + margin)
+            got = _place_objects(plan, f, rtype, interior, reserved, res, gen, next_id)
+            placed.extend(got)
+            next_id += len(got)
+
+    # stairwells
+    for i, (kind, loc) in enumerate(zip(kinds, locals_, strict=True)):
+        lower = i
+        a, b = stair_cols[i]
+        oriented = {k: v.T for k, v in loc.items()}  # rows = v (+y), cols = u (+x)
+        if i == 1:  # climb toward -x at the right end of the strip
+            oriented = {k: v[:, ::-1] for k, v in oriented.items()}
+        r0 = y_north[0] + margin
+        c0 = a + margin
+        for f in (lower, lower + 1):
+            carve(f, y_north, (a, b), "staircase")
+            rooms.append(Room(f, "staircase", _cells_box(grid, (y_north[0] + margin, a + margin,
+                                                                y_north[1] + margin, b + margin))))
+        rc = _place_stairs(plan, oriented, r0, c0, lower, stair_ids[i])
+        stairs.append(
+            Stairs(stair_ids[i], lower, kind, _cells_box(grid, (rc[0], rc[1], rc[2] + 1, rc[3] + 1)))
+        )
+        # doors from the corridor onto the entry landings of each floor
+        wall_rows = (y_north[0] - wt + margin, y_north[0] + margin)
+        for f, key in ((lower, "entry_lower"), (lower + 1, "entry_upper")):
+            entry_cols = np.nonzero(oriented[key][0])[0]
+            if entry_cols.size == 0:
+                continue
+            e0, e1 = int(entry_cols.min()) + c0, int(entry_cols.max()) + 1 + c0
+            mid = (e0 + e1) // 2
+            d0 = max(e0, min(mid - door // 2, e1 - door))
+            plan.solid[f][wall_rows[0] : wall_rows[1], d0 : min(d0 + door, e1)] = False
+            plan.room[f][wall_rows[0] : wall_rows[1], d0 : min(d0 + door, e1)] = _ROOM_INDEX[
+                "staircase"
+            ]
+    return _finish(plan, grid, floor_z, ceiling, placed, rooms, stairs, "generated")
+
+
+# --------------------------------------------------------------------------- ROS maps
+
+
+def building_from_occupancy_map(
+    yaml_path: str | Path,
+    *,
+    floors: int = 1,
+    rng: np.random.Generator | int | None = None,
+    resolution_m: float | None = None,
+    floor_height_m: float = 3.0,
+    ceiling_m: float = 2.9,
+    stair_kind: Literal["straight", "landing", "random"] = "random",
+    objects_per_room: bool = True,
+    room_area_m2: float = 25.0,
+) -> Building:
+    """Extrude a ROS map_server occupancy map (YAML + PGM) into a building.
+
+    Occupied and unknown cells become walls (the outside is solid); free cells become floor.
+    The map is pooled to ``resolution_m`` (a cell is free only when every map pixel in it is
+    free). Extra floors copy the map and are joined by stairs placed in free space (a random
+    free rectangle large enough for the stair and its entry landing). Free space is split into
+    rooms by nearest random seed (about ``room_area_m2`` each), each with a random room type and
+    fitting objects.
+
+    Parameters
+    ----------
+    yaml_path : str or Path
+        The map's YAML file (read with :func:`zonda.io.load_ros_occupancy_map`).
+    floors : int
+        Number of floors, 1 to 3.
+    rng : numpy.random.Generator or int or None
+        Randomness of stair placement, rooms and objects.
+    resolution_m : float, optional
+        Cell side; an integer multiple of the map's resolution (default: the smallest multiple
+        >= 0.1 m).
+    floor_height_m, ceiling_m : float
+        Floor spacing and ceiling height (m).
+    stair_kind : {"straight", "landing", "random"}
+        Stair geometry.
+    objects_per_room : bool
+        Place objects in the rooms.
+    room_area_m2 : float
+        Mean room area used to split free space.
+
+    Returns
+    -------
+    Building
+
+    Raises
+    ------
+    InvalidInputError
+        On a bad floor count or resolution, or when no free space fits a stair.
+
+    Examples
+    --------
+    >>> from pathlib import Path
+    >>> p = Path("no/such/map.yaml")
+    >>> building_from_occupancy_map(p, floors=0)
+    Traceback (most recent call last):
+    ...
+    zonda.errors.InvalidInputError: floors must be an integer from 1 to 3, got 0
+    """
+    from scipy import ndimage
+
+    from zonda.io import load_ros_occupancy_map
+
+    if isinstance(floors, bool) or not isinstance(floors, int) or not 1 <= floors <= 3:
+        raise InvalidInputError(f"floors must be an integer from 1 to 3, got {describe(floors)}")
+    check_choice(stair_kind, "stair_kind", ("straight", "landing", "random"))
+    gen = np.random.default_rng(rng)
+    occ = load_ros_occupancy_map(yaml_path)
+    map_res = occ.grid.resolution_m
+    if resolution_m is None:
+        factor = max(1, math.ceil(0.1 / map_res - 1e-9))
+    else:
+        res_in = check_positive(resolution_m, "resolution_m")
+        factor = round(res_in / map_res)
+        if factor < 1 or abs(factor * map_res - res_in) > 1e-6:
+            raise InvalidInputError(
+                f"resolution_m must be an integer multiple of the map resolution {map_res}, "
+                f"got {res_in}"
+            )
+    res = factor * map_res
+    rows, cols = occ.free.shape
+    nr, nc = rows // factor, cols // factor
+    free_px = occ.free[: nr * factor, : nc * factor]
+    free = free_px.reshape(nr, factor, nc, factor).all(axis=(1, 3))
+    margin = 2
+    shape = (nr + 2 * margin, nc + 2 * margin)
+    x0, y0 = occ.grid.origin_xy
+    grid = GridSpec((x0 - margin * res, y0 - margin * res), res, shape)
+    plan = _Plan(shape, floors)
+    free_full = np.zeros(shape, dtype=bool)
+    free_full[margin : margin + nr, margin : margin + nc] = free
+    for f in range(floors):
+        plan.solid[f] = ~free_full
+    rise = floor_height_m / _N_RISERS
+    floor_z = [f * floor_height_m for f in range(floors)]
+
+    stairs: list[Stairs] = []
+    next_id = 0
+    taken = np.zeros(shape, dtype=bool)
+    for lower in range(floors - 1):
+        kind = stair_kind if stair_kind != "random" else ("straight", "landing")[int(gen.integers(2))]
+        loc = _stair_local(kind, res, rise)
+        options = []
+        pad = max(1, round(0.6 / res))
+        for k in range(4):
+            o = _orient({key: v.T for key, v in loc.items()}, k)
+            h, w = o["offset"].shape
+            ok = free_full & ~taken
+            # a rectangle of (h + 2 pad) x (w + 2 pad) all free: erode with a box
+            fit = ndimage.binary_erosion(
+                ok, structure=np.ones((h + 2 * pad, w + 2 * pad), dtype=bool), border_value=0
+            )
+            rr, cc = np.nonzero(fit)
+            for r, c in zip(rr, cc, strict=True):
+                options.append((k, int(r) - (h + 2 * pad) // 2 + pad, int(c) - (w + 2 * pad) // 2 + pad))
+        if not options:
+            raise InvalidInputError(
+                f"{yaml_path}: no free rectangle fits a {kind} stair at resolution {res} m"
+            )
+        k, r0, c0 = options[int(gen.integers(len(options)))]
+        o = _orient({key: v.T for key, v in loc.items()}, k)
+        rc = _place_stairs(plan, o, r0, c0, lower, next_id)
+        h, w = o["offset"].shape
+        taken[max(r0 - pad, 0) : r0 + h + pad, max(c0 - pad, 0) : c0 + w + pad] = True
+        stairs.append(Stairs(next_id, lower, kind, _cells_box(grid, (rc[0], rc[1], rc[2] + 1, rc[3] + 1))))
+        next_id += 1
+
+    # rooms: nearest-seed partition of free space
+    rooms: list[Room] = []
+    placed: list[tuple[int, str, int, tuple[int, int, int, int], float]] = []
+    n_free = int(free_full.sum())
+    n_rooms = max(1, round(n_free * res * res / room_area_m2))
+    free_rc = np.argwhere(free_full)
+    choices = [t for t in ROOM_TYPES if t not in ("hallway", "staircase")]
+    for f in range(floors):
+        seeds = free_rc[gen.choice(len(free_rc), size=min(n_rooms, len(free_rc)), replace=False)]
+        d2 = ((free_rc[:, None, :] - seeds[None, :, :]) ** 2).sum(-1) if len(free_rc) * len(
+            seeds
+        ) <= 2e7 else None
+        if d2 is None:  # pragma: no cover - very large maps
+            from scipy.spatial import cKDTree
+
+            owner = cKDTree(seeds).query(free_rc)[1]
+        else:
+            owner = np.argmin(d2, axis=1)
+        types = [choices[int(gen.integers(len(choices)))] for _ in range(len(seeds))]
+        room_map = np.full(shape, -1, dtype=np.int64)
+        room_map[free_rc[:, 0], free_rc[:, 1]] = owner
+        plan.room[f][free_full] = np.asarray([_ROOM_INDEX[t] for t in types], dtype=np.int16)[owner]
+        stair_cells = ~np.isnan(plan.stair_offset[f]) | plan.hole[f]
+        plan.room[f][stair_cells] = _ROOM_INDEX["staircase"]
+        reserved = ~free_full | ndimage.binary_dilation(taken, iterations=2)
+        for i, rtype in enumerate(types):
+            cells_i = np.argwhere(room_map == i)
+            if cells_i.size == 0:
+                continue
+            r0, c0 = cells_i.min(axis=0)
+            r1, c1 = cells_i.max(axis=0) + 1
+            rooms.append(Room(f, rtype, _cells_box(grid, (int(r0), int(c0), int(r1), int(c1)))))
+            if not objects_per_room:
+                continue
+            other = reserved | (room_map != i)
+            got = _place_objects(
+                plan, f, rtype, (int(r0), int(c0), int(r1), int(c1)), other, res, gen, next_id
+            )
+            for g in got:
+                rr0, cc0, rr1, cc1 = g[3]
+                reserved[rr0:rr1, cc0:cc1] = True
+            placed.extend(got)
+            next_id += len(got)
+    return _finish(
+        plan, grid, floor_z, ceiling_m, placed, rooms, stairs, f"ros:{Path(yaml_path).name}"
+    )

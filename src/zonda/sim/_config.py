@@ -1,0 +1,134 @@
+"""Configuration of the built-in simulator (not part of :class:`~zonda.config.ZondaConfig`).
+
+Two frozen pydantic models: :class:`SimConfig` (sensor, robot, physics, pedestrians, episode
+budget) and :class:`PerceptionConfig` (the error models of the simulated detector, embedder,
+verifier and floor reasoner). The defaults are the numbers of issue 9 and ``DESIGN.md`` section 6;
+they are chosen so that the benchmark does not flatter the agent.
+
+Examples
+--------
+>>> SimConfig().width, SimConfig().hfov_deg, PerceptionConfig().verifier_false_accept_far
+(320, 79.0, 0.4)
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import Field, model_validator
+
+from zonda.config import _Section
+
+__all__ = ["PerceptionConfig", "SimConfig"]
+
+
+class SimConfig(_Section):
+    """Sensor, robot, physics and episode settings of :class:`~zonda.sim.SimEnv`."""
+
+    width: int = Field(320, ge=8, le=4096, description="Image width (px).")
+    height: int = Field(240, ge=8, le=4096, description="Image height (px).")
+    hfov_deg: float = Field(79.0, gt=1.0, lt=179.0, description="Horizontal field of view (deg).")
+    camera_height_m: float = Field(0.88, gt=0.0, description="Camera height above the floor (m).")
+    min_depth_m: float = Field(0.5, ge=0.0, description="Smaller depths are returned as 0 (m).")
+    max_depth_m: float = Field(5.0, gt=0.0, description="Larger depths are returned as 0 (m).")
+    robot_radius_m: float = Field(0.18, gt=0.0, description="Robot cylinder radius (m).")
+    robot_height_m: float = Field(
+        0.98, gt=0.0, description="Headroom the robot needs above the floor (m)."
+    )
+    max_step_m: float = Field(0.2, gt=0.0, description="Largest step height that is climbed (m).")
+    forward_m: float = Field(0.25, gt=0.0, description="MOVE_FORWARD distance (m).")
+    turn_deg: float = Field(30.0, gt=0.0, description="TURN_LEFT / TURN_RIGHT angle (deg).")
+    action_duration_s: float = Field(
+        0.5, gt=0.0, description="Simulated time of one discrete action (pedestrians move)."
+    )
+    velocity_dt_s: float = Field(0.1, gt=0.0, description="Integration step of VelocityCommand.")
+    max_speed_mps: float = Field(1.0, gt=0.0, description="VelocityCommand speed clip (m/s).")
+    max_yaw_rate_radps: float = Field(
+        2.0, gt=0.0, description="VelocityCommand yaw-rate clip (rad/s)."
+    )
+    collision_substep_m: float = Field(
+        0.05, gt=0.0, description="Motion is checked for collisions at this spacing (m)."
+    )
+    max_steps: int = Field(500, ge=1, description="Step budget of an episode.")
+    success_distance_m: float = Field(
+        1.0, gt=0.0, description="STOP within this of a target footprint succeeds (m)."
+    )
+    pedestrian_speed_mps: float = Field(0.5, gt=0.0, description="Walking speed of people.")
+    pedestrian_radius_m: float = Field(0.25, gt=0.0, description="Radius of a person (m).")
+    pedestrian_height_m: float = Field(1.7, gt=0.0, description="Height of a person (m).")
+    pedestrian_spawn_m: tuple[float, float] = Field(
+        (3.0, 5.0), description="People spawn this far from the robot (m, min and max)."
+    )
+    stuck_window_steps: int = Field(
+        50, ge=1, description="Window of the 'stuck' failure test (steps)."
+    )
+    stuck_radius_m: float = Field(
+        0.5, ge=0.0, description="Moving less than this within the window is 'stuck' (m)."
+    )
+
+    @model_validator(mode="after")
+    def _check(self) -> SimConfig:
+        if self.min_depth_m >= self.max_depth_m:
+            raise ValueError("min_depth_m must be < max_depth_m")
+        lo, hi = self.pedestrian_spawn_m
+        if not 0.0 <= lo <= hi:
+            raise ValueError("pedestrian_spawn_m must be (low, high) with 0 <= low <= high")
+        return self
+
+
+def _rate(default: float, text: str) -> Any:
+    return Field(default, ge=0.0, le=1.0, description=text)
+
+
+class PerceptionConfig(_Section):
+    """Error models of the simulated perception (every rate is a probability).
+
+    Defaults are issue 9's: look-alike false positive on 30 % of the frames in which a
+    distractor is visible with scores uniform in [0.4, 0.8]; miss rate 20 % up to 3 m rising
+    linearly to 60 % at 5 m; verifier false accept 40 % for far views only, 15 % for near views
+    only, 5 % for a near and a far view together, false reject 5 %; floor reasoner wrong 10 %.
+    """
+
+    miss_rate_near: float = _rate(0.2, "Miss probability up to miss_near_m.")
+    miss_rate_far: float = _rate(0.6, "Miss probability at miss_far_m and beyond.")
+    miss_near_m: float = Field(3.0, gt=0.0, description="Distance of miss_rate_near (m).")
+    miss_far_m: float = Field(5.0, gt=0.0, description="Distance of miss_rate_far (m).")
+    full_visibility: float = Field(
+        0.5,
+        gt=0.0,
+        le=1.0,
+        description="Visible share of an object above which occlusion does not hurt.",
+    )
+    min_area_ratio: float = Field(
+        0.0005, ge=0.0, lt=1.0, description="Smaller masks (share of the image) are never seen."
+    )
+    score_max: float = Field(0.95, gt=0.0, le=1.0, description="Score of a close, visible object.")
+    score_min: float = Field(0.3, ge=0.0, le=1.0, description="Score at max distance.")
+    score_noise_std: float = Field(0.05, ge=0.0, description="Gaussian noise on scores.")
+    lookalike_rate: float = _rate(0.3, "False positive per frame with a distractor visible.")
+    lookalike_score: tuple[float, float] = Field(
+        (0.4, 0.8), description="Uniform score range of look-alike false positives."
+    )
+    embed_dim: int = Field(64, ge=4, description="Dimension of the simulated embeddings.")
+    embed_noise_std: float = Field(0.1, ge=0.0, description="Noise of image embeddings.")
+    embed_object_weight: float = Field(
+        1.0, ge=0.0, description="Weight of a fully visible object class in image vectors."
+    )
+    verifier_false_accept_far: float = _rate(0.4, "False accept with far views only.")
+    verifier_false_accept_near: float = _rate(0.15, "False accept with near views only.")
+    verifier_false_accept_near_far: float = _rate(0.05, "False accept with near and far views.")
+    verifier_false_reject: float = _rate(0.05, "False reject of a true target.")
+    near_far_split_m: float = Field(1.5, gt=0.0, description="near < split <= far (m).")
+    floor_error_rate: float = _rate(0.1, "Probability the floor reasoner answers wrongly.")
+    room_prior_error_rate: float = _rate(0.0, "Probability the room prior names a wrong room.")
+
+    @model_validator(mode="after")
+    def _check(self) -> PerceptionConfig:
+        if self.miss_near_m >= self.miss_far_m:
+            raise ValueError("miss_near_m must be < miss_far_m")
+        lo, hi = self.lookalike_score
+        if not 0.0 <= lo <= hi <= 1.0:
+            raise ValueError("lookalike_score must be (low, high) with 0 <= low <= high <= 1")
+        if self.score_min > self.score_max:
+            raise ValueError("score_min must be <= score_max")
+        return self

@@ -1,0 +1,235 @@
+"""Benchmark episodes: a building, a start pose and a target category.
+
+Two suites: ``"static"`` (no pedestrians) and ``"dyna"`` (one pedestrian per episode, the
+HM3D-DYNA setting). In a share of the episodes (default 40 %, never less than one third) every
+instance of the target category is on a floor other than the start floor, so the agent must use
+the stairs. Episodes are fully determined by ``(suite, n, seed)`` and the keyword options.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from zonda._validation import check_choice, check_in_range, describe
+from zonda.errors import InvalidInputError
+from zonda.sim._building import TARGET_CATEGORIES
+from zonda.sim._scene import BuildingSpec, Scene, load_scene
+
+__all__ = ["SUITES", "Episode", "make_episodes"]
+
+SUITES: tuple[str, ...] = ("static", "dyna")
+"""Episode suites."""
+
+
+@dataclass(frozen=True)
+class Episode:
+    """One ObjectNav episode.
+
+    Attributes
+    ----------
+    episode_id : str
+        ``"<suite>-<seed>-<index>"``.
+    suite : str
+        ``"static"`` or ``"dyna"``.
+    seed : int
+        Seed of the episode's own randomness (pedestrian spawn, perception seeds).
+    building : BuildingSpec
+        The building (rebuilt deterministically from the spec).
+    start_xy : tuple of float
+        Start position (m).
+    start_yaw_rad : float
+        Start heading.
+    start_floor : int
+        Floor of the start.
+    target : str
+        Target category (one of the HM3D six).
+    num_pedestrians : int
+        Pedestrians spawned at reset.
+    target_floors : tuple of int
+        Floors holding an instance of the target.
+    cross_floor : bool
+        No target instance is on the start floor.
+    shortest_path_m : float
+        Ground-truth geodesic distance from the start to the nearest success position (m).
+    """
+
+    episode_id: str
+    suite: str
+    seed: int
+    building: BuildingSpec
+    start_xy: tuple[float, float]
+    start_yaw_rad: float
+    start_floor: int
+    target: str
+    num_pedestrians: int
+    target_floors: tuple[int, ...]
+    cross_floor: bool
+    shortest_path_m: float
+
+
+def _pick(
+    scene: Scene,
+    gen: np.random.Generator,
+    *,
+    cross: bool,
+    success_distance_m: float,
+    min_distance_m: float,
+) -> tuple[int, str, float] | None:
+    """(start node, target, geodesic) for a building, or None when it has no fitting pair."""
+    b = scene.building
+    floors = range(b.num_floors)
+    options = []
+    for target in TARGET_CATEGORIES:
+        objs = b.objects_of(target)
+        if not objs:
+            continue
+        on = {o.floor for o in objs}
+        for f in floors:
+            if cross == (f in on) or (cross and not on):
+                continue
+            options.append((target, f))
+    gen.shuffle(options)  # type: ignore[arg-type]
+    for target, f in options:
+        dist = scene.distance_to_goal(target, success_distance_m)
+        cand = np.nonzero(
+            (scene.node_floor == f) & np.isfinite(dist) & (dist >= min_distance_m)
+        )[0]
+        if cand.size == 0:
+            continue
+        node = int(cand[int(gen.integers(cand.size))])
+        return node, target, float(dist[node])
+    return None
+
+
+def make_episodes(
+    suite: str,
+    n: int,
+    seed: int = 0,
+    *,
+    floors: tuple[int, ...] = (1, 2),
+    cross_floor_share: float = 0.4,
+    stair_kind: str = "random",
+    map_path: str | None = None,
+    success_distance_m: float = 1.0,
+    min_distance_m: float = 2.0,
+) -> list[Episode]:
+    """Make ``n`` episodes of ``suite``.
+
+    Parameters
+    ----------
+    suite : {"static", "dyna"}
+        ``"dyna"`` spawns one pedestrian per episode.
+    n : int
+        Number of episodes (>= 0).
+    seed : int
+        Seed of the whole set.
+    floors : tuple of int
+        Floor counts to draw buildings from (1-3); cross-floor episodes use the multi-floor
+        counts only.
+    cross_floor_share : float
+        Share of episodes whose target is only on other floors; at least 1/3 when any floor
+        count above 1 is allowed.
+    stair_kind : {"straight", "landing", "random"}
+        Stair geometry of the buildings.
+    map_path : str, optional
+        Build every episode on this ROS occupancy map (YAML) instead of generated buildings.
+    success_distance_m : float
+        Success radius used for the ground-truth shortest path (m).
+    min_distance_m : float
+        Starts are at least this far (geodesic) from success (m).
+
+    Returns
+    -------
+    list of Episode
+
+    Raises
+    ------
+    InvalidInputError
+        On an unknown suite, bad counts or shares, or when no episode can be made.
+
+    Examples
+    --------
+    >>> eps = make_episodes("dyna", 3, seed=1)
+    >>> [e.num_pedestrians for e in eps], sum(e.cross_floor for e in eps) >= 1
+    ([1, 1, 1], True)
+    """
+    check_choice(suite, "suite", SUITES)
+    if isinstance(n, bool) or not isinstance(n, int) or n < 0:
+        raise InvalidInputError(f"n must be a non-negative integer, got {describe(n)}")
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
+        raise InvalidInputError(f"seed must be an integer, got {describe(seed)}")
+    fl = tuple(floors)
+    if not fl or any(isinstance(f, bool) or f not in (1, 2, 3) for f in fl):
+        raise InvalidInputError(f"floors must be a non-empty tuple of 1, 2 or 3, got {floors!r}")
+    share = check_in_range(cross_floor_share, "cross_floor_share", 0.0, 1.0)
+    multi = tuple(f for f in fl if f > 1)
+    if multi and share < 1.0 / 3.0:
+        raise InvalidInputError(
+            f"cross_floor_share must be >= 1/3 when multi-floor buildings are used, got {share}"
+        )
+    if not multi:
+        share = 0.0
+    check_choice(stair_kind, "stair_kind", ("straight", "landing", "random"))
+    n_cross = math.ceil(share * n - 1e-9)
+    # spread the cross-floor episodes evenly over the set
+    cross_at = {int(math.floor((i + 0.5) * n / n_cross)) for i in range(n_cross)} if n_cross else set()
+    episodes = []
+    for i in range(n):
+        gen = np.random.default_rng([int(seed), i])
+        cross = i in cross_at
+        for _attempt in range(40):
+            nf = int(gen.choice(multi if cross else fl))
+            if map_path is not None:
+                spec = BuildingSpec(
+                    "occupancy_map",
+                    seed=int(gen.integers(2**31)),
+                    floors=nf,
+                    stair_kind=stair_kind,  # type: ignore[arg-type]
+                    map_path=str(map_path),
+                )
+            else:
+                spec = BuildingSpec(
+                    "generated",
+                    seed=int(gen.integers(2**31)),
+                    floors=nf,
+                    stair_kind=stair_kind,  # type: ignore[arg-type]
+                )
+            scene = load_scene(spec)
+            got = _pick(
+                scene,
+                gen,
+                cross=cross,
+                success_distance_m=success_distance_m,
+                min_distance_m=min_distance_m,
+            )
+            if got is None:
+                continue
+            node, target, geo = got
+            xy = scene.graph.node_xyz[node, :2]
+            start_floor = int(scene.node_floor[node])
+            tfloors = tuple(sorted({o.floor for o in scene.building.objects_of(target)}))
+            episodes.append(
+                Episode(
+                    episode_id=f"{suite}-{seed}-{i}",
+                    suite=suite,
+                    seed=int(gen.integers(2**31)),
+                    building=spec,
+                    start_xy=(float(xy[0]), float(xy[1])),
+                    start_yaw_rad=float(gen.uniform(-math.pi, math.pi)),
+                    start_floor=start_floor,
+                    target=target,
+                    num_pedestrians=1 if suite == "dyna" else 0,
+                    target_floors=tfloors,
+                    cross_floor=start_floor not in tfloors,
+                    shortest_path_m=geo,
+                )
+            )
+            break
+        else:
+            raise InvalidInputError(
+                f"could not make episode {i} of suite {suite!r} (seed {seed}) in 40 buildings"
+            )
+    return episodes

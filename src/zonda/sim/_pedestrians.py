@@ -1,0 +1,192 @@
+"""Simulated pedestrians (the DYNA setting).
+
+A pedestrian spawns 3-5 m from the robot on the robot's floor and walks toward the episode's
+target along its own shortest path on the walkable graph, at a constant 0.5 m/s (horizontal
+speed), then stands at the end of its path. It is a cylinder (radius 0.25 m, height 1.7 m) that
+the camera sees as a ``"person"`` instance.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from zonda._typing import ArrayLike, FloatArray
+from zonda._validation import check_array, check_positive
+from zonda.errors import InvalidInputError, NoPathError
+from zonda.sim._world import WalkGraph
+
+__all__ = ["Pedestrian", "advance_pedestrian", "position_at", "spawn_pedestrian"]
+
+
+@dataclass
+class Pedestrian:
+    """A walking person.
+
+    Attributes
+    ----------
+    instance_id : int
+        Id of its pixels in the ``instance_id`` channel.
+    path_xyz : numpy.ndarray of shape (P, 3)
+        Polyline of walkable cell centres (m), from the spawn point to the end.
+    travelled_m : float
+        Horizontal arc length walked so far (m).
+    speed_mps, radius_m, height_m : float
+        Walking speed, body radius and height.
+    """
+
+    instance_id: int
+    path_xyz: FloatArray
+    travelled_m: float = 0.0
+    speed_mps: float = 0.5
+    radius_m: float = 0.25
+    height_m: float = 1.7
+
+    @property
+    def position(self) -> FloatArray:
+        """Current position (3,): a point of the path polyline."""
+        return position_at(self.path_xyz, self.travelled_m)
+
+    @property
+    def arrived(self) -> bool:
+        """Whether the end of the path is reached."""
+        seg = np.hypot(*np.diff(self.path_xyz[:, :2], axis=0).T)
+        return bool(self.travelled_m >= float(seg.sum()) - 1e-9)
+
+
+def position_at(path_xyz: ArrayLike, s_m: float) -> FloatArray:
+    """The point at horizontal arc length ``s_m`` along a polyline (clamped to its ends).
+
+    Parameters
+    ----------
+    path_xyz : array-like of shape (P, 3)
+        Polyline vertices (m), P >= 1.
+    s_m : float
+        Arc length measured in the xy plane (m).
+
+    Returns
+    -------
+    numpy.ndarray of shape (3,)
+
+    Raises
+    ------
+    InvalidInputError
+        On a malformed polyline.
+
+    Examples
+    --------
+    >>> position_at([[0, 0, 0], [1, 0, 0], [1, 1, 0.5]], 1.5).tolist()
+    [1.0, 0.5, 0.25]
+    """
+    p = check_array(path_xyz, "path_xyz", shape=(None, 3), finite=True)
+    if p.shape[0] == 0:
+        raise InvalidInputError("path_xyz must have at least one vertex, got shape (0, 3)")
+    if p.shape[0] == 1:
+        out0: FloatArray = p[0].copy()
+        return out0
+    seg = np.hypot(*np.diff(p[:, :2], axis=0).T)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    s = float(np.clip(s_m, 0.0, cum[-1]))
+    i = int(np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1))
+    t = 0.0 if seg[i] <= 0 else (s - cum[i]) / seg[i]
+    out: FloatArray = p[i] + t * (p[i + 1] - p[i])
+    return out
+
+
+def advance_pedestrian(ped: Pedestrian, dt_s: float) -> FloatArray:
+    """Walk ``ped`` for ``dt_s`` seconds (in place); returns its new position (3,).
+
+    Raises
+    ------
+    InvalidInputError
+        When ``dt_s`` is negative.
+    """
+    dt = check_positive(dt_s, "dt_s", allow_zero=True)
+    ped.travelled_m += ped.speed_mps * dt
+    return ped.position
+
+
+def spawn_pedestrian(
+    graph: WalkGraph,
+    robot_xyz: ArrayLike,
+    goal_nodes: ArrayLike,
+    *,
+    node_floor: ArrayLike,
+    floor: int,
+    instance_id: int,
+    rng: np.random.Generator | int | None = None,
+    spawn_range_m: tuple[float, float] = (3.0, 5.0),
+    speed_mps: float = 0.5,
+    radius_m: float = 0.25,
+    height_m: float = 1.7,
+) -> Pedestrian | None:
+    """Spawn a pedestrian on ``floor`` 3-5 m from the robot, walking toward ``goal_nodes``.
+
+    Candidates are graph nodes on ``floor`` (``node_floor`` per node) at a horizontal distance
+    in ``spawn_range_m`` from the robot with a path to a goal node; one is drawn uniformly.
+
+    Parameters
+    ----------
+    graph : WalkGraph
+        The building's walkable graph.
+    robot_xyz : array-like of shape (3,)
+        The robot's position.
+    goal_nodes : array-like of int
+        Nodes the pedestrian walks to (the target's neighbourhood).
+    node_floor : array-like of shape (N,), int
+        Floor index of every node (-1 on stairs).
+    floor, instance_id : int
+        Floor to spawn on and the pedestrian's instance id.
+    rng : numpy.random.Generator or int or None
+        Source of randomness.
+    spawn_range_m : tuple of float
+        Range of spawn distances (m).
+    speed_mps, radius_m, height_m : float
+        Walking speed and body size.
+
+    Returns
+    -------
+    Pedestrian or None
+        ``None`` when no node fits (routine in small buildings).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from zonda.geometry import GridSpec
+    >>> from zonda.sim._world import build_walk_graph
+    >>> g = np.zeros((1, 1, 80)); c = np.full_like(g, 2.9)
+    >>> wg = build_walk_graph(g, c, GridSpec((0.0, 0.0), 0.1, (1, 80)), np.ones_like(g, bool))
+    >>> ped = spawn_pedestrian(wg, [0.05, 0.05, 0.0], [79], node_floor=np.zeros(80, int),
+    ...                        floor=0, instance_id=7, rng=0)
+    >>> 3.0 <= float(ped.position[0]) <= 5.1
+    True
+    """
+    gen = np.random.default_rng(rng)
+    robot = check_array(robot_xyz, "robot_xyz", shape=(3,), finite=True)
+    goals = np.atleast_1d(np.asarray(goal_nodes, dtype=np.int64))
+    nf = np.asarray(node_floor)
+    if nf.shape != (graph.num_nodes,):
+        raise InvalidInputError(
+            f"node_floor must have shape (N,) = ({graph.num_nodes},), got {nf.shape}"
+        )
+    lo, hi = spawn_range_m
+    if goals.size == 0:
+        return None
+    dist_goal = graph.distances_from(goals)
+    d = np.hypot(*(graph.node_xyz[:, :2] - robot[:2]).T)
+    cand = np.nonzero((nf == floor) & (d >= lo) & (d <= hi) & np.isfinite(dist_goal))[0]
+    if cand.size == 0:
+        return None
+    start = int(cand[int(gen.integers(cand.size))])
+    try:
+        nodes = graph.shortest_path(start, goals)
+    except NoPathError:  # pragma: no cover - excluded by the finite distance above
+        return None
+    return Pedestrian(
+        instance_id=int(instance_id),
+        path_xyz=graph.node_xyz[nodes].copy(),
+        speed_mps=check_positive(speed_mps, "speed_mps"),
+        radius_m=check_positive(radius_m, "radius_m"),
+        height_m=check_positive(height_m, "height_m"),
+    )
