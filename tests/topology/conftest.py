@@ -3,16 +3,14 @@
 A building is a heightfield laid out along +x: floor 0, a flight of stairs (0.15 m rise, 0.2 m
 run, 1 m wide; optionally with a landing halfway), floor 1, and so on. Beside the stairs is a
 deep shaft that no floor's height band sees. A floor map of the building is what perfect
-perception within the floor's height band would build: the real traversable map fed with one
-ground point per cell, and the stair label on stair cells (confidence 0.9).
+perception within the floor's height band would build: a real FloorMap fed with one ground point
+per cell and the stair label on stair cells (confidence 0.9).
 """
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
@@ -20,12 +18,8 @@ import numpy as np
 import pytest
 
 from zonda.geometry import GridSpec, pose_from_xyz_yaw
+from zonda.maps import FloorMap
 from zonda.types import CameraIntrinsics, Observation
-
-try:
-    from zonda.maps import TraversableMap
-except ImportError:  # the maps package may not re-export yet
-    from zonda.maps._traversable_map import TraversableMap
 
 RES = 0.1
 ROWS = 30
@@ -89,61 +83,33 @@ def make_world(n_floors: int = 2, *, landing: bool = False) -> World:
     return World(grid, heights, stairs, [f * FLOOR_HEIGHT for f in range(n_floors)], spans)
 
 
-class FakeObjects:
-    """The object-map surface the topology code reads: BEV labels and confidences."""
-
-    def __init__(self, stairs: np.ndarray, confidence: float = 0.9) -> None:
-        self.class_names = ["stairs"]
-        self._labels = np.where(stairs, 0, -1).astype(np.int64)
-        self._conf = np.where(stairs, confidence, 0.0)
-
-    def bev_labels(self) -> np.ndarray:
-        return self._labels
-
-    def bev_confidence(self) -> np.ndarray:
-        return self._conf
-
-    def label_mask(self, label: str) -> np.ndarray:
-        if label not in self.class_names:
-            return np.zeros(self._labels.shape, dtype=bool)
-        return self._labels == self.class_names.index(label)
+def floor_map_of_world(world: World, base_height_m: float) -> FloorMap:
+    """A real :class:`FloorMap` fed with one ground point per cell of ``world`` (those in the
+    floor's height band are kept) and the stair label (confidence 0.9) on stair cells."""
+    fmap = FloorMap(world.grid, base_height_m)
+    xy = world.grid.cell_to_world(np.argwhere(np.ones(world.grid.shape, dtype=bool)))
+    points = np.column_stack([xy, world.heights.ravel()])
+    fmap.traversable.integrate_points(points)
+    fmap.objects.integrate(
+        points, labels=["stairs"], delta=[0.9], membership=world.stairs.ravel()[None, :]
+    )
+    return fmap
 
 
-class HeightfieldFloorMap:
-    """A floor map of a :class:`World` as seen within the floor's height band."""
+def map_contents(fmap: FloorMap) -> dict[str, np.ndarray]:
+    """Copies of the arrays that make a floor map's contents."""
+    out = {f"t_{k}": np.array(v, copy=True) for k, v in fmap.traversable.state().items()}
+    arrays, _ = fmap.objects.state()
+    out.update({f"o_{k}": np.array(v, copy=True) for k, v in arrays.items()})
+    out.update({f"s_{k}": np.array(v, copy=True) for k, v in fmap.semantic.state().items()})
+    return out
 
-    def __init__(self, grid: GridSpec, base_height_m: float, heights: np.ndarray, stairs: np.ndarray):
-        self.grid = grid
-        self.base_height_m = float(base_height_m)
-        self.heights = np.asarray(heights, dtype=float)
-        self.stairs_source = np.asarray(stairs, dtype=bool)
-        self.traversable = TraversableMap(grid, self.base_height_m)
-        xy = grid.cell_to_world(np.argwhere(np.ones(grid.shape, dtype=bool)))
-        self.traversable.integrate_points(np.column_stack([xy, self.heights.ravel()]))
-        seen = self.traversable.observed
-        self.objects = FakeObjects(self.stairs_source & seen)
-        self.notes: dict[str, Any] = {}
 
-    @classmethod
-    def of_world(cls, world: World, base_height_m: float) -> HeightfieldFloorMap:
-        return cls(world.grid, base_height_m, world.heights, world.stairs)
-
-    def save(self, path: Path) -> Path:
-        path = Path(path)
-        path.mkdir(parents=True, exist_ok=True)
-        np.savez(path / "arrays.npz", heights=self.heights, stairs=self.stairs_source)
-        meta = {"grid": self.grid.to_dict(), "base": self.base_height_m, "notes": self.notes}
-        (path / "meta.json").write_text(json.dumps(meta))
-        return path
-
-    @classmethod
-    def load(cls, path: Path) -> HeightfieldFloorMap:
-        path = Path(path)
-        meta = json.loads((path / "meta.json").read_text())
-        with np.load(path / "arrays.npz") as data:
-            out = cls(GridSpec.from_dict(meta["grid"]), meta["base"], data["heights"], data["stairs"])
-        out.notes = meta["notes"]
-        return out
+def same_contents(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:
+    return a.keys() == b.keys() and all(
+        a[k].dtype == b[k].dtype and np.array_equal(a[k], b[k], equal_nan=a[k].dtype.kind == "f")
+        for k in a
+    )
 
 
 class Robot:
@@ -208,8 +174,9 @@ def topo() -> SimpleNamespace:
     return SimpleNamespace(
         World=World,
         make_world=make_world,
-        FloorMap=HeightfieldFloorMap,
-        FakeObjects=FakeObjects,
+        floor_map=floor_map_of_world,
+        map_contents=map_contents,
+        same_contents=same_contents,
         Robot=Robot,
         drive=drive,
         observation_at=observation_at,

@@ -25,7 +25,7 @@ def _regions_of(fmap, **kwargs):
 
 def test_straight_stairs_form_one_region_with_its_ends(topo):
     world = topo.make_world(2)
-    fmap = topo.FloorMap.of_world(world, 0.0)
+    fmap = topo.floor_map(world, 0.0)
     regions = _regions_of(fmap)
     assert len(regions) == 1
     region = regions[0]
@@ -53,7 +53,7 @@ def test_straight_stairs_form_one_region_with_its_ends(topo):
 
 def test_stairs_seen_from_above_lead_down(topo):
     world = topo.make_world(2)
-    fmap = topo.FloorMap.of_world(world, topo.FLOOR_HEIGHT)
+    fmap = topo.floor_map(world, topo.FLOOR_HEIGHT)
     (region,) = _regions_of(fmap)
     far_cell, _ = region.far_end(topo.FLOOR_HEIGHT)
     near_cell, _ = region.near_end(topo.FLOOR_HEIGHT)
@@ -64,7 +64,7 @@ def test_stairs_seen_from_above_lead_down(topo):
 
 def test_landing_splits_the_flights_and_is_not_a_stair(topo):
     world = topo.make_world(2, landing=True)
-    fmap = topo.FloorMap.of_world(world, 0.0)
+    fmap = topo.floor_map(world, 0.0)
     regions = _regions_of(fmap)
     assert len(regions) == 2
     union = np.zeros(world.grid.shape, dtype=bool)
@@ -79,7 +79,7 @@ def test_landing_splits_the_flights_and_is_not_a_stair(topo):
 
 
 def _flat_with(heights: np.ndarray, label: np.ndarray):
-    from zonda.maps._traversable_map import TraversableMap
+    from zonda.maps import TraversableMap
 
     grid = GridSpec((0.0, 0.0), 0.1, heights.shape)
     tmap = TraversableMap(grid, 0.0)
@@ -168,7 +168,10 @@ def test_regions_partition_the_candidate_cells(seed, density):
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"bev_confidence": np.ones((3, 4))}, r"bev_confidence must have shape \(R, C\) = \(3, 3\)"),
+        (
+            {"bev_confidence": np.ones((3, 4))},
+            r"bev_confidence must have shape \(R, C\) = \(3, 3\)",
+        ),
         ({"traversable": np.ones((3, 4), bool)}, r"traversable must have shape"),
         ({"traversable": np.ones((3, 3))}, r"traversable must have a dtype of kind 'b'"),
         ({"ground_height": None}, r"ground_height must be given"),

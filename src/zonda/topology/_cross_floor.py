@@ -47,6 +47,10 @@ __all__ = [
 ]
 
 _FLOOR_CLASSES: tuple[str, ...] = get_args(FloorClass)
+_BAND_MARGIN_M = 0.5
+"""Switch maps this far before the robot reaches the edge of the active map's height band (m)."""
+_FORCE_SWITCH_M = 0.3
+"""At a flight's end without an exit, switch maps when the robot is this far off the base (m)."""
 
 
 class CrossFloorPhase(enum.Enum):
@@ -390,13 +394,7 @@ class CrossFloorPlanner:
     def _default_new_map(self, base_height_m: float, robot_pose: FloatArray) -> Any:
         from zonda.maps import FloorMap
 
-        grid = GridSpec.centered_on(
-            float(robot_pose[0, 3]),
-            float(robot_pose[1, 3]),
-            self.config.maps.extent_m,
-            self.config.maps.resolution_m,
-        )
-        return FloorMap(grid, base_height_m, self.config)
+        return FloorMap.create(robot_pose[:2, 3], base_height_m, self.config)
 
     def _reset_crossing(self) -> None:
         self._region: StairRegion | None = None
@@ -763,16 +761,31 @@ class CrossFloorPlanner:
             return self._fail_stairs(pos, "the stair region leads nowhere from here")
         return self._command("follow", reason="traversing stairs")
 
-    def _switch_transit_map(self, pos: FloatArray, pose: FloatArray) -> bool:
-        """Move to a map around the robot's height once it is ``floor_change_m`` off the active
-        map's base height; True when it switched."""
-        if abs(float(pos[2]) - self._base()) < self.floors.floor_change_m:
+    def _switch_transit_map(
+        self, pos: FloatArray, pose: FloatArray, *, force: bool = False
+    ) -> bool:
+        """Move to a map around the robot's height when it nears the edge of the active map's
+        height band; True when it switched.
+
+        The switch happens once the robot is ``floor_change_m`` above or below the active map's
+        base height, or within 0.5 m of its band's edge, whichever comes first (or with
+        ``force``, when it is more than 0.3 m off the base height). A known floor at the robot's
+        height is re-activated; otherwise a transit map is started at the robot's height.
+        """
+        dz = float(pos[2]) - self._base()
+        low, high = self.config.maps.height_band_m
+        up = min(self.floors.floor_change_m, high - _BAND_MARGIN_M)
+        down = max(-self.floors.floor_change_m, low + _BAND_MARGIN_M)
+        if not (dz >= up or dz <= down or (force and abs(dz) > _FORCE_SWITCH_M)):
             return False
         known = self.graph.find_floor(float(pos[2]))
         if known is not None and self.graph.floor_map(known) is not None:
-            self.active_map = self.graph.floor_map(known)
+            fmap = self.graph.floor_map(known)
         else:
-            self.active_map = self._new_map(float(pos[2]), pose)
+            fmap = self._new_map(float(pos[2]), pose)
+        if fmap is self.active_map:
+            return False
+        self.active_map = fmap
         self._visited = np.zeros(_grid(self.active_map).shape, dtype=bool)
         return True
 
@@ -780,10 +793,18 @@ class CrossFloorPlanner:
         """Disable the stair region of the origin floor and walk back to the egress."""
         self._failures += 1
         assert self._origin_floor is not None and self._origin_region is not None
+        failed = self._origin_region.copy()
+        if len(self._trace) > 0:
+            # Every flight of the origin floor the robot walked on in this attempt.
+            grid = _grid(self._origin_map)
+            cells = grid.world_to_cell(np.array(self._trace)[:, :2])
+            cells = cells[grid.contains(cells)]
+            for region in _map_stairs(self._origin_map, self.floors):
+                mask = region.mask(grid.shape)
+                if mask[cells[:, 0], cells[:, 1]].any():
+                    failed |= mask
         old = self._disabled.get(self._origin_floor)
-        self._disabled[self._origin_floor] = (
-            self._origin_region.copy() if old is None else old | self._origin_region
-        )
+        self._disabled[self._origin_floor] = failed if old is None else old | failed
         if self._egress is None or len(self._trace) < 2:
             return self._return_to_origin(pos)
         self.phase = CrossFloorPhase.RETREAT
@@ -985,7 +1006,12 @@ class CrossFloorPlanner:
         switched = self._switch_transit_map(pos, pose)
         self._advance(pos)
         if switched or self._remaining(pos) <= self.reach_m:
-            if not self._plan_traverse(pos) or self._remaining(pos) <= self.reach_m:
+            done = not self._plan_traverse(pos) or self._remaining(pos) <= self.reach_m
+            if done and self._exit_z is None and self._switch_transit_map(pos, pose, force=True):
+                # The flight ran out at the edge of the map's height band: look again on a
+                # map around the robot's height before deciding that the stairs end here.
+                done = not self._plan_traverse(pos) or self._remaining(pos) <= self.reach_m
+            if done:
                 self.phase = CrossFloorPhase.PANORAMA
                 self._turns = 0
                 self._frames = []

@@ -1,0 +1,388 @@
+"""CrossFloorPlanner driven by a kinematic robot through synthetic two- and three-floor buildings."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import pytest
+
+from zonda.config import ZondaConfig
+from zonda.errors import InvalidInputError, NoPathError
+from zonda.geometry import pose_from_xyz_yaw
+from zonda.testing.fakes import FakeFloorReasoner
+from zonda.topology import (
+    CrossFloorOutcome,
+    CrossFloorPhase,
+    CrossFloorPlanner,
+    resolve_floor_answer,
+    stair_candidates,
+    stair_traversal_path,
+)
+
+
+class RecordingReasoner:
+    """Answers in turn (the last repeats) and keeps every panorama it was shown."""
+
+    def __init__(self, *answers: object) -> None:
+        self.answers = answers or ("new_floor",)
+        self.panoramas: list[Sequence[object]] = []
+
+    def classify(self, panorama):
+        self.panoramas.append(panorama)
+        return self.answers[min(len(self.panoramas) - 1, len(self.answers) - 1)]
+
+
+def _config(**floors):
+    return ZondaConfig().with_updates({"floors": floors}) if floors else ZondaConfig()
+
+
+def _setup(topo, *, n_floors=2, landing=False, reasoner=None, config=None, **kwargs):
+    world = topo.make_world(n_floors, landing=landing)
+    m0 = topo.floor_map(world, 0.0)
+    planner = CrossFloorPlanner(
+        reasoner=reasoner if reasoner is not None else RecordingReasoner(),
+        config=config,
+        new_map=lambda base, pose: topo.floor_map(world, base),
+        **kwargs,
+    )
+    robot = topo.Robot(world, 1.0, 1.5)
+    return world, m0, planner, robot
+
+
+def _stair_mask(fmap):
+    regions = stair_candidates(
+        fmap.objects.label_mask("stairs"), fmap.objects.bev_confidence(), fmap.traversable
+    )
+    out = np.zeros(fmap.grid.shape, dtype=bool)
+    for region in regions:
+        out |= region.mask(fmap.grid.shape)
+    return out
+
+
+def _assert_traverse_on_stairs(issued):
+    """Every TRAVERSE waypoint is a traversable stair cell, except a final exit cell onto the
+    floor beyond, which is traversable."""
+    checked = 0
+    for cmd in issued:
+        if cmd.phase is not CrossFloorPhase.TRAVERSE or cmd.kind != "follow":
+            continue
+        stairs = _stair_mask(cmd.floor_map)
+        trav = np.asarray(cmd.floor_map.traversable.traversable)
+        rc = cmd.path_rc
+        assert rc is not None and rc.shape[0] >= 1
+        assert trav[rc[:, 0], rc[:, 1]].all()
+        on_stairs = stairs[rc[:, 0], rc[:, 1]]
+        assert on_stairs[:-1].all()
+        checked += 1
+    assert checked > 0
+
+
+def test_two_floor_straight_stairs_reach_a_new_floor(topo):
+    reasoner = RecordingReasoner("new_floor")
+    world, m0, planner, robot = _setup(topo, reasoner=reasoner)
+    cmd = planner.begin(m0, robot.pose, {0})
+    assert cmd.phase is CrossFloorPhase.GO_TO_STAIRS and cmd.floor_id == 0
+    cmd, issued = topo.drive(planner, cmd, robot)
+    assert cmd.outcome is CrossFloorOutcome.NEW_FLOOR
+    assert cmd.floor_id == 1 and planner.current_floor == 1
+    assert cmd.base_height_m == pytest.approx(topo.FLOOR_HEIGHT)
+    assert cmd.floor_map is planner.graph.floor_map(1) and cmd.floor_map is not m0
+    assert planner.graph.floor_map(0) is m0
+    _assert_traverse_on_stairs(issued)
+    # One edge, leaving floor 0 at the foot of the stairs and entering floor 1 at their top.
+    (edge,) = planner.graph.edges
+    start, end = world.stair_spans[0]
+    foot_x, top_x = start * topo.RES, end * topo.RES
+    assert (edge.from_floor, edge.to_floor) == (0, 1)
+    assert edge.egress[2] == pytest.approx(0.0, abs=topo.RISE)
+    assert abs(edge.egress[0] - foot_x) <= 0.35
+    assert edge.entry[2] == pytest.approx(topo.FLOOR_HEIGHT)
+    assert 0.0 <= edge.entry[0] - top_x <= 2 * topo.RES
+    assert np.array_equal(edge.path[0], edge.egress) and np.array_equal(edge.path[-1], edge.entry)
+    assert np.all(np.diff(edge.path[:, 2]) >= -1e-9)  # the recorded climb never goes down
+    # One panorama of 12 turns of 30 degrees, frames collected.
+    turns = [c for c in issued if c.kind == "turn"]
+    assert len(turns) == 12 and all(t.turn_rad == pytest.approx(math.pi / 6) for t in turns)
+    assert len(reasoner.panoramas) == 1 and len(reasoner.panoramas[0]) == 12
+
+
+def test_stairs_with_a_landing_follow_the_next_flight(topo):
+    reasoner = RecordingReasoner("landing", "new_floor")
+    world, m0, planner, robot = _setup(topo, landing=True, reasoner=reasoner)
+    cmd, issued = topo.drive(planner, planner.begin(m0, robot.pose, {0}), robot)
+    assert cmd.outcome is CrossFloorOutcome.NEW_FLOOR
+    assert cmd.base_height_m == pytest.approx(topo.FLOOR_HEIGHT)
+    assert len(reasoner.panoramas) == 2
+    _assert_traverse_on_stairs(issued)
+    (edge,) = planner.graph.edges
+    assert edge.entry[2] == pytest.approx(topo.FLOOR_HEIGHT)
+    # The stored path passes over the landing.
+    landing_z = world.heights[topo.STAIR_ROWS[0], world.stair_spans[0][0] + 19]
+    assert np.any(np.isclose(edge.path[:, 2], landing_z))
+
+
+def test_going_back_to_floor_0_uses_the_edge_and_reactivates_the_archived_map(topo):
+    reasoner = RecordingReasoner("new_floor")
+    _world, m0, planner, robot = _setup(topo, reasoner=reasoner)
+    cmd, _ = topo.drive(planner, planner.begin(m0, robot.pose, {0}), robot)
+    m1 = cmd.floor_map
+    before = topo.map_contents(m0)
+    (edge,) = planner.graph.edges
+    cmd = planner.begin(m1, robot.pose, {1})  # floor 1 explored, floor 0 not (yet)
+    cmd, issued = topo.drive(planner, cmd, robot)
+    assert cmd.outcome is CrossFloorOutcome.KNOWN_FLOOR and cmd.floor_id == 0
+    assert cmd.floor_map is m0 and planner.active_map is m0
+    assert topo.same_contents(topo.map_contents(m0), before)
+    phases = {c.phase for c in issued}
+    assert CrossFloorPhase.FOLLOW_EDGE in phases
+    assert not phases & {CrossFloorPhase.TRAVERSE, CrossFloorPhase.PANORAMA}
+    assert len(reasoner.panoramas) == 1  # no new reasoning: the stored edge is enough
+    assert len(planner.graph.edges) == 1
+    follow = [c for c in issued if c.phase is CrossFloorPhase.FOLLOW_EDGE and c.kind == "follow"]
+    assert np.allclose(follow[0].waypoints_world[-1], edge.egress)
+    assert robot.position[2] == pytest.approx(0.0, abs=topo.RISE + 1e-9)
+    # The archived floor-1 map is still the one the robot mapped.
+    assert planner.graph.floor_map(1) is m1
+
+
+def test_three_floors_go_toward_the_unexplored_one_and_route_back(topo):
+    _world, m0, planner, robot = _setup(topo, n_floors=3)
+    cmd, _ = topo.drive(planner, planner.begin(m0, robot.pose, {0}), robot)
+    assert cmd.outcome is CrossFloorOutcome.NEW_FLOOR and cmd.floor_id == 1
+    m1 = cmd.floor_map
+    # On floor 1 the stairs down lead to explored floor 0: take the ones up.
+    cmd, issued = topo.drive(planner, planner.begin(m1, robot.pose, {0, 1}), robot)
+    assert cmd.outcome is CrossFloorOutcome.NEW_FLOOR and cmd.floor_id == 2
+    assert cmd.base_height_m == pytest.approx(2 * topo.FLOOR_HEIGHT)
+    assert all(c.floor_map is not m0 for c in issued)
+    assert [(e.from_floor, e.to_floor) for e in planner.graph.edges] == [(0, 1), (1, 2)]
+    m2 = cmd.floor_map
+    # Back to floor 0 on request: two stored edges, no panorama, the archived map returns.
+    cmd, issued = topo.drive(
+        planner, planner.begin(m2, robot.pose, {0, 1, 2}, target_floor=0), robot
+    )
+    assert cmd.outcome is CrossFloorOutcome.KNOWN_FLOOR and cmd.floor_map is m0
+    assert CrossFloorPhase.PANORAMA not in {c.phase for c in issued}
+    assert {c.floor_id for c in issued} >= {2, 1, 0}
+    # Everything explored and no untried stairs: nowhere to go.
+    cmd = planner.begin(m0, robot.pose, {0, 1, 2})
+    assert cmd.done and cmd.outcome is CrossFloorOutcome.NO_STAIRS
+
+
+def test_raising_reasoner_falls_back_to_the_height_change(topo):
+    reasoner = FakeFloorReasoner(raise_on_call=RuntimeError("VLM server down"))
+    _, m0, planner, robot = _setup(topo, reasoner=reasoner)
+    cmd, _ = topo.drive(planner, planner.begin(m0, robot.pose, {0}), robot)
+    assert reasoner.calls == 1 and planner.reasoner_failures == 1
+    assert cmd.outcome is CrossFloorOutcome.NEW_FLOOR
+    assert cmd.base_height_m == pytest.approx(topo.FLOOR_HEIGHT)
+
+
+@pytest.mark.parametrize("garbage", ["banana", 42, None, ["new_floor"]])
+def test_garbage_answers_fall_back(topo, garbage):
+    _, m0, planner, robot = _setup(topo, reasoner=RecordingReasoner(garbage))
+    cmd, _ = topo.drive(planner, planner.begin(m0, robot.pose, {0}), robot)
+    assert planner.reasoner_failures == 1 and cmd.outcome is CrossFloorOutcome.NEW_FLOOR
+
+
+def test_a_late_answer_counts_as_a_timeout(topo):
+    ticks = iter(range(0, 10_000, 60))  # every clock reading is 60 s after the previous one
+    reasoner = RecordingReasoner("same_floor")
+    cfg = _config(reasoner_time_budget_s=30.0)
+    _, m0, planner, robot = _setup(
+        topo, reasoner=reasoner, config=cfg, clock=lambda: float(next(ticks))
+    )
+    cmd, _ = topo.drive(planner, planner.begin(m0, robot.pose, {0}), robot)
+    # "same_floor" arrived too late and was ignored; the height change decided.
+    assert planner.reasoner_failures == 1 and cmd.outcome is CrossFloorOutcome.NEW_FLOOR
+
+
+def test_landing_forever_is_bounded(topo):
+    reasoner = FakeFloorReasoner(answers=("landing",))
+    cfg = _config(max_landings=1)
+    world, m0, planner, robot = _setup(topo, landing=True, reasoner=reasoner, config=cfg)
+    cmd, issued = topo.drive(planner, planner.begin(m0, robot.pose, {0}), robot, max_steps=400)
+    assert cmd.outcome is CrossFloorOutcome.FAILED
+    assert reasoner.calls == 2  # the first landing is followed, the second exceeds the bound
+    assert planner.graph.edges == []
+    assert CrossFloorPhase.RETREAT in {c.phase for c in issued}
+    disabled = planner.disabled_mask(0)
+    assert disabled is not None and (disabled & world.stairs).any()
+    assert robot.position[2] == pytest.approx(0.0, abs=topo.RISE + 1e-9)  # walked back down
+
+
+def test_landing_without_a_next_flight_trusts_a_full_floor_of_height(topo):
+    reasoner = FakeFloorReasoner(answers=("landing",))
+    _, m0, planner, robot = _setup(topo, reasoner=reasoner)
+    cmd, _ = topo.drive(planner, planner.begin(m0, robot.pose, {0}), robot)
+    assert cmd.outcome is CrossFloorOutcome.NEW_FLOOR and reasoner.calls == 1
+
+
+def test_fallback_landing_with_no_landings_allowed_gives_up(topo):
+    cfg = _config(reasoner_fallback="landing", max_landings=0)
+    reasoner = FakeFloorReasoner(raise_on_call=TimeoutError())
+    _, m0, planner, robot = _setup(topo, reasoner=reasoner, config=cfg)
+    cmd, _ = topo.drive(planner, planner.begin(m0, robot.pose, {0}), robot)
+    assert cmd.outcome is CrossFloorOutcome.FAILED
+
+
+def test_blocked_stairs_are_disabled_and_the_robot_goes_back(topo):
+    cfg = _config(climb_no_progress_steps=4)
+    world, m0, planner, robot = _setup(topo, config=cfg)
+    start, _ = world.stair_spans[0]
+    world.blocked[:, start + 12 :] = True  # a closed gate a few steps up, not in the map
+    cmd, issued = topo.drive(planner, planner.begin(m0, robot.pose, {0}), robot)
+    assert cmd.outcome is CrossFloorOutcome.FAILED
+    assert "every stair tried failed" in cmd.reason
+    assert planner.graph.edges == [] and planner.graph.floor_ids == [0]
+    disabled = planner.disabled_mask(0)
+    assert disabled is not None
+    assert np.array_equal(disabled, _stair_mask(m0))
+    assert CrossFloorPhase.RETREAT in {c.phase for c in issued}
+    assert cmd.floor_map is m0
+    assert robot.position[2] <= topo.RISE + 1e-9
+    # The disabled stairs are not tried again.
+    again = planner.begin(m0, robot.pose, {0})
+    assert again.done and again.outcome is CrossFloorOutcome.NO_STAIRS
+
+
+def test_same_floor_answer_disables_the_stairs(topo):
+    _, m0, planner, robot = _setup(topo, reasoner=RecordingReasoner("same_floor"))
+    cmd, _ = topo.drive(planner, planner.begin(m0, robot.pose, {0}), robot)
+    assert cmd.outcome is CrossFloorOutcome.FAILED
+    assert planner.disabled_mask(0) is not None
+
+
+def test_cross_floor_disabled_and_no_stairs(topo):
+    _world, m0, planner, robot = _setup(topo, config=_config(enable_cross_floor=False))
+    cmd = planner.begin(m0, robot.pose, {0})
+    assert cmd.done and cmd.outcome is CrossFloorOutcome.NO_STAIRS and "disabled" in cmd.reason
+    assert planner.step(None, robot.pose) is cmd  # done repeats
+    flat = topo.make_world(1)
+    fmap = topo.floor_map(flat, 0.0)
+    other = CrossFloorPlanner(new_map=lambda b, p: topo.floor_map(flat, b))
+    cmd = other.begin(fmap, pose_from_xyz_yaw(1.0, 1.5, 0.0, 0.0))
+    assert cmd.outcome is CrossFloorOutcome.NO_STAIRS and other.graph.floor_ids == [0]
+
+
+def test_begin_reuses_the_graph_floor_of_a_known_height(topo):
+    _world, m0, planner, robot = _setup(topo)
+    planner.graph.add_floor(0.1, None)
+    planner.begin(m0, robot.pose)
+    assert planner.graph.floor_ids == [0] and planner.graph.floor_map(0) is m0
+
+
+def test_step_and_begin_errors(topo):
+    _world, m0, planner, robot = _setup(topo)
+    with pytest.raises(InvalidInputError, match=r"call begin\(\) first"):
+        planner.step(None, robot.pose)
+    with pytest.raises(InvalidInputError, match="robot_pose must have shape"):
+        planner.begin(m0, np.eye(3))
+    with pytest.raises(InvalidInputError, match="floor_map must have a GridSpec"):
+        planner.begin(object(), robot.pose)
+    with pytest.raises(InvalidInputError, match="target_floor must be a known floor id"):
+        planner.begin(m0, robot.pose, target_floor=4)
+    planner.begin(m0, robot.pose)
+    with pytest.raises(InvalidInputError, match="observation must be an Observation or None"):
+        planner.step("frame", robot.pose)
+    with pytest.raises(InvalidInputError, match="reach_m must be > 0"):
+        CrossFloorPlanner(reach_m=0.0)
+
+
+@pytest.mark.parametrize(
+    ("answer", "dz", "fallback", "expected"),
+    [
+        ("landing", 2.9, "trust_height", "landing"),
+        ("new_floor", 2.9, "trust_height", "new_floor"),
+        ("same_floor", 2.9, "trust_height", "same_floor"),
+        ("new_floor", 0.2, "trust_height", "same_floor"),
+        (None, 2.9, "trust_height", "new_floor"),
+        (None, -2.9, "trust_height", "new_floor"),
+        (None, 1.0, "trust_height", "landing"),
+        ("maybe", 2.9, "landing", "landing"),
+        (None, 2.9, "new_floor", "new_floor"),
+        (None, 0.1, "new_floor", "same_floor"),
+    ],
+)
+def test_resolve_floor_answer(answer, dz, fallback, expected):
+    cfg = ZondaConfig().floors.with_updates({"reasoner_fallback": fallback})
+    assert resolve_floor_answer(answer, dz, config=cfg) == expected
+
+
+def test_stair_traversal_path_stays_on_stairs_and_keeps_clearance():
+    stairs = np.zeros((12, 20), dtype=bool)
+    stairs[2:10, 2:18] = True
+    clear = np.zeros_like(stairs)
+    clear[4:8, :] = True
+    path = stair_traversal_path(stairs, (2, 2), (9, 17), resolution_m=0.1, planning_mask=clear)
+    assert stairs[path[:, 0], path[:, 1]].all() and clear[path[:, 0], path[:, 1]].all()
+    assert np.abs(np.diff(path, axis=0)).max() <= 1
+    loose = stair_traversal_path(stairs, (2, 2), (9, 17), resolution_m=0.1)
+    assert np.array_equal(loose[0], [2, 2]) and np.array_equal(loose[-1], [9, 17])
+
+
+def test_stair_traversal_path_errors():
+    with pytest.raises(InvalidInputError, match="stair_mask must have at least one True cell"):
+        stair_traversal_path(np.zeros((3, 3), bool), (0, 0), (2, 2), resolution_m=0.1)
+    split = np.zeros((3, 7), dtype=bool)
+    split[:, :2] = split[:, 5:] = True
+    with pytest.raises(NoPathError):
+        stair_traversal_path(split, (0, 0), (2, 6), resolution_m=0.1)
+    with pytest.raises(InvalidInputError, match=r"start_rc must have shape \(2,\)"):
+        stair_traversal_path(split, (0, 0, 0), (2, 6), resolution_m=0.1)
+    with pytest.raises(InvalidInputError, match="planning_mask must have shape"):
+        stair_traversal_path(
+            split, (0, 0), (2, 6), resolution_m=0.1, planning_mask=np.ones((2, 2), bool)
+        )
+
+
+def test_no_progress_toward_the_stairs_fails(topo):
+    cfg = _config(climb_no_progress_steps=3)
+    world, m0, planner, robot = _setup(topo, config=cfg)
+    world.blocked[:, 15:] = True  # something unmapped between the robot and the stairs
+    cmd, issued = topo.drive(planner, planner.begin(m0, robot.pose, {0}), robot)
+    assert cmd.outcome is CrossFloorOutcome.FAILED
+    assert planner.disabled_mask(0) is not None and planner.graph.edges == []
+    assert CrossFloorPhase.TRAVERSE not in {c.phase for c in issued}
+
+
+def test_a_blocked_stored_path_fails_the_return(topo):
+    cfg = _config(climb_no_progress_steps=3)
+    world, m0, planner, robot = _setup(topo, config=cfg)
+    cmd, _ = topo.drive(planner, planner.begin(m0, robot.pose, {0}), robot)
+    start, end = world.stair_spans[0]
+    world.blocked[:, start : end - 4] = True
+    cmd, issued = topo.drive(planner, planner.begin(cmd.floor_map, robot.pose, {1}), robot)
+    assert cmd.outcome is CrossFloorOutcome.FAILED and "blocked" in cmd.reason
+    assert CrossFloorPhase.FOLLOW_EDGE in {c.phase for c in issued}
+
+
+def test_starting_in_the_middle_every_floor_is_found(topo):
+    world = topo.make_world(3)
+    planner = CrossFloorPlanner(
+        reasoner=RecordingReasoner("new_floor"),
+        new_map=lambda base, pose: topo.floor_map(world, base),
+    )
+    middle_x = (world.stair_spans[0][1] + topo.FLOOR_COLS // 2) * topo.RES
+    robot = topo.Robot(world, middle_x, 1.5)
+    active = topo.floor_map(world, topo.FLOOR_HEIGHT)
+    explored: set[int] = set()
+    outcomes = []
+    for _ in range(8):
+        cmd = planner.begin(active, robot.pose, explored)
+        explored.add(planner.current_floor)
+        cmd, _ = topo.drive(planner, cmd, robot)
+        outcomes.append(cmd.outcome)
+        if cmd.outcome is CrossFloorOutcome.NO_STAIRS:
+            break
+        explored.add(cmd.floor_id)
+        active = cmd.floor_map
+    assert outcomes[-1] is CrossFloorOutcome.NO_STAIRS
+    heights = sorted(planner.graph.base_height(f) for f in planner.graph.floor_ids)
+    assert heights == pytest.approx(world.floor_heights)
+    assert len(planner.graph.edges) == 2
+    # After the first floor it went back through the middle floor to the untried stairs.
+    assert CrossFloorOutcome.KNOWN_FLOOR in outcomes
+    assert outcomes.count(CrossFloorOutcome.NEW_FLOOR) == 2
