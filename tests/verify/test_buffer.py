@@ -23,12 +23,19 @@ from zonda.verify import (
 EYE = np.eye(4)
 
 
-def _view(quality, distance_m, t=0.0, score=0.9, area=0.1):
-    return View(None, [0, 0, 4, 4], area, score, distance_m, EYE, t, quality)
+def _view(quality, distance_m, t=0.0, score=0.9, area=0.1, x=0.0):
+    return View(None, [x, 0, x + 4, 4], area, score, distance_m, EYE, t, quality)
 
 
 def _content(view):
-    return (view.quality, view.distance_m, view.timestamp_s, view.score, view.area_ratio)
+    return (
+        view.quality,
+        view.distance_m,
+        view.timestamp_s,
+        view.score,
+        view.area_ratio,
+        float(view.box_xyxy[0]),
+    )
 
 
 def _reference(inputs, *, k, split, cap=None):
@@ -63,7 +70,9 @@ view_specs = st.tuples(
 
 
 def _views_from(specs):
-    return [(inst, _view(q, d, float(t), score=s)) for inst, q, d, t, s in specs]
+    # The box tells instances apart: two instances never share a view (content ties within an
+    # instance are common, and such views are interchangeable).
+    return [(inst, _view(q, d, float(t), score=s, x=float(inst))) for inst, q, d, t, s in specs]
 
 
 # -- distance bands ----------------------------------------------------------------------
@@ -169,11 +178,9 @@ def test_caps_hold_under_10000_random_insertions():
     distances = rng.uniform(0.3, 4.5, n)
     scores = rng.uniform(0.3, 1.0, n)
     inputs = []
-    first_time = {}
     for i in range(n):
         v = _view(float(qualities[i]), float(distances[i]), float(i), score=float(scores[i]))
         inst = int(instances[i])
-        first_time.setdefault(inst, float(i))
         memory.add(inst, v)
         inputs.append((inst, v))
         assert len(memory) <= cap
@@ -187,8 +194,28 @@ def test_caps_hold_under_10000_random_insertions():
                 assert all(v.distance_m >= 1.5 for v in buf.views("far"))
     assert _held(memory) == _reference(inputs, k=k, split=1.5, cap=cap)
     assert memory.n_evicted > 0
-    for inst, t in first_time.items():  # first views survive eviction
-        assert memory.buffer(inst).first.timestamp_s == t
+    assert all(memory.buffer(j).first is None for j in memory.instance_ids)  # bands only
+
+
+def test_single_view_memory_keeps_first_views_under_the_cap():
+    rng = np.random.default_rng(7)
+    n, n_instances, cap = 10_000, 80, 30
+    memory = VerificationMemory(VerifyConfig(mode="single_view", max_total_views=cap))
+    roomy = VerificationMemory(VerifyConfig(mode="single_view", max_total_views=n_instances))
+    first = {}
+    for i, inst in enumerate(rng.integers(0, n_instances, n).tolist()):
+        v = _view(float(rng.random()), float(rng.uniform(0.3, 4.5)), float(i))
+        first.setdefault(inst, v)
+        memory.add(inst, v)
+        roomy.add(inst, v)
+        assert len(memory) <= cap
+    held = [memory.buffer(j).first for j in memory.instance_ids]
+    assert sum(v is not None for v in held) == len(memory) == cap
+    assert all(len(memory.buffer(j)) == 0 for j in memory.instance_ids)  # no band views
+    # With room for every instance, each keeps exactly its first view.
+    assert len(roomy) == len(first)
+    for inst, v in first.items():
+        assert _content(roomy.buffer(inst).first) == _content(v)
 
 
 def test_memory_evicts_the_least_useful_view_of_any_instance():
@@ -198,7 +225,6 @@ def test_memory_evicts_the_least_useful_view_of_any_instance():
     memory.add(3, _view(0.8, 3.0, 2.0))
     assert memory.add(1, _view(0.6, 3.0, 3.0))  # evicts instance 2's 0.2 view
     assert len(memory) == 3 and len(memory.buffer(2)) == 0
-    assert memory.buffer(2).first.quality == 0.2  # still the single-view candidate
     assert not memory.add(2, _view(0.1, 1.0, 4.0))  # the least useful of all: not kept
     assert memory.n_evicted == 2
 
@@ -208,29 +234,54 @@ def test_memory_evicts_the_least_useful_view_of_any_instance():
     st.lists(view_specs, max_size=25),
     st.integers(2, 8),
 )
-def test_merge_equals_having_seen_the_views_under_one_id(before, after, cap):
+def test_merge_truncates_the_merged_bands_and_insertion_continues(before, after, cap):
+    # An online memory discards for good: a view the cap evicted before a merge does not come
+    # back when the merge frees room. So the merge acts on what was held, and later insertions
+    # continue from there as if those views had been inserted alone.
     cfg = VerifyConfig(views_per_band=2, max_total_views=cap)
     memory = VerificationMemory(cfg)
     views_before, views_after = _views_from(before), _views_from(after)
     for inst, v in views_before:
         memory.add(inst, v)
+    cap_was_binding = memory.n_evicted > 0
+    held_before = [
+        (0 if inst == 1 else inst, v)
+        for inst in memory.instance_ids
+        for v in memory.buffer(inst).views()
+    ]
     memory.merge(0, 1)
     assert 1 not in memory
+    assert _held(memory) == _reference(held_before, k=2, split=1.5, cap=cap)
+    if not cap_was_binding:  # nothing was lost: as if every view had been seen under one id
+        relabelled = [(0 if inst == 1 else inst, v) for inst, v in views_before]
+        assert _held(memory) == _reference(relabelled, k=2, split=1.5, cap=cap)
+    held_merged = [(inst, v) for inst in memory.instance_ids for v in memory.buffer(inst).views()]
     for inst, v in views_after:
         memory.add(0 if inst == 1 else inst, v)
-    relabelled = [(0 if inst == 1 else inst, v) for inst, v in views_before + views_after]
-    assert _held(memory) == _reference(relabelled, k=2, split=1.5, cap=cap)
+    relabelled_after = [(0 if inst == 1 else inst, v) for inst, v in views_after]
+    assert _held(memory) == _reference(held_merged + relabelled_after, k=2, split=1.5, cap=cap)
     assert len(memory) == sum(len(memory.buffer(i)) for i in memory.instance_ids) <= cap
 
 
 def test_merge_first_view_and_edge_cases():
+    single = VerificationMemory(VerifyConfig(mode="single_view"))
+    single.add(1, _view(0.3, 1.0, 5.0))
+    single.add(2, _view(0.4, 1.0, 2.0))
+    single.add(2, _view(0.9, 3.0, 6.0))  # not stored: instance 2 has its first view
+    assert len(single) == 2
+    single.merge(1, 2)
+    assert single.buffer(1).first.timestamp_s == 2.0  # the earlier first view
+    assert len(single) == 1 and single.buffer(1).n_added == 3
+    single.merge(3, 1)
+    single.add(4, _view(0.1, 1.0, 0.0))
+    single.merge(4, 3)  # instance 4's first view is earlier: it stays
+    assert single.buffer(4).first.timestamp_s == 0.0 and len(single) == 1
     memory = VerificationMemory()
     memory.add(1, _view(0.3, 1.0, 5.0))
     memory.add(2, _view(0.4, 1.0, 2.0))
     memory.add(2, _view(0.9, 3.0, 6.0))
     memory.merge(1, 2)
     buf = memory.buffer(1)
-    assert buf.first.timestamp_s == 2.0  # the earlier first view
     assert buf.n_added == 3 and len(buf) == 3 and len(memory) == 3
     memory.merge(1, 1)  # same id: nothing happens
     memory.merge(1, 99)  # unknown source: nothing happens
@@ -239,6 +290,10 @@ def test_merge_first_view_and_edge_cases():
 
 
 def test_discard_and_clear_release_views():
+    single = VerificationMemory(VerifyConfig(mode="single_view"))
+    single.add(1, _view(0.5, 1.0))
+    single.discard(1)
+    assert len(single) == 0 and 1 not in single
     memory = VerificationMemory(VerifyConfig(max_total_views=4))
     for i in range(6):
         memory.add(i % 2, _view(0.1 * i, 1.0 + i, float(i)))
@@ -322,13 +377,15 @@ def test_multi_view_falls_back_to_the_best_two_when_a_band_is_empty():
     assert [v.quality for v in select_views(single)] == [0.3]
 
 
-def test_multi_view_uses_the_first_view_when_the_cap_took_every_band_view():
-    memory = VerificationMemory(VerifyConfig(max_total_views=2))
+def test_multi_view_uses_the_first_view_when_no_band_view_is_held():
+    a, b = ObservationBuffer(), ObservationBuffer()
+    a.add(_view(0.1, 1.0, 0.0))
+    b.add(_view(0.8, 1.0, 1.0))
+    b.merge(a)  # b's bands keep both; its first view is a's (earlier)
+    assert [v.quality for v in select_views(b)] == [0.8, 0.1]  # one band empty: best two
+    memory = VerificationMemory(VerifyConfig(mode="single_view"))
     memory.add(1, _view(0.1, 1.0))
-    memory.add(2, _view(0.8, 1.0))
-    memory.add(3, _view(0.9, 1.0))
-    assert len(memory.buffer(1)) == 0
-    assert [v.quality for v in select_views(memory.buffer(1))] == [0.1]
+    assert [v.quality for v in select_views(memory.buffer(1), mode="multi_view")] == [0.1]
 
 
 def test_single_view_returns_the_first_view_even_when_better_ones_arrived():

@@ -15,7 +15,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from zonda._typing import ArrayLike, FloatArray, IntArray
 from zonda._validation import check_array, check_positive
@@ -141,6 +140,8 @@ def approach_cell(
             raise InvalidInputError(
                 "distance_from_robot_m must be >= 0 or inf everywhere, got NaN or negative values"
             )
+
+    from scipy import ndimage  # lazy: scipy.ndimage adds ~0.4 s to "import zonda.verify"
 
     pad = math.ceil(reach_m / res) + 1
     r0, c0 = np.maximum(fp.min(axis=0) - pad, 0)

@@ -1,15 +1,20 @@
 """Observation buffers: the best views of each object instance per distance band.
 
 A view is *more useful* than another when its quality is higher; exact ties go to the later
-time stamp, then the higher detector score, the larger area and the shorter distance (then, for
-views equal in all of these, to the one inserted first). This is a fixed total order on the
-views' content, so which views a buffer keeps does not depend on the order they arrived in:
+time stamp, then the higher detector score, the larger area, the shorter distance and finally
+the box coordinates (only to make the order total: two detections of one frame differ in their
+boxes). For views equal in all of these (the same detection added twice) the one inserted first
+wins. This is a fixed total order on the views' content, so which views are kept does not
+depend on the order they arrived in:
 a buffer keeps the ``views_per_band`` most useful views of each band (near: distance below
 ``near_far_split_m``; far: at or above it), and a :class:`VerificationMemory` keeps, over all
 its buffers, the ``max_total_views`` most useful of those, evicting the least useful view of
-any instance first. Every buffer also holds its *first* view, whatever its quality, for the
-paper's single-view ablation; first views are not counted in, nor evicted by, the cap (at
-most one per instance).
+any instance first.
+
+A standalone :class:`ObservationBuffer` also holds its *first* view, whatever its quality, for
+the paper's single-view ablation. A :class:`VerificationMemory` keeps only what its mode sends,
+so that every view it holds counts against the cap: in ``"single_view"`` mode the first view of
+each instance (the least useful first views are evicted over the cap), otherwise the band views.
 """
 
 from __future__ import annotations
@@ -46,7 +51,9 @@ SelectMode: TypeAlias = Literal["multi_view", "single_view", "none"]
 _MODES: tuple[SelectMode, ...] = ("multi_view", "single_view", "none")
 
 _SERIAL = itertools.count()  # unique, increasing tie-breaker of entries (thread-safe in CPython)
-_Key: TypeAlias = tuple[float, float, float, float, float, int]
+_ContentKey: TypeAlias = tuple[float, float, float, float, float, float, float, float, float]
+_Key: TypeAlias = tuple[float, float, float, float, float, float, float, float, float, int]
+_Retain: TypeAlias = Literal["both", "bands", "first"]
 
 
 def _check_split(value: Any) -> float:
@@ -99,20 +106,32 @@ def distance_band(distance_m: ArrayLike, *, near_far_split_m: float = 1.5) -> In
     return out
 
 
-def usefulness_key(view: View) -> tuple[float, float, float, float, float]:
+def usefulness_key(view: View) -> _ContentKey:
     """The sort key of a view's usefulness: larger is more useful.
 
-    ``(quality, timestamp_s, score, area_ratio, -distance_m)``: quality first, then the
-    fresher view, the more confident, the larger and the closer.
+    ``(quality, timestamp_s, score, area_ratio, -distance_m, *box_xyxy)``: quality first,
+    then the fresher view, the more confident, the larger, the closer; the box coordinates
+    only make the order total.
 
     Examples
     --------
     >>> import numpy as np
     >>> v = View(None, [0, 0, 4, 4], 0.1, 0.9, 2.0, np.eye(4), 3.0, 0.5)
     >>> usefulness_key(v)
-    (0.5, 3.0, 0.9, 0.1, -2.0)
+    (0.5, 3.0, 0.9, 0.1, -2.0, 0.0, 0.0, 4.0, 4.0)
     """
-    return (view.quality, view.timestamp_s, view.score, view.area_ratio, -view.distance_m)
+    x0, y0, x1, y1 = (float(b) for b in view.box_xyxy)
+    return (
+        view.quality,
+        view.timestamp_s,
+        view.score,
+        view.area_ratio,
+        -view.distance_m,
+        x0,
+        y0,
+        x1,
+        y1,
+    )
 
 
 class _Entry:
@@ -158,7 +177,8 @@ class ObservationBuffer:
     Inserted views are re-stamped with ``sequence`` = the number of views added to this buffer
     before them (a cheap shallow copy; the image array is shared). Buffers held by a
     :class:`VerificationMemory` are filled through :meth:`VerificationMemory.add` only, so the
-    memory's total cap holds.
+    memory's total cap holds; they keep either the band views or the first view, as the
+    memory's mode needs.
 
     Examples
     --------
@@ -175,8 +195,10 @@ class ObservationBuffer:
         self._split = _check_split(near_far_split_m)
         self._bands: tuple[list[_Entry], list[_Entry]] = ([], [])
         self._first: View | None = None
+        self._first_entry: _Entry | None = None  # the first view's entry in "first" retention
         self._n_added = 0
         self._managed = False
+        self._retain: _Retain = "both"
 
     @property
     def views_per_band(self) -> int:
@@ -190,7 +212,12 @@ class ObservationBuffer:
 
     @property
     def first(self) -> View | None:
-        """The first view ever added (after merges: the one with the earliest time stamp)."""
+        """The first view added (after merges: the one with the earliest time stamp).
+
+        ``None`` before any view, and always for the buffers of a :class:`VerificationMemory`
+        outside ``"single_view"`` mode (they keep band views only). In that mode a first view
+        evicted by the memory's cap is replaced by the next view added.
+        """
         return self._first
 
     @property
@@ -256,7 +283,7 @@ class ObservationBuffer:
                 "VerificationMemory.add(instance_id, view) so the total cap holds"
             )
         entry, _ = self._accept(_check_view(view))
-        return entry.alive or self._first is entry.view
+        return entry is not None and (entry.alive or self._first is entry.view)
 
     def merge(self, other: ObservationBuffer) -> None:
         """Move every view of ``other`` into this buffer (``other`` is left empty).
@@ -286,16 +313,31 @@ class ObservationBuffer:
         yield from self._bands[0]
         yield from self._bands[1]
 
+    def _held_entries(self) -> list[_Entry]:
+        """Every entry counted by a memory: band entries and the first view's entry."""
+        held = list(self._entries())
+        if self._first_entry is not None:
+            held.append(self._first_entry)
+        return held
+
     def _band_index(self, distance_m: float) -> int:
         return 1 if distance_m >= self._split else 0
 
-    def _accept(self, view: View) -> tuple[_Entry, list[_Entry]]:
-        """Stamp, remember as first if it is, and insert; return the entry and evictions."""
+    def _accept(self, view: View) -> tuple[_Entry | None, list[_Entry]]:
+        """Stamp, keep as first and/or insert into its band, as the retention says.
+
+        Returns the new entry (``None`` when nothing is stored) and the entries evicted.
+        """
         view = _with_sequence(view, self._n_added)
         self._n_added += 1
-        if self._first is None:
-            self._first = view
         entry = _Entry(view, self._band_index(view.distance_m), self)
+        if self._retain == "first":
+            if self._first is not None:
+                return None, []
+            self._first, self._first_entry = view, entry
+            return entry, []
+        if self._retain == "both" and self._first is None:
+            self._first = view
         return entry, self._insert(entry)
 
     def _insert(self, entry: _Entry) -> list[_Entry]:
@@ -316,7 +358,10 @@ class ObservationBuffer:
         return evicted
 
     def _remove(self, entry: _Entry) -> None:
-        self._bands[entry.band].remove(entry)
+        if entry is self._first_entry:
+            self._first = self._first_entry = None
+        else:
+            self._bands[entry.band].remove(entry)
         entry.alive = False
 
     def _absorb(self, other: ObservationBuffer) -> list[_Entry]:
@@ -327,11 +372,19 @@ class ObservationBuffer:
         if other._first is not None and (
             self._first is None or other._first.timestamp_s < self._first.timestamp_s
         ):
-            self._first = other._first
+            loser = self._first_entry
+            self._first, self._first_entry = other._first, other._first_entry
+            if self._first_entry is not None:
+                self._first_entry.owner = self
+        else:
+            loser = other._first_entry
+        if loser is not None:
+            loser.alive = False
+            evicted.append(loser)
         self._n_added += other._n_added
         other._bands[0].clear()
         other._bands[1].clear()
-        other._first = None
+        other._first = other._first_entry = None
         other._n_added = 0
         return evicted
 
@@ -342,8 +395,8 @@ class VerificationMemory:
     Parameters
     ----------
     config : VerifyConfig, optional
-        Supplies ``views_per_band``, ``near_far_split_m`` and ``max_total_views`` (defaults
-        when ``None``).
+        Supplies ``mode``, ``views_per_band``, ``near_far_split_m`` and ``max_total_views``
+        (defaults when ``None``).
 
     Raises
     ------
@@ -352,9 +405,12 @@ class VerificationMemory:
 
     Notes
     -----
-    Memory: at most ``max_total_views`` band views over all buffers, plus one first view per
-    instance. Views reference their frame's image, so views of one frame share it. An
-    insertion costs ``O(views_per_band + log max_total_views)`` (a heap over all band views;
+    The memory keeps what its mode sends, and at most ``max_total_views`` views in all:
+    ``"multi_view"`` and ``"none"``: the best ``views_per_band`` views per band of each
+    instance, the least useful of all evicted over the cap (buffers' ``first`` is ``None``);
+    ``"single_view"``: the first view of each instance, the least useful first view evicted
+    over the cap. Views reference their frame's image, so views of one frame share it. An
+    insertion costs ``O(views_per_band + log max_total_views)`` (a heap over all held views;
     evicted entries are dropped from it lazily).
 
     Examples
@@ -366,8 +422,6 @@ class VerificationMemory:
     ...     _ = memory.add(inst, View(None, [0, 0, 4, 4], 0.1, 0.9, 2.0, np.eye(4), 0.0, q))
     >>> len(memory), [len(memory.buffer(i)) for i in (1, 2, 3)]
     (2, [0, 1, 1])
-    >>> memory.buffer(1).first.quality  # the first view survives for single-view mode
-    0.2
     """
 
     def __init__(self, config: VerifyConfig | None = None) -> None:
@@ -377,6 +431,7 @@ class VerificationMemory:
         self._k = cfg.views_per_band
         self._split = cfg.near_far_split_m
         self._cap = cfg.max_total_views
+        self._retain: _Retain = "first" if cfg.mode == "single_view" else "bands"
         self._buffers: dict[int, ObservationBuffer] = {}
         self._heap: list[tuple[_Key, _Entry]] = []
         self._count = 0
@@ -389,11 +444,11 @@ class VerificationMemory:
 
     @property
     def n_evicted(self) -> int:
-        """How many band views the total cap evicted so far."""
+        """How many views the total cap evicted so far."""
         return self._n_evicted
 
     def __len__(self) -> int:
-        """Band views held over all buffers (never more than ``max_total_views``)."""
+        """Views held over all buffers (never more than ``max_total_views``)."""
         return self._count
 
     def __contains__(self, instance_id: object) -> bool:
@@ -433,12 +488,14 @@ class VerificationMemory:
         if buf is None:
             buf = self._buffers[key] = self._new_buffer()
         entry, evicted = buf._accept(view)
+        if entry is None:
+            return False
         self._count -= sum(1 for e in evicted if e is not entry)
         if entry.alive:
             self._count += 1
             heapq.heappush(self._heap, (entry.key, entry))
             self._enforce_cap()
-        return entry.alive or buf.first is entry.view
+        return entry.alive
 
     def merge(self, into_id: int, from_id: int) -> None:
         """Merge the buffer of ``from_id`` into that of ``into_id`` (the object map merged them).
@@ -475,7 +532,7 @@ class VerificationMemory:
         buf = self._buffers.pop(key, None)
         if buf is None:
             return
-        for entry in list(buf._entries()):
+        for entry in buf._held_entries():
             buf._remove(entry)
             self._count -= 1
         self._compact()
@@ -483,7 +540,7 @@ class VerificationMemory:
     def clear(self) -> None:
         """Forget every buffer (a new episode)."""
         for buf in self._buffers.values():
-            for entry in buf._entries():
+            for entry in buf._held_entries():
                 entry.alive = False
         self._buffers.clear()
         self._heap.clear()
@@ -500,6 +557,7 @@ class VerificationMemory:
     def _new_buffer(self) -> ObservationBuffer:
         buf = ObservationBuffer(views_per_band=self._k, near_far_split_m=self._split)
         buf._managed = True
+        buf._retain = self._retain
         return buf
 
     def _enforce_cap(self) -> None:
