@@ -203,6 +203,18 @@ class ExplorationConfig(_Section):
     goal_reached_m: float = Field(
         0.5, gt=0.0, description="A frontier goal this close to the robot counts as reached (m)."
     )
+    goal_match_m: float = Field(
+        1.0, gt=0.0, description="The current goal survives a re-plan if a frontier is this close."
+    )
+    unreachable_radius_m: float = Field(
+        0.5, ge=0.0, description="Frontiers this close to a cell marked unreachable are skipped."
+    )
+    robot_snap_m: float = Field(
+        0.5, ge=0.0, description="A robot off the planning mask snaps to free cells this close."
+    )
+    nearest_switch_margin_m: float = Field(
+        1.0, ge=0.0, description="With 'nearest': a closer frontier wins by this much (m)."
+    )
 
 
 class FloorsConfig(_Section):
@@ -343,6 +355,9 @@ class ControlConfig(_Section):
     lookahead_m: float = Field(0.5, gt=0.0, description="Look-ahead distance on the path (m).")
     stuck_threshold_m: float = Field(
         0.05, ge=0.0, description="A forward step that moved less is a stuck step (m)."
+    )
+    goal_tolerance_m: float = Field(
+        0.2, ge=0.0, description="Discrete actions: STOP when the path's end is this close (m)."
     )
     mppi: MPPIConfig = Field(default_factory=MPPIConfig)
 

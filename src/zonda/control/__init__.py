@@ -3,12 +3,22 @@
 Re-exports (each helper module adds its names here):
 """
 
+from zonda.control._discrete import (
+    StuckDetector,
+    cell_ahead,
+    is_stuck,
+    lookahead_point,
+    next_discrete_action,
+    path_to_discrete_actions,
+    step_is_free,
+)
 from zonda.control._grid import (
     GeodesicField,
     GridPath,
     astar,
     geodesic_distances,
     geodesic_field,
+    geodesic_pairwise,
     octile_distance,
     path_from_predecessors,
     path_length_m,
@@ -18,13 +28,21 @@ from zonda.io import load_movingai_map, load_movingai_scenarios, load_ros_occupa
 __all__: list[str] = [
     "GeodesicField",
     "GridPath",
+    "StuckDetector",
     "astar",
+    "cell_ahead",
     "geodesic_distances",
     "geodesic_field",
+    "geodesic_pairwise",
+    "is_stuck",
     "load_movingai_map",
     "load_movingai_scenarios",
     "load_ros_occupancy_map",
+    "lookahead_point",
+    "next_discrete_action",
     "octile_distance",
     "path_from_predecessors",
     "path_length_m",
+    "path_to_discrete_actions",
+    "step_is_free",
 ]

@@ -36,6 +36,7 @@ __all__ = [
     "astar",
     "geodesic_distances",
     "geodesic_field",
+    "geodesic_pairwise",
     "octile_distance",
     "path_from_predecessors",
     "path_length_m",
@@ -580,3 +581,89 @@ def geodesic_field(
     distances, pred, _, res = _run_geodesic(traversable, sources_rc, resolution_m, limit_m, True)
     assert pred is not None
     return GeodesicField(distances, pred, res)
+
+
+def geodesic_pairwise(
+    traversable: ArrayLike,
+    cells_rc: ArrayLike,
+    *,
+    resolution_m: float,
+    limit_m: float,
+) -> csr_array:
+    """Geodesic distances between every pair of cells that are at most ``limit_m`` apart.
+
+    Each cell searches only the square window of half-side ``limit_m`` around it (a path no
+    longer than the limit cannot leave it, since the octile length bounds the Chebyshev
+    distance), and all windows are searched in one SciPy call, so the cost grows with the number
+    of cells times the window area, not with the grid.
+
+    Parameters
+    ----------
+    traversable : array-like of shape (R, C), bool
+        ``True`` where the robot may stand.
+    cells_rc : array-like of shape (K, 2), int
+        Cells inside the grid and traversable (K >= 1).
+    resolution_m : float
+        Cell side (m).
+    limit_m : float
+        Pairs farther apart than this are left out (finite, >= 0).
+
+    Returns
+    -------
+    scipy.sparse.csr_array of shape (K, K), float64
+        Symmetric; entry ``(i, j)``, ``i != j``, holds the distance in metres when it is at most
+        ``limit_m``; other pairs and the diagonal are not stored. (Coincident cells are stored
+        with a distance of 0.)
+
+    Raises
+    ------
+    InvalidInputError
+        A malformed grid or cells, a bad resolution, a negative or infinite limit.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> grid = np.ones((3, 6), dtype=bool)
+    >>> grid[0:2, 2] = False
+    >>> d = geodesic_pairwise(grid, [[0, 0], [0, 4], [2, 5]], resolution_m=1.0, limit_m=6.5)
+    >>> d.toarray().round(3).tolist()  # (0, 0)-(0, 4) is 6.828 m around the wall: not stored
+    [[0.0, 0.0, 6.414], [0.0, 0.0, 2.414], [6.414, 2.414, 0.0]]
+    """
+    res = check_positive(resolution_m, "resolution_m")
+    lim = check_positive(limit_m, "limit_m", allow_zero=True)
+    grid = _check_grid(traversable)
+    raw = np.asarray(cells_rc)
+    if raw.ndim != 2:
+        raise InvalidInputError(f"cells_rc must have shape (K, 2), got {describe(raw)}")
+    cells = _check_cells(raw, "cells_rc", grid)
+    k = cells.shape[0]
+    half = math.floor(lim / res + 1e-9)
+    side = 2 * half + 1
+    padded = np.zeros((grid.shape[0] + 2 * half, grid.shape[1] + 2 * half), dtype=bool)
+    padded[half : half + grid.shape[0], half : half + grid.shape[1]] = grid
+    offs = np.arange(side)
+    win_rows = cells[:, 0, None, None] + offs[None, :, None]
+    win_cols = cells[:, 1, None, None] + offs[None, None, :]
+    # Stack the K windows vertically with a blocked separator row between them.
+    stacked = np.zeros((k, side + 1, side), dtype=bool)
+    stacked[:, :side, :] = padded[win_rows, win_cols]
+    stacked_grid = stacked.reshape(k * (side + 1), side)
+    graph = _build_graph(stacked_grid)
+    centre_flat = (np.arange(k) * (side + 1) + half) * side + half
+    centre_nodes = graph.node_of_flat[centre_flat]
+    dist_nodes = dijkstra(graph.csr, indices=centre_nodes, min_only=True, limit=lim / res + 1e-9)
+    flat_win = np.full(stacked_grid.size, np.inf)
+    flat_win[graph.flat_of_node] = dist_nodes
+    win = flat_win.reshape(k, side + 1, side)
+    # Candidate pairs: Chebyshev distance within the half-window.
+    delta = cells[None, :, :] - cells[:, None, :]
+    near = np.all(np.abs(delta) <= half, axis=2)
+    np.fill_diagonal(near, False)
+    ii, jj = np.nonzero(near)
+    d = win[ii, delta[ii, jj, 0] + half, delta[ii, jj, 1] + half] * res
+    keep = np.isfinite(d)
+    ii, jj, d = ii[keep], jj[keep], d[keep]
+    full = csr_array((d, (ii, jj)), shape=(k, k))
+    sym = full.minimum(full.T)  # both directions are exact; the minimum removes rounding noise
+    out: csr_array = csr_array(sym)
+    return out
