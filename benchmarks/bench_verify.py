@@ -54,9 +54,7 @@ class NaiveMemory:
         band.sort(key=usefulness_key, reverse=True)
         del band[self.k :]
         while sum(len(b) for b in self.bands.values()) > self.cap:
-            worst = min(
-                (b for b in self.bands.values() if b), key=lambda b: usefulness_key(b[-1])
-            )
+            worst = min((b for b in self.bands.values() if b), key=lambda b: usefulness_key(b[-1]))
             worst.pop()
 
 
@@ -89,7 +87,8 @@ def bench_insertion(n_views: int, n_instances: int, repeats: int) -> None:
     print(
         f"insertion ({n_views} views, {n_instances} instances, cap {cfg.max_total_views}): "
         f"VerificationMemory {n_views / t_z / 1e3:.0f} k views/s ({t_z / n_views * 1e6:.1f} us), "
-        f"naive sort-and-scan baseline {n_views / t_n / 1e3:.1f} k views/s; speed-up {t_n / t_z:.1f}x"
+        f"naive sort-and-scan baseline {n_views / t_n / 1e3:.1f} k views/s; "
+        f"speed-up {t_n / t_z:.1f}x"
     )
 
 
@@ -163,13 +162,20 @@ def bench_make_views(n_det: int, repeats: int) -> None:
         boxes.append([c, r, c + 120, r + 100])
     det = Detections(["tv"] * n_det, rng.random(n_det), boxes, masks=masks)
     t = median_time(lambda: make_views(obs, det), repeats)
-    # Baseline: the unavoidable part, one median over the masked valid depths per detection.
-    t_base = median_time(
-        lambda: [np.median(depth[m & (depth >= 0.5) & (depth <= 5.0)]) for m in masks], repeats
-    )
+
+    # Baseline: the straightforward full-frame way to get the same medians and areas
+    # (a validity mask of the whole frame, AND-ed with each mask), without building views.
+    def full_frame() -> None:
+        valid = np.isfinite(depth) & (depth >= 0.5) & (depth <= 5.0)
+        for m in masks:
+            _ = m.sum()
+            np.median(depth[m & valid])
+
+    t_base = median_time(full_frame, repeats)
     print(
-        f"make_views (640x480 frame, {n_det} masked detections): {t * 1e3:.2f} ms per frame; "
-        f"bare masked medians {t_base * 1e3:.2f} ms (overhead {t / t_base:.2f}x)"
+        f"make_views (640x480 frame, {n_det} masked detections): {t * 1e3:.2f} ms per frame "
+        f"including the Views; full-frame masked medians alone {t_base * 1e3:.2f} ms "
+        f"(ratio {t_base / t:.2f}x)"
     )
 
 
@@ -240,7 +246,7 @@ def bench_import(repeats: int) -> None:
     t_verify = run("import zonda.verify")
     print(
         f"import: 'import zonda' {t_core * 1e3:.0f} ms, 'import zonda.verify' "
-        f"{t_verify * 1e3:.0f} ms (+{(t_verify - t_core) * 1e3:.0f} ms, scipy.ndimage)"
+        f"{t_verify * 1e3:.0f} ms (+{(t_verify - t_core) * 1e3:.0f} ms)"
     )
 
 

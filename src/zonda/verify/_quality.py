@@ -352,8 +352,10 @@ def make_views(
     if n == 0:
         return []
     boxes = detections.boxes_xyxy
-    if masks is not None:
-        areas = masks.reshape(n, -1).sum(axis=1) / float(h * w)
+    # Flat pixel indices of each mask: one pass over each mask; depth is only read there.
+    mask_pixels = None if masks is None else [np.flatnonzero(m) for m in masks]
+    if mask_pixels is not None:
+        areas = np.array([p.size for p in mask_pixels], dtype=np.float64) / float(h * w)
     else:
         widths = np.clip(boxes[:, 2], 0.0, w) - np.clip(boxes[:, 0], 0.0, w)
         heights = np.clip(boxes[:, 3], 0.0, h) - np.clip(boxes[:, 1], 0.0, h)
@@ -370,15 +372,16 @@ def make_views(
             edge_penalty=cfg.edge_penalty,
         )
     )
-    valid = valid_depth_mask(observation.depth, lo, hi)
     depth = observation.depth
+    flat_depth = depth.reshape(-1)
     views: list[View | None] = []
     for i in range(n):  # a loop over detections (a handful per frame), not over pixels
-        if masks is not None and masks[i].any():
-            samples = depth[masks[i] & valid]
+        if mask_pixels is not None and mask_pixels[i].size:
+            samples = flat_depth[mask_pixels[i]]
         else:
             rows, cols = _box_pixels(boxes[i], h, w)
-            samples = depth[rows, cols][valid[rows, cols]]
+            samples = depth[rows, cols].reshape(-1)
+        samples = samples[valid_depth_mask(samples, lo, hi)]
         if samples.size == 0:
             views.append(None)
             continue
