@@ -158,9 +158,11 @@ def test_regions_partition_the_candidate_cells(seed, density):
         lo, hi = region.height_range_m
         assert lo == h[expected & region.mask(shape)].min()
         assert hi == h[expected & region.mask(shape)].max()
-        assert region.mask(shape)[tuple(region.low_cell)]
-        assert h[tuple(region.low_cell)] <= lo + 0.05
-        assert h[tuple(region.high_cell)] >= hi - 0.05
+        for end, target in ((region.low_cell, lo), (region.high_cell, hi)):
+            # Brute force: the first cell nearest the centroid of the cells within 0.05 m.
+            near = region.cells[np.abs(region.heights_m - target) <= 0.05]
+            d2 = ((near - near.mean(axis=0)) ** 2).sum(axis=1)
+            assert np.array_equal(end, near[np.argmin(d2)])
     assert np.array_equal(count, expected.astype(int))
     assert len(regions) == ndimage.label(expected, structure=np.ones((3, 3)))[1]
 

@@ -287,9 +287,12 @@ def _grid(floor_map: Any) -> GridSpec:
     return grid
 
 
-def _map_stairs(floor_map: Any, cfg: FloorsConfig) -> list[StairRegion]:
+def _map_stairs(floor_map: Any, cfg: FloorsConfig, robot_radius_m: float) -> list[StairRegion]:
+    """Stair regions of a floor map large enough for the robot's footprint to stand on."""
     objects = floor_map.objects
     trav = floor_map.traversable
+    grid = _grid(floor_map)
+    footprint = max(1, math.ceil(math.pi * (robot_radius_m / grid.resolution_m) ** 2))
     return stair_candidates(
         objects.label_mask(cfg.stair_label),
         objects.bev_confidence(),
@@ -297,7 +300,8 @@ def _map_stairs(floor_map: Any, cfg: FloorsConfig) -> list[StairRegion]:
         ground_height=trav.ground_height,
         stair_label=cfg.stair_label,
         delta_stair=cfg.delta_stair,
-        grid=_grid(floor_map),
+        grid=grid,
+        min_cells=footprint,
     )
 
 
@@ -514,10 +518,16 @@ class CrossFloorPlanner:
         cell: IntArray = _grid(self.active_map).world_to_cell(pos[None, :2])[0]
         return cell
 
-    def _path_to(self, pos: FloatArray, goal_rc: IntArray, extra: BoolArray | None) -> IntArray:
+    def _path_to(
+        self,
+        pos: FloatArray,
+        goal_rc: IntArray,
+        extra: BoolArray | None,
+        planning: BoolArray | None = None,
+    ) -> IntArray:
         """A path on the active map's planning mask (plus ``extra`` cells) to ``goal_rc``."""
         grid = _grid(self.active_map)
-        free = self._planning_mask()
+        free = self._planning_mask() if planning is None else planning
         if extra is not None:
             free = free | extra
         start = _nearest_true(free, self._cell_of(pos))
@@ -592,7 +602,7 @@ class CrossFloorPlanner:
         if disabled is not None and disabled.shape != grid.shape:
             disabled = None
         out = []
-        for region in _map_stairs(floor_map, self.floors):
+        for region in _map_stairs(floor_map, self.floors, self.robot_radius_m):
             if disabled is not None and disabled[region.cells[:, 0], region.cells[:, 1]].any():
                 continue
             if not self._region_edges(region, grid, floor_id):
@@ -607,10 +617,13 @@ class CrossFloorPlanner:
         assert self.current_floor is not None
         base = self._base()
         best: tuple[float, StairRegion, IntArray] | None = None
+        planning = self._planning_mask()
         for region in self._untried_regions(self.active_map, self.current_floor):
             near_rc, _ = region.near_end(base)
             try:
-                cells = self._path_to(pos, near_rc, region.mask(_grid(self.active_map).shape))
+                cells = self._path_to(
+                    pos, near_rc, region.mask(_grid(self.active_map).shape), planning
+                )
             except NoPathError:
                 continue
             length = float(np.linalg.norm(np.diff(cells, axis=0), axis=1).sum())
@@ -678,7 +691,7 @@ class CrossFloorPlanner:
 
     def _plan_traverse(self, pos: FloatArray) -> bool:
         """Re-detect the stair region under the robot and plan to its far end; False if none."""
-        regions = _map_stairs(self.active_map, self.floors)
+        regions = _map_stairs(self.active_map, self.floors, self.robot_radius_m)
         cell = self._cell_of(pos)
         shape = _grid(self.active_map).shape
         best: tuple[float, StairRegion] | None = None
@@ -799,7 +812,7 @@ class CrossFloorPlanner:
             grid = _grid(self._origin_map)
             cells = grid.world_to_cell(np.array(self._trace)[:, :2])
             cells = cells[grid.contains(cells)]
-            for region in _map_stairs(self._origin_map, self.floors):
+            for region in _map_stairs(self._origin_map, self.floors, self.robot_radius_m):
                 mask = region.mask(grid.shape)
                 if mask[cells[:, 0], cells[:, 1]].any():
                     failed |= mask
@@ -852,7 +865,7 @@ class CrossFloorPlanner:
         assert self._visited is not None
         base_z = float(pos[2])
         best: tuple[float, StairRegion, IntArray] | None = None
-        for region in _map_stairs(self.active_map, self.floors):
+        for region in _map_stairs(self.active_map, self.floors, self.robot_radius_m):
             if self._visited[region.cells[:, 0], region.cells[:, 1]].mean() > 0.5:
                 continue
             far = self._far_goal(region)

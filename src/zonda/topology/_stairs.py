@@ -120,12 +120,26 @@ def _label_mask(
     )
 
 
-def _end_cell(cells: IntArray, heights: FloatArray, target: float) -> int:
-    """Index of the middle cell among those within the end tolerance of ``target``."""
-    near = np.flatnonzero(np.abs(heights - target) <= _END_TOLERANCE_M)
-    centroid = cells[near].mean(axis=0)
-    d2 = ((cells[near] - centroid) ** 2).sum(axis=1)
-    return int(near[int(np.argmin(d2))])
+def _end_cells(
+    rows: IntArray,
+    cols: IntArray,
+    heights: FloatArray,
+    group: IntArray,
+    starts: IntArray,
+    target: FloatArray,
+) -> IntArray:
+    """Per region, the index of the middle cell among those within the end tolerance of the
+    region's ``target`` height (the one nearest their centroid; the first on ties)."""
+    n = starts.size
+    near = np.abs(heights - target[group]) <= _END_TOLERANCE_M
+    count = np.bincount(group[near], minlength=n)
+    r_mid = np.bincount(group[near], weights=rows[near], minlength=n) / count
+    c_mid = np.bincount(group[near], weights=cols[near], minlength=n) / count
+    d2 = np.where(near, (rows - r_mid[group]) ** 2 + (cols - c_mid[group]) ** 2, np.inf)
+    ranked = np.lexsort((d2, group))  # by region, then distance; stable on ties
+    first = np.searchsorted(group[ranked], np.arange(n))
+    out: IntArray = ranked[first]
+    return out
 
 
 def stair_candidates(
@@ -226,40 +240,37 @@ def stair_candidates(
     if count == 0:
         return []
     rows, cols = np.nonzero(components)  # row-major order
-    ids = components[rows, cols]
-    order = np.argsort(ids, kind="stable")
-    ids_sorted = ids[order]
-    starts = np.searchsorted(ids_sorted, np.arange(1, count + 1))
-    ends = np.append(starts[1:], ids_sorted.size)
-    first_flat = rows[order][starts] * shape[1] + cols[order][starts]
+    ids = components[rows, cols] - 1
+    order = np.argsort(ids, kind="stable")  # grouped by region, row-major inside each
+    group = ids[order]
+    r_all = rows[order].astype(np.int64)
+    c_all = cols[order].astype(np.int64)
+    h_all = heights[r_all, c_all].astype(np.float64)
+    starts = np.searchsorted(group, np.arange(count))
+    ends = np.append(starts[1:], group.size)
+    low = _end_cells(r_all, c_all, h_all, group, starts, np.minimum.reduceat(h_all, starts))
+    high = _end_cells(r_all, c_all, h_all, group, starts, np.maximum.reduceat(h_all, starts))
+    cells_all = np.stack([r_all, c_all], axis=1)
+    xyz_all = np.column_stack(
+        [origin[0] + (c_all + 0.5) * res, origin[1] + (r_all + 0.5) * res, h_all]
+    )
+    for arr in (cells_all, h_all, xyz_all):
+        arr.flags.writeable = False
+    first_flat = r_all[starts] * shape[1] + c_all[starts]
     regions: list[StairRegion] = []
-    for k in np.argsort(first_flat, kind="stable"):
-        sel = order[starts[k] : ends[k]]
-        if sel.size < min_cells:
+    for k in np.argsort(first_flat, kind="stable"):  # one object per region, no per-cell work
+        if ends[k] - starts[k] < min_cells:
             continue
-        cells = np.stack([rows[sel], cols[sel]], axis=1).astype(np.int64)
-        h = heights[rows[sel], cols[sel]].astype(np.float64)
-        lo = _end_cell(cells, h, float(h.min()))
-        hi = _end_cell(cells, h, float(h.max()))
-
-        def position(i: int, cells: IntArray = cells, h: FloatArray = h) -> FloatArray:
-            return np.array(
-                [
-                    origin[0] + (cells[i, 1] + 0.5) * res,
-                    origin[1] + (cells[i, 0] + 0.5) * res,
-                    h[i],
-                ]
-            )
-
+        lo, hi = int(low[k]), int(high[k])
         regions.append(
             StairRegion(
                 id=len(regions),
-                cells=cells,
-                heights_m=h,
-                low_cell=cells[lo].copy(),
-                high_cell=cells[hi].copy(),
-                low_position=position(lo),
-                high_position=position(hi),
+                cells=cells_all[starts[k] : ends[k]],
+                heights_m=h_all[starts[k] : ends[k]],
+                low_cell=cells_all[lo],
+                high_cell=cells_all[hi],
+                low_position=xyz_all[lo],
+                high_position=xyz_all[hi],
             )
         )
     return regions
