@@ -1,0 +1,77 @@
+"""Pedestrian tracking and prediction: the dynamic obstacle layer (DESIGN.md 4.8).
+
+Person detections become world centroids (:func:`person_centroids`) and leave the depth used for
+static mapping (:func:`static_depth_mask`). A constant-velocity Kalman filter runs over all
+tracks at once (:func:`kf_predict`, :func:`kf_update`), detections are matched to tracks by a
+gated Hungarian assignment (:func:`associate`), and :class:`PedestrianTracker` holds the tracks.
+Predictions ``p(t) = p + v t`` (:func:`predict_positions`) are rasterised with a safety
+inflation into a dynamic layer (:func:`rasterize_predictions`) and a time-indexed stack for MPPI
+(:func:`rasterize_prediction_layers`). The ETH/UCY loader and metrics evaluate predictions on
+real trajectories.
+
+Examples
+--------
+>>> from zonda.geometry import GridSpec
+>>> tracker = PedestrianTracker()
+>>> for k in range(4):
+...     tracks = tracker.update([[1.0 + 0.1 * k, 2.0]], timestamp_s=0.2 * k)
+>>> grid = GridSpec((0.0, 0.0), 0.1, (40, 40))
+>>> times, layers = tracker.obstacle_layers(grid)
+>>> times.tolist()
+[0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
+>>> layers.shape, bool(layers[0][20, 13])
+((7, 40, 40), True)
+"""
+
+from zonda.tracking._eth_ucy import (
+    PedestrianTrajectories,
+    constant_velocity_forecast,
+    displacement_errors,
+    future_at,
+    load_eth_ucy,
+    trajectory_windows,
+)
+from zonda.tracking._kalman import (
+    filter_sequences,
+    kf_init,
+    kf_predict,
+    kf_update,
+    process_noise,
+    transition_matrix,
+)
+from zonda.tracking._perception import PersonCentroids, person_centroids, static_depth_mask
+from zonda.tracking._raster import rasterize_prediction_layers, rasterize_predictions
+from zonda.tracking._tracker import (
+    Association,
+    PedestrianTracker,
+    Track,
+    associate,
+    current_positions,
+    predict_positions,
+)
+
+__all__ = [
+    "Association",
+    "PedestrianTracker",
+    "PedestrianTrajectories",
+    "PersonCentroids",
+    "Track",
+    "associate",
+    "constant_velocity_forecast",
+    "current_positions",
+    "displacement_errors",
+    "filter_sequences",
+    "future_at",
+    "kf_init",
+    "kf_predict",
+    "kf_update",
+    "load_eth_ucy",
+    "person_centroids",
+    "predict_positions",
+    "process_noise",
+    "rasterize_prediction_layers",
+    "rasterize_predictions",
+    "static_depth_mask",
+    "trajectory_windows",
+    "transition_matrix",
+]

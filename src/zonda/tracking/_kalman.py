@@ -1,0 +1,386 @@
+"""A constant-velocity Kalman filter over ``N`` tracks at once.
+
+State ``x = [x, y, vx, vy]`` per track, stacked as ``(N, 4)``; covariances ``(N, 4, 4)``.
+The motion model is constant velocity with piecewise-constant white acceleration of standard
+deviation ``sigma_a`` over each interval ``dt``:
+
+.. math::
+
+    F = \\begin{bmatrix} I_2 & dt\\,I_2 \\\\ 0 & I_2 \\end{bmatrix}, \\qquad
+    Q = \\sigma_a^2 \\begin{bmatrix} dt^4/4\\,I_2 & dt^3/2\\,I_2 \\\\
+    dt^3/2\\,I_2 & dt^2\\,I_2 \\end{bmatrix},
+
+the measurement is the position, ``z = H x + v`` with ``H = [I_2, 0]`` and
+``R = sigma_z^2 I_2``. The update uses the Joseph form, exactly as filterpy's ``KalmanFilter``
+does, so the two agree to rounding (the tests check 1e-9).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from zonda._typing import ArrayLike, FloatArray
+from zonda._validation import check_array, check_positive
+from zonda.errors import InvalidInputError
+
+__all__ = [
+    "filter_sequences",
+    "kf_init",
+    "kf_predict",
+    "kf_update",
+    "process_noise",
+    "transition_matrix",
+]
+
+
+def _check_dt(dt_s: ArrayLike, n: int) -> FloatArray:
+    """``dt_s`` as an ``(n,)`` float64 array of finite values > 0."""
+    dt = check_array(dt_s, "dt_s", ndim=(0, 1), kinds="biuf", shape_hint="() or (N,)")
+    if dt.ndim == 1 and dt.shape[0] != n:
+        raise InvalidInputError(
+            f"dt_s must be a scalar or have shape (N,) = ({n},), got {dt.shape}"
+        )
+    if not np.all(np.isfinite(dt)) or np.any(dt <= 0.0):
+        bad = dt[~(np.isfinite(dt) & (dt > 0.0))].ravel()[0]
+        raise InvalidInputError(f"dt_s must be finite and > 0, got {bad}")
+    out: FloatArray = np.broadcast_to(dt, (n,)).astype(np.float64)
+    return out
+
+
+def _check_states(states: ArrayLike, covariances: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    x = check_array(
+        states, "states", shape=(None, 4), kinds="biuf", finite=True, shape_hint="(N, 4)"
+    )
+    n = x.shape[0]
+    p = check_array(
+        covariances,
+        "covariances",
+        shape=(n, 4, 4),
+        kinds="biuf",
+        finite=True,
+        shape_hint=f"(N, 4, 4) = ({n}, 4, 4)",
+    )
+    return x, p
+
+
+def transition_matrix(dt_s: ArrayLike) -> FloatArray:
+    """Constant-velocity transition matrices ``F(dt)``.
+
+    Parameters
+    ----------
+    dt_s : float or array-like of shape (N,)
+        Time steps in seconds, finite and > 0.
+
+    Returns
+    -------
+    numpy.ndarray of shape (N, 4, 4), float64
+        One matrix per step (``N = 1`` for a scalar).
+
+    Raises
+    ------
+    InvalidInputError
+        When a step is not finite or not > 0.
+
+    Examples
+    --------
+    >>> transition_matrix(0.5)[0].tolist()[0]
+    [1.0, 0.0, 0.5, 0.0]
+    """
+    dt = _check_dt(dt_s, int(np.size(dt_s)))
+    return _transition(dt)
+
+
+def _transition(dt: FloatArray) -> FloatArray:
+    f = np.broadcast_to(np.eye(4), (dt.shape[0], 4, 4)).copy()
+    f[:, 0, 2] = dt
+    f[:, 1, 3] = dt
+    return f
+
+
+def process_noise(dt_s: ArrayLike, *, accel_std_mps2: float = 0.5) -> FloatArray:
+    """White-acceleration process noise ``Q(dt)`` of the constant-velocity model.
+
+    ``Q = sigma_a^2 G G^T`` per axis with ``G = [dt^2 / 2, dt]^T`` (piecewise-constant white
+    acceleration), laid out for the state order ``(x, y, vx, vy)``. This equals filterpy's
+    ``Q_discrete_white_noise(dim=2, dt=dt, var=sigma_a**2, block_size=2, order_by_dim=False)``.
+
+    Parameters
+    ----------
+    dt_s : float or array-like of shape (N,)
+        Time steps in seconds, finite and > 0.
+    accel_std_mps2 : float, keyword-only
+        Standard deviation of the acceleration ``sigma_a`` (m/s^2), > 0.
+
+    Returns
+    -------
+    numpy.ndarray of shape (N, 4, 4), float64
+
+    Raises
+    ------
+    InvalidInputError
+        When a step is not finite or not > 0, or ``accel_std_mps2`` is not > 0.
+
+    Examples
+    --------
+    >>> q = process_noise(1.0, accel_std_mps2=2.0)[0]
+    >>> q[0, 0].item(), q[0, 2].item(), q[2, 2].item()
+    (1.0, 2.0, 4.0)
+    """
+    dt = _check_dt(dt_s, int(np.size(dt_s)))
+    sigma = check_positive(accel_std_mps2, "accel_std_mps2")
+    return _process_noise(dt, sigma * sigma)
+
+
+def _process_noise(dt: FloatArray, var: float) -> FloatArray:
+    n = dt.shape[0]
+    q = np.zeros((n, 4, 4))
+    pp = var * dt**4 / 4.0
+    pv = var * dt**3 / 2.0
+    vv = var * dt**2
+    for i in (0, 1):
+        q[:, i, i] = pp
+        q[:, i, i + 2] = pv
+        q[:, i + 2, i] = pv
+        q[:, i + 2, i + 2] = vv
+    return q
+
+
+def kf_init(
+    measurements_xy: ArrayLike,
+    *,
+    measurement_std_m: float = 0.1,
+    initial_velocity_std_mps: float = 1.0,
+) -> tuple[FloatArray, FloatArray]:
+    """New tracks at measured positions with zero velocity.
+
+    Parameters
+    ----------
+    measurements_xy : array-like of shape (M, 2)
+        Positions in metres.
+    measurement_std_m : float, keyword-only
+        Position standard deviation of the new tracks (m), > 0.
+    initial_velocity_std_mps : float, keyword-only
+        Velocity standard deviation of the new tracks (m/s), > 0.
+
+    Returns
+    -------
+    states : numpy.ndarray of shape (M, 4), float64
+        ``(x, y, 0, 0)``.
+    covariances : numpy.ndarray of shape (M, 4, 4), float64
+        ``diag(s_z^2, s_z^2, s_v^2, s_v^2)``.
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong shape or non-finite positions, or a standard deviation that is not > 0.
+
+    Examples
+    --------
+    >>> x, p = kf_init([[1.0, 2.0]], measurement_std_m=0.1, initial_velocity_std_mps=1.0)
+    >>> x.tolist(), p[0].diagonal().round(4).tolist()
+    ([[1.0, 2.0, 0.0, 0.0]], [0.01, 0.01, 1.0, 1.0])
+    """
+    z = _check_measurements(measurements_xy, None)
+    s_z = check_positive(measurement_std_m, "measurement_std_m")
+    s_v = check_positive(initial_velocity_std_mps, "initial_velocity_std_mps")
+    return _init(z, s_z, s_v)
+
+
+def _init(z: FloatArray, s_z: float, s_v: float) -> tuple[FloatArray, FloatArray]:
+    m = z.shape[0]
+    x = np.zeros((m, 4))
+    x[:, :2] = z
+    p = np.zeros((m, 4, 4))
+    p[:, 0, 0] = p[:, 1, 1] = s_z * s_z
+    p[:, 2, 2] = p[:, 3, 3] = s_v * s_v
+    return x, p
+
+
+def _check_measurements(measurements_xy: ArrayLike, n: int | None) -> FloatArray:
+    raw: Any = measurements_xy
+    if np.size(raw) == 0 and (n is None or n == 0):
+        return np.zeros((0, 2))
+    hint = "(M, 2)" if n is None else f"(N, 2) = ({n}, 2)"
+    z: FloatArray = check_array(
+        raw, "measurements_xy", shape=(n, 2), kinds="biuf", finite=True, shape_hint=hint
+    )
+    return z
+
+
+def kf_predict(
+    states: ArrayLike,
+    covariances: ArrayLike,
+    dt_s: ArrayLike,
+    *,
+    accel_std_mps2: float = 0.5,
+) -> tuple[FloatArray, FloatArray]:
+    """Predict ``N`` tracks forward by ``dt_s``: ``x' = F x``, ``P' = F P F^T + Q``.
+
+    Parameters
+    ----------
+    states : array-like of shape (N, 4)
+        ``(x, y, vx, vy)`` per track.
+    covariances : array-like of shape (N, 4, 4)
+        State covariances.
+    dt_s : float or array-like of shape (N,)
+        Time step in seconds (one for all tracks, or one per track), finite and > 0.
+    accel_std_mps2 : float, keyword-only
+        White-acceleration standard deviation ``sigma_a`` (m/s^2), > 0.
+
+    Returns
+    -------
+    states : numpy.ndarray of shape (N, 4), float64
+    covariances : numpy.ndarray of shape (N, 4, 4), float64
+        New arrays; the inputs are not modified.
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong shapes, non-finite values, a step that is not > 0, or ``accel_std_mps2 <= 0``.
+
+    Examples
+    --------
+    >>> x, p = kf_predict([[0.0, 0.0, 1.0, -1.0]], [np.eye(4)], 0.5)
+    >>> x.tolist()
+    [[0.5, -0.5, 1.0, -1.0]]
+    """
+    x, p = _check_states(states, covariances)
+    dt = _check_dt(dt_s, x.shape[0])
+    sigma = check_positive(accel_std_mps2, "accel_std_mps2")
+    return _predict(x, p, dt, sigma * sigma)
+
+
+def _predict(
+    x: FloatArray, p: FloatArray, dt: FloatArray, var: float
+) -> tuple[FloatArray, FloatArray]:
+    f = _transition(dt)
+    x_new = np.einsum("nij,nj->ni", f, x)
+    p_new = f @ p @ np.swapaxes(f, 1, 2) + _process_noise(dt, var)
+    return x_new, p_new
+
+
+def kf_update(
+    states: ArrayLike,
+    covariances: ArrayLike,
+    measurements_xy: ArrayLike,
+    *,
+    measurement_std_m: float = 0.1,
+) -> tuple[FloatArray, FloatArray]:
+    """Correct ``N`` tracks with one position measurement each (Joseph-form update).
+
+    ``K = P H^T (H P H^T + R)^-1``, ``x' = x + K (z - H x)``,
+    ``P' = (I - K H) P (I - K H)^T + K R K^T``.
+
+    Parameters
+    ----------
+    states : array-like of shape (N, 4)
+        Predicted states ``(x, y, vx, vy)``.
+    covariances : array-like of shape (N, 4, 4)
+        Predicted covariances.
+    measurements_xy : array-like of shape (N, 2)
+        One measured position per track (row ``i`` corrects track ``i``).
+    measurement_std_m : float, keyword-only
+        Position measurement standard deviation ``sigma_z`` (m), > 0.
+
+    Returns
+    -------
+    states : numpy.ndarray of shape (N, 4), float64
+    covariances : numpy.ndarray of shape (N, 4, 4), float64
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong or mismatched shapes, non-finite values or ``measurement_std_m <= 0``.
+
+    Examples
+    --------
+    >>> x, p = kf_update([[0.0, 0.0, 0.0, 0.0]], [np.eye(4)], [[1.0, 0.0]], measurement_std_m=1.0)
+    >>> x.tolist()
+    [[0.5, 0.0, 0.0, 0.0]]
+    """
+    x, p = _check_states(states, covariances)
+    z = _check_measurements(measurements_xy, x.shape[0])
+    s_z = check_positive(measurement_std_m, "measurement_std_m")
+    return _update(x, p, z, s_z * s_z)
+
+
+def _update(x: FloatArray, p: FloatArray, z: FloatArray, r: float) -> tuple[FloatArray, FloatArray]:
+    n = x.shape[0]
+    pht = p[:, :, :2]  # P H^T, (N, 4, 2)
+    s = p[:, :2, :2] + r * np.eye(2)  # (N, 2, 2)
+    det = s[:, 0, 0] * s[:, 1, 1] - s[:, 0, 1] * s[:, 1, 0]
+    s_inv = np.empty_like(s)
+    s_inv[:, 0, 0] = s[:, 1, 1] / det
+    s_inv[:, 1, 1] = s[:, 0, 0] / det
+    s_inv[:, 0, 1] = -s[:, 0, 1] / det
+    s_inv[:, 1, 0] = -s[:, 1, 0] / det
+    k = pht @ s_inv  # (N, 4, 2)
+    innovation = z - x[:, :2]
+    x_new = x + np.einsum("nij,nj->ni", k, innovation)
+    i_kh = np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
+    i_kh[:, :, :2] -= k
+    p_new = i_kh @ p @ np.swapaxes(i_kh, 1, 2) + r * (k @ np.swapaxes(k, 1, 2))
+    return x_new, p_new
+
+
+def filter_sequences(
+    positions_xy: ArrayLike,
+    dt_s: float,
+    *,
+    measurement_std_m: float = 0.1,
+    accel_std_mps2: float = 0.5,
+    initial_velocity_std_mps: float = 1.0,
+) -> tuple[FloatArray, FloatArray]:
+    """Filter ``N`` position sequences of ``T`` steps at once; the state after the last step.
+
+    Each sequence starts a track at its first position (:func:`kf_init`), then alternates
+    :func:`kf_predict` by ``dt_s`` and :func:`kf_update` with the next position.
+
+    Parameters
+    ----------
+    positions_xy : array-like of shape (N, T, 2)
+        Observed positions, ``T >= 1`` steps ``dt_s`` apart.
+    dt_s : float
+        Time between steps (s), > 0.
+    measurement_std_m, accel_std_mps2, initial_velocity_std_mps : float, keyword-only
+        Filter parameters (see :class:`~zonda.config.TrackingConfig`).
+
+    Returns
+    -------
+    states : numpy.ndarray of shape (N, 4), float64
+        Filtered ``(x, y, vx, vy)`` at the last step.
+    covariances : numpy.ndarray of shape (N, 4, 4), float64
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong shape or non-finite positions, ``T = 0``, or a parameter that is not > 0.
+
+    Examples
+    --------
+    >>> track = np.stack([np.arange(10) * 0.4, np.zeros(10)], axis=1)[None]  # 1 m/s along x
+    >>> x, _ = filter_sequences(track, 0.4)
+    >>> bool(abs(x[0, 2] - 1.0) < 0.05)
+    True
+    """
+    z = check_array(
+        positions_xy,
+        "positions_xy",
+        shape=(None, None, 2),
+        kinds="biuf",
+        finite=True,
+        shape_hint="(N, T, 2)",
+    )
+    if z.shape[1] == 0:
+        raise InvalidInputError(f"positions_xy must have T >= 1 steps, got shape {z.shape}")
+    dt = _check_dt(dt_s, z.shape[0])
+    s_z = check_positive(measurement_std_m, "measurement_std_m")
+    s_a = check_positive(accel_std_mps2, "accel_std_mps2")
+    s_v = check_positive(initial_velocity_std_mps, "initial_velocity_std_mps")
+    x, p = _init(z[:, 0], s_z, s_v)
+    for step in range(1, z.shape[1]):
+        x, p = _predict(x, p, dt, s_a * s_a)
+        x, p = _update(x, p, z[:, step], s_z * s_z)
+    return x, p
