@@ -309,7 +309,7 @@ class MPPIConfig(_Section):
     num_samples: int = Field(1000, ge=1, description="K sampled control sequences.")
     horizon_steps: int = Field(30, ge=1, description="T steps per rollout.")
     dt_s: float = Field(0.1, gt=0.0, description="Rollout step (s).")
-    temperature: float = Field(1.0, gt=0.0, description="MPPI temperature lambda.")
+    temperature: float = Field(0.1, gt=0.0, description="MPPI temperature lambda.")
     noise_std: tuple[float, float] = Field(
         (0.3, 0.8), description="Sampling noise std of (v m/s, w rad/s)."
     )
@@ -317,9 +317,13 @@ class MPPIConfig(_Section):
     w_limits_radps: tuple[float, float] = Field((-1.5, 1.5), description="Yaw rate limits.")
     w_path: float = Field(2.0, ge=0.0, description="Weight of distance to the path.")
     w_progress: float = Field(1.0, ge=0.0, description="Weight of progress along the path.")
-    w_goal: float = Field(5.0, ge=0.0, description="Weight of the terminal distance to the goal.")
+    w_goal: float = Field(
+        5.0, ge=0.0, description="Weight of the mean distance to the goal once it is in reach."
+    )
     w_obstacle: float = Field(10.0, ge=0.0, description="Weight of static obstacle proximity.")
-    w_collision: float = Field(1000.0, ge=0.0, description="Penalty of entering an obstacle.")
+    w_collision: float = Field(
+        1000.0, ge=0.0, description="Penalty of a rollout entering an obstacle or touching a person."
+    )
     w_pedestrian: float = Field(50.0, ge=0.0, description="Weight of pedestrian proximity.")
     w_effort: float = Field(0.05, ge=0.0, description="Weight of control effort.")
     w_smooth: float = Field(0.2, ge=0.0, description="Weight of control change between steps.")
@@ -328,6 +332,21 @@ class MPPIConfig(_Section):
     )
     pedestrian_safety_m: float = Field(
         0.5, ge=0.0, description="Safety inflation around predicted people (m)."
+    )
+    pedestrian_radius_m: float = Field(
+        0.25, ge=0.0, description="Person radius; closer than it plus the robot's is contact (m)."
+    )
+    gamma: float = Field(
+        0.1, ge=0.0, description="Weight of MPPI's control cost gamma * lambda * u^T Sigma^-1 eps."
+    )
+    goal_tolerance_m: float = Field(
+        0.2, gt=0.0, description="Within this distance of the path's end the command is a stop (m)."
+    )
+    lookahead_m: float = Field(
+        1.0, ge=0.0, description="Path window beyond the horizon's reach; turn-in-place target (m)."
+    )
+    path_spacing_m: float = Field(
+        0.1, gt=0.0, description="Resampling step of the path for distance and progress (m)."
     )
 
     @model_validator(mode="after")

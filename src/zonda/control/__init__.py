@@ -3,6 +3,7 @@
 Re-exports (each helper module adds its names here):
 """
 
+from zonda.config import MPPIConfig
 from zonda.control._discrete import (
     StuckDetector,
     cell_ahead,
@@ -23,26 +24,47 @@ from zonda.control._grid import (
     path_from_predecessors,
     path_length_m,
 )
+from zonda.control._mppi import (
+    COST_TERMS,
+    MPPIController,
+    MPPIResult,
+    ObstacleField,
+    interpolate_predictions,
+    mppi_weights,
+    rollout_unicycle,
+    sample_grid_bilinear,
+    signed_distance_field,
+)
 from zonda.io import load_movingai_map, load_movingai_scenarios, load_ros_occupancy_map
 
 __all__: list[str] = [
+    "COST_TERMS",
     "GeodesicField",
     "GridPath",
+    "MPPIConfig",
+    "MPPIController",
+    "MPPIResult",
+    "ObstacleField",
     "StuckDetector",
     "astar",
     "cell_ahead",
     "geodesic_distances",
     "geodesic_field",
     "geodesic_pairwise",
+    "interpolate_predictions",
     "is_stuck",
     "load_movingai_map",
     "load_movingai_scenarios",
     "load_ros_occupancy_map",
     "lookahead_point",
+    "mppi_weights",
     "next_discrete_action",
     "octile_distance",
     "path_from_predecessors",
     "path_length_m",
     "path_to_discrete_actions",
+    "rollout_unicycle",
+    "sample_grid_bilinear",
+    "signed_distance_field",
     "step_is_free",
 ]
