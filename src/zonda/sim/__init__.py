@@ -26,6 +26,15 @@ from zonda.sim._env import PEDESTRIAN_ID_BASE, SimEnv, StepInfo
 from zonda.sim._episodes import SUITES, Episode, make_episodes
 from zonda.sim._metrics import FAILURE_KINDS, EpisodeResult, score_episode, spl_term, summarize
 from zonda.sim._palette import PALETTE, colour_lut, decode_colours
+from zonda.sim._perception import (
+    SimDetector,
+    SimEmbedder,
+    SimFloorReasoner,
+    SimPerception,
+    SimRoomPrior,
+    SimVerifier,
+    sim_perception,
+)
 from zonda.sim._pedestrians import Pedestrian, advance_pedestrian, position_at, spawn_pedestrian
 from zonda.sim._scene import BuildingSpec, Scene, load_scene
 from zonda.sim._world import RayHits, WalkGraph, build_walk_graph, cast_rays, walkable_mask
@@ -51,7 +60,13 @@ __all__ = [
     "Room",
     "Scene",
     "SimConfig",
+    "SimDetector",
+    "SimEmbedder",
     "SimEnv",
+    "SimFloorReasoner",
+    "SimPerception",
+    "SimRoomPrior",
+    "SimVerifier",
     "Stairs",
     "StepInfo",
     "WalkGraph",
@@ -67,6 +82,7 @@ __all__ = [
     "make_episodes",
     "position_at",
     "score_episode",
+    "sim_perception",
     "spawn_pedestrian",
     "spl_term",
     "summarize",

@@ -12,7 +12,8 @@ Observations are real :class:`~zonda.types.Observation` frames rendered by exact
 of :mod:`zonda.sim._palette`, and ``extras``: ``"instance_id"`` (H, W) int32 (-1 for structure),
 ``"semantic"`` (H, W) int16 class ids (-1 no hit), ``"room_type"`` (H, W) int16, and the
 ground truth scalars ``"floor_index"`` (-1 on stairs), ``"region"`` (0 floor, 1 steps, 2
-landing), ``"departure_floor_index"`` (the floor last left for the stairs) and ``"step"``.
+landing), ``"departure_floor_index"`` (the floor last left for the stairs), ``"step"`` and
+``"episode_seed"``.
 """
 
 from __future__ import annotations
@@ -27,12 +28,12 @@ from zonda._typing import FloatArray
 from zonda._validation import describe
 from zonda.errors import InvalidInputError
 from zonda.geometry import cam2base_forward, pose_from_xyz_yaw, wrap_angle
-from zonda.sim._building import CLASSES, REGION_SOLID, ROOM_TYPES, Building
+from zonda.sim._building import CLASSES, ROOM_TYPES, Building
 from zonda.sim._config import SimConfig
 from zonda.sim._palette import colour_lut
 from zonda.sim._pedestrians import Pedestrian, advance_pedestrian, spawn_pedestrian
 from zonda.sim._scene import Scene, load_scene
-from zonda.sim._world import KIND_CEILING, KIND_NONE, KIND_SIDE, cast_rays
+from zonda.sim._world import KIND_CEILING, KIND_NONE, KIND_SIDE, cast_rays, select_layer
 from zonda.types import CameraIntrinsics, DiscreteAction, Observation, VelocityCommand
 
 __all__ = ["PEDESTRIAN_ID_BASE", "SimEnv", "StepInfo"]
@@ -145,6 +146,9 @@ class SimEnv:
         self._cam2base = cam2base_forward(cfg.camera_height_m)
         self._lut = colour_lut().reshape(-1, 3)
         self._n_room1 = len(ROOM_TYPES) + 1
+        codes = np.arange(len(CLASSES) * self._n_room1)
+        self._sem_of_code = (codes // self._n_room1).astype(np.int16)
+        self._room_of_code = (codes % self._n_room1 - 1).astype(np.int16)
         self._scene: Scene | None = None
         self._episode: Any = None
         self._state: _State | None = None
@@ -222,9 +226,7 @@ class SimEnv:
         )
         self._episode = episode
         b = self._scene.building
-        self._ground = b.ground_z.copy()
-        self._gid = b.ground_id.copy()
-        self._gcls = b.ground_class.copy()
+        self._views: dict[float, tuple[Any, ...]] = {}
         start = np.array(
             [episode.start_xy[0], episode.start_xy[1], b.floor_z_m[episode.start_floor]]
         )
@@ -400,85 +402,88 @@ class SimEnv:
         return self.observe(), info
 
     # ------------------------------------------------------------------ rendering
-    def _stamp_pedestrians(self) -> list[tuple[Any, Any, Any, Any]]:
-        """Draw people into the layers; returns what to restore."""
-        saved = []
+    def _view_maps(self, camera_z: float) -> tuple[Any, ...]:
+        """Per-cell maps of the layer seen from ``camera_z`` (cached per height).
+
+        Returns ``(ground, ceil, instance, code, ceiling_code, layer)`` of shape (R, C), where
+        a code is ``class * (n_rooms + 1) + room + 1`` (the colour table's first two axes).
+        """
+        key = round(camera_z, 4)
+        hit = self._views.get(key)
+        if hit is not None:
+            return hit
         b = self.building
-        grid = b.grid
+        layer = select_layer(b.ground_z, b.ceil_z, camera_z)
+        rr, cc = np.indices(b.grid.shape)
+        room1 = b.room_index[layer, rr, cc].astype(np.int32) + 1
+        maps = (
+            b.ground_z[layer, rr, cc],
+            b.ceil_z[layer, rr, cc],
+            b.ground_id[layer, rr, cc].astype(np.int32),
+            b.ground_class[layer, rr, cc].astype(np.int32) * self._n_room1 + room1,
+            _CEILING * self._n_room1 + room1,
+            layer,
+        )
+        if len(self._views) >= 32:
+            self._views.pop(next(iter(self._views)))
+        self._views[key] = maps
+        return maps
+
+    def _stamp_pedestrians(self, maps: tuple[Any, ...]) -> tuple[Any, Any, Any]:
+        """Copies of the ground, instance and code maps with the people drawn in."""
+        ground, ceil, inst, code = maps[0], maps[1], maps[2], maps[3]
+        if not self.pedestrians:
+            return ground, inst, code
+        ground, inst, code = ground.copy(), inst.copy(), code.copy()
+        grid = self.building.grid
         res = grid.resolution_m
+        person_code = _PERSON * self._n_room1
         for ped in self.pedestrians:
             p = ped.position
             reach = math.ceil(ped.radius_m / res) + 1
-            c0, r0 = grid.world_to_cell(p[None, :2])[0][::-1]
+            r0, c0 = grid.world_to_cell(p[None, :2])[0]
             rr, cc = np.mgrid[r0 - reach : r0 + reach + 1, c0 - reach : c0 + reach + 1]
-            centres = grid.cell_to_world(np.stack([rr.ravel(), cc.ravel()], axis=1))
-            inside = grid.contains(np.stack([rr.ravel(), cc.ravel()], axis=1))
-            disc = (np.hypot(*(centres - p[:2]).T) <= ped.radius_m) & inside
-            rows, cols = rr.ravel()[disc], cc.ravel()[disc]
-            if rows.size == 0:
-                continue
-            g = self._ground[:, rows, cols]
-            stand = (np.abs(g - p[2]) < 0.3) & (b.region[:, rows, cols] != REGION_SOLID)
-            f_idx, k_idx = np.nonzero(stand)
-            if f_idx.size == 0:
-                continue
-            rr_s, cc_s = rows[k_idx], cols[k_idx]
-            saved.append(
-                (
-                    (f_idx, rr_s, cc_s),
-                    self._ground[f_idx, rr_s, cc_s].copy(),
-                    self._gid[f_idx, rr_s, cc_s].copy(),
-                    self._gcls[f_idx, rr_s, cc_s].copy(),
-                )
-            )
-            top = np.minimum(p[2] + ped.height_m, b.ceil_z[f_idx, rr_s, cc_s])
-            self._ground[f_idx, rr_s, cc_s] = top
-            self._gid[f_idx, rr_s, cc_s] = ped.instance_id
-            self._gcls[f_idx, rr_s, cc_s] = _PERSON
-        return saved
+            rc = np.stack([rr.ravel(), cc.ravel()], axis=1)
+            inside = grid.contains(rc)
+            disc = (np.hypot(*(grid.cell_to_world(rc) - p[:2]).T) <= ped.radius_m) & inside
+            rows, cols = rc[disc, 0], rc[disc, 1]
+            stand = np.abs(ground[rows, cols] - p[2]) < 0.3
+            rows, cols = rows[stand], cols[stand]
+            ground[rows, cols] = np.minimum(p[2] + ped.height_m, ceil[rows, cols])
+            inst[rows, cols] = ped.instance_id
+            code[rows, cols] = person_code
+        return ground, inst, code
 
     def observe(self) -> Observation:
         """Render the current view (no time passes)."""
         cfg = self.config
         st = self.state
         b = self.building
-        saved = self._stamp_pedestrians()
-        try:
-            cam_xyz = st.xyz + np.array([0.0, 0.0, cfg.camera_height_m])
-            hits = cast_rays(
-                self._ground,
-                b.ceil_z,
-                b.grid,
-                cam_xyz,
-                st.yaw,
-                self.intrinsics,
-                max_range_m=cfg.max_depth_m,
-            )
-            cell = hits.cell_index
-            valid_cell = cell >= 0
-            safe = np.where(valid_cell, cell, 0)
-            gid = np.take(self._gid, safe)
-            gcls = np.take(self._gcls, safe)
-        finally:
-            for (f_idx, rr, cc), g, i, c in reversed(saved):
-                self._ground[f_idx, rr, cc] = g
-                self._gid[f_idx, rr, cc] = i
-                self._gcls[f_idx, rr, cc] = c
-        room = np.where(valid_cell, np.take(b.room_index, safe), -1).astype(np.int16)
+        cam_xyz = st.xyz + np.array([0.0, 0.0, cfg.camera_height_m])
+        maps = self._view_maps(float(cam_xyz[2]))
+        ground, inst_map, code_map = self._stamp_pedestrians(maps)
+        hits = cast_rays(
+            ground, maps[1], b.grid, cam_xyz, st.yaw, self.intrinsics, max_range_m=cfg.max_depth_m
+        )
+        cell = hits.cell_index
+        none = cell < 0
+        outside = none & (hits.kind != KIND_NONE)
+        safe = np.maximum(cell, 0)
         ceiling = hits.kind == KIND_CEILING
-        none = hits.kind == KIND_NONE
-        semantic = np.where(valid_cell, gcls, _WALL)
-        semantic = np.where(ceiling, _CEILING, semantic)
-        semantic = np.where(none, -1, semantic).astype(np.int16)
-        instance = np.where(valid_cell & ~ceiling & ~none, gid, -1).astype(np.int32)
-        shade = (hits.kind == KIND_SIDE).astype(np.int64)
-        lut_idx = (np.maximum(semantic, 0).astype(np.int64) * self._n_room1 + (room + 1)) * 2
-        rgb = np.take(self._lut, lut_idx + shade, axis=0)
-        rgb[none] = 0
+        n_cells = code_map.size
+        code = np.take(np.concatenate([code_map.ravel(), maps[4].ravel()]), safe + ceiling * n_cells)
+        code = np.where(outside, _WALL * self._n_room1, code)
+        semantic = np.take(self._sem_of_code, code)
+        semantic[hits.kind == KIND_NONE] = -1
+        room = np.take(self._room_of_code, code)
+        room[none] = -1
+        instance = np.where(none | ceiling, -1, np.take(inst_map, safe)).astype(np.int32)
+        rgb = np.take(self._lut, code * 2 + (hits.kind == KIND_SIDE), axis=0)
+        rgb[hits.kind == KIND_NONE] = 0
         depth = hits.depth
         depth = np.where(
             (depth >= cfg.min_depth_m) & (depth <= cfg.max_depth_m), depth, np.float32(0.0)
-        ).astype(np.float32)
+        )
         base2world = pose_from_xyz_yaw(st.xyz[0], st.xyz[1], st.xyz[2], st.yaw)
         floor, _on_stairs = self._floor_info(st.node)
         cells = self.scene.graph.node_cells[st.node]
@@ -491,6 +496,7 @@ class SimEnv:
             "region": np.int64(region),
             "departure_floor_index": np.int64(st.departure_floor),
             "step": np.int64(st.step),
+            "episode_seed": np.int64(self._episode.seed),
         }
         return Observation(
             depth=depth,

@@ -43,16 +43,36 @@ class Pedestrian:
     radius_m: float = 0.25
     height_m: float = 1.7
 
+    def __post_init__(self) -> None:
+        self.path_xyz = check_array(self.path_xyz, "path_xyz", shape=(None, 3), finite=True)
+        if self.path_xyz.shape[0] == 0:
+            raise InvalidInputError("path_xyz must have at least one vertex, got shape (0, 3)")
+        seg = np.hypot(*np.diff(self.path_xyz[:, :2], axis=0).T)
+        self._cum = np.concatenate([[0.0], np.cumsum(seg)])
+
+    @property
+    def length_m(self) -> float:
+        """Horizontal length of the whole path (m)."""
+        return float(self._cum[-1])
+
     @property
     def position(self) -> FloatArray:
         """Current position (3,): a point of the path polyline."""
-        return position_at(self.path_xyz, self.travelled_m)
+        p, cum = self.path_xyz, self._cum
+        if len(p) == 1:
+            out0: FloatArray = p[0].copy()
+            return out0
+        s = min(max(self.travelled_m, 0.0), float(cum[-1]))
+        i = min(max(int(np.searchsorted(cum, s, side="right")) - 1, 0), len(p) - 2)
+        seg = cum[i + 1] - cum[i]
+        t = 0.0 if seg <= 0 else (s - cum[i]) / seg
+        out: FloatArray = p[i] + t * (p[i + 1] - p[i])
+        return out
 
     @property
     def arrived(self) -> bool:
         """Whether the end of the path is reached."""
-        seg = np.hypot(*np.diff(self.path_xyz[:, :2], axis=0).T)
-        return bool(self.travelled_m >= float(seg.sum()) - 1e-9)
+        return bool(self.travelled_m >= self.length_m - 1e-9)
 
 
 def position_at(path_xyz: ArrayLike, s_m: float) -> FloatArray:

@@ -32,6 +32,7 @@ __all__ = [
     "WalkGraph",
     "build_walk_graph",
     "cast_rays",
+    "select_layer",
     "walkable_mask",
 ]
 
@@ -63,6 +64,45 @@ class RayHits:
     kind: Any
 
 
+def select_layer(ground_z: Any, ceil_z: Any, camera_z: float) -> IntArray:
+    """The layer a camera at height ``camera_z`` sees in every cell.
+
+    It is the layer whose free gap contains ``camera_z``, else the one whose gap is nearest.
+
+    Parameters
+    ----------
+    ground_z, ceil_z : array-like of shape (F, R, C)
+        The layers' gaps (m).
+    camera_z : float
+        Camera height (absolute m).
+
+    Returns
+    -------
+    numpy.ndarray of shape (R, C), int64
+
+    Raises
+    ------
+    InvalidInputError
+        On mismatched shapes.
+
+    Examples
+    --------
+    >>> g = np.array([[[0.0]], [[3.0]]]); c = np.array([[[2.9]], [[5.9]]])
+    >>> int(select_layer(g, c, 0.88)[0, 0]), int(select_layer(g, c, 3.88)[0, 0])
+    (0, 1)
+    """
+    gz = np.asarray(ground_z, dtype=np.float64)
+    cz = np.asarray(ceil_z, dtype=np.float64)
+    if gz.ndim != 3 or cz.shape != gz.shape:
+        raise InvalidInputError(
+            f"ground_z and ceil_z must have the same shape (F, R, C), got {gz.shape}, {cz.shape}"
+        )
+    zc = check_finite_scalar(camera_z, "camera_z")
+    away = np.maximum(gz - zc, 0.0) + np.maximum(zc - cz, 0.0)
+    out: IntArray = np.argmin(away, axis=0).astype(np.int64)
+    return out
+
+
 def cast_rays(
     ground_z: Any,
     ceil_z: Any,
@@ -77,8 +117,10 @@ def cast_rays(
 
     Parameters
     ----------
-    ground_z, ceil_z : array-like of shape (F, R, C)
+    ground_z, ceil_z : array-like of shape (F, R, C) or (R, C)
         Bottom and top of each layer's free gap (absolute m); cells outside the grid are solid.
+        With layers, each cell shows the layer of :func:`select_layer`; a single (R, C) layer
+        is used as it is (the fast path when the selection is cached).
     grid : GridSpec
         Placement of the ``(R, C)`` grid.
     camera_xyz : array-like of shape (3,)
@@ -93,6 +135,8 @@ def cast_rays(
     Returns
     -------
     RayHits
+        ``cell_index`` is ``f * R * C + r * C + c`` for layered input, ``r * C + c`` for a
+        single layer.
 
     Raises
     ------
@@ -111,15 +155,25 @@ def cast_rays(
     """
     gz = np.asarray(ground_z, dtype=np.float64)
     cz = np.asarray(ceil_z, dtype=np.float64)
-    if gz.ndim != 3 or gz.shape[1:] != grid.shape or cz.shape != gz.shape:
+    if gz.ndim not in (2, 3) or gz.shape[-2:] != grid.shape or cz.shape != gz.shape:
         raise InvalidInputError(
-            f"ground_z and ceil_z must have shape (F, R, C) with (R, C) = {grid.shape}, "
-            f"got {gz.shape} and {cz.shape}"
+            f"ground_z and ceil_z must have shape (F, R, C) or (R, C) with (R, C) = "
+            f"{grid.shape}, got {gz.shape} and {cz.shape}"
         )
     cam = check_array(camera_xyz, "camera_xyz", shape=(3,), finite=True)
     yaw = check_finite_scalar(yaw_rad, "yaw_rad")
     rng_m = check_positive(max_range_m, "max_range_m")
-    nf, nr, nc = gz.shape
+    nr, nc = grid.shape
+    zc = float(cam[2])
+    if gz.ndim == 3:
+        layer = select_layer(gz, cz, zc)
+        rr, cc = np.indices(grid.shape)
+        g2 = gz[layer, rr, cc]
+        c2 = cz[layer, rr, cc]
+        cell_of = (layer * (nr * nc) + rr * nc + cc).ravel()
+    else:
+        g2, c2 = gz, cz
+        cell_of = None
     h, w = intrinsics.shape
     res = grid.resolution_m
     a = (np.arange(w) - intrinsics.cx) / intrinsics.fx
@@ -140,6 +194,7 @@ def cast_rays(
             s = (line - p) * res / e[:, None]
         return np.where(np.abs(e[:, None]) > 1e-12, s, np.inf)
 
+    # cell-boundary crossings of every column's ray, sorted: segment k is [s_k, s_k+1]
     s_all = np.concatenate([np.zeros((w, 1)), crossings(px, ex), crossings(py, ey)], axis=1)
     s_all.sort(axis=1)
     s_all = np.minimum(s_all, s_max[:, None])
@@ -150,62 +205,51 @@ def cast_rays(
     col = np.floor(px + mid * (ex[:, None] / res)).astype(np.int64)
     row = np.floor(py + mid * (ey[:, None] / res)).astype(np.int64)
     inside = (row >= 0) & (row < nr) & (col >= 0) & (col < nc)
-    flat = np.where(inside, row * nc + col, 0)
-    zc = float(cam[2])
-    # the layer whose gap contains the camera height (else the nearest gap)
-    g = np.take(gz[0], flat)
-    c = np.take(cz[0], flat)
-    layer = np.zeros((w, kk), dtype=np.int64)
-    if nf > 1:
-        away = np.maximum(g - zc, 0.0) + np.maximum(zc - c, 0.0)
-        for f in range(1, nf):
-            g_f = np.take(gz[f], flat)
-            c_f = np.take(cz[f], flat)
-            away_f = np.maximum(g_f - zc, 0.0) + np.maximum(zc - c_f, 0.0)
-            better = away_f < away
-            g = np.where(better, g_f, g)
-            c = np.where(better, c_f, c)
-            away = np.where(better, away_f, away)
-            layer[better] = f
-    g = np.where(inside, g, _SOLID_Z)
-    c = np.where(inside, c, _SOLID_Z)
+    flat = np.where(inside, row * nc + col, -1)
+    safe = np.maximum(flat, 0)
+    g = np.where(inside, np.take(g2, safe), _SOLID_Z)
+    c = np.where(inside, np.take(c2, safe), _SOLID_Z)
     s_in_safe = np.maximum(s_in, 1e-9)
     s_out_safe = np.maximum(s_out, 1e-9)
+    # slope thresholds: row v (slope b_v) is blocked in segment k by the ground when
+    # b_v >= t_ground[k], by the ceiling when b_v <= t_ceil[k]
     t_ground = np.where(g <= zc, (zc - g) / s_out_safe, (zc - g) / s_in_safe) * norm[:, None]
     t_ceil = np.where(c >= zc, (zc - c) / s_out_safe, (zc - c) / s_in_safe) * norm[:, None]
     t_ground = np.minimum.accumulate(t_ground, axis=1)
     t_ceil = np.maximum.accumulate(t_ceil, axis=1)
-    # rows v >= r_k are blocked by the ground of cell k or earlier (r_k non-increasing in k),
-    # rows v < q_k by the ceiling (q_k non-decreasing); a per-column histogram of r and q
-    # gives the first blocking cell of every row without a per-pixel search
+    # rows v >= r_k are blocked by the ground of segment k or earlier (r_k non-increasing in
+    # k), rows v < q_k by the ceiling (q_k non-decreasing); a per-column histogram of r and q
+    # gives the first blocking segment of every row without a per-pixel search
     r_k = np.searchsorted(b, t_ground.ravel(), side="left").reshape(w, kk)
     q_k = np.searchsorted(b, t_ceil.ravel(), side="right").reshape(w, kk)
-    offs = (np.arange(w) * (h + 1))[:, None]
-    cnt_r = np.bincount((offs + r_k).ravel(), minlength=w * (h + 1)).reshape(w, h + 1)
-    cnt_q = np.bincount((offs + q_k).ravel(), minlength=w * (h + 1)).reshape(w, h + 1)
-    k_ground = kk - np.cumsum(cnt_r, axis=1)[:, :h]
-    k_ceil = np.cumsum(cnt_q, axis=1)[:, :h]
+    # per-column histograms laid out (H + 1, W), so the cumulative sums are (H, W) images
+    cols_w = np.arange(w)[:, None]
+    cnt_r = np.bincount((r_k * w + cols_w).ravel(), minlength=(h + 1) * w).reshape(h + 1, w)
+    cnt_q = np.bincount((q_k * w + cols_w).ravel(), minlength=(h + 1) * w).reshape(h + 1, w)
+    k_ground = kk - np.cumsum(cnt_r[:h], axis=0, dtype=np.int32)
+    k_ceil = np.cumsum(cnt_q[:h], axis=0, dtype=np.int32)
     hit_ground = k_ground <= k_ceil
     k_hit = np.minimum(k_ground, k_ceil)
     none = k_hit >= kk
-    idx = (np.arange(w) * kk)[:, None] + np.minimum(k_hit, kk - 1)
-    s0 = np.take(s_in, idx)
-    z_hit = np.where(hit_ground, np.take(g, idx), np.take(c, idx))
-    slope = b[None, :] / norm[:, None]
+    idx = (np.arange(w, dtype=np.int32) * kk)[None, :] + np.minimum(k_hit, kk - 1)
+    s0 = np.take(s_in.astype(np.float32), idx)
+    z_both = np.concatenate([g.astype(np.float32).ravel(), c.astype(np.float32).ravel()])
+    z_hit = np.take(z_both, idx + np.int32(w * kk) * ~hit_ground)
+    slope = (b[:, None] / norm[None, :]).astype(np.float32)
     with np.errstate(divide="ignore", invalid="ignore"):
-        s_plane = (zc - z_hit) / slope
-    s_plane = np.where(hit_ground == (slope > 0), s_plane, -np.inf)
+        s_plane = (np.float32(zc) - z_hit) / slope
+    s_plane[hit_ground != (slope > 0)] = -np.inf
     s_hit = np.maximum(s0, s_plane)
-    kind = np.where(hit_ground, np.where(s_plane > s0, KIND_TOP, KIND_SIDE), KIND_CEILING)
-    kind = np.where(none, KIND_NONE, kind).astype(np.int8)
-    depth = np.where(none, 0.0, s_hit / norm[:, None])
-    cell = np.take(layer * (nr * nc) + np.where(inside, flat, -1 - layer * (nr * nc)), idx)
-    cell = np.where(none | (cell < 0), -1, cell)
-    return RayHits(
-        np.ascontiguousarray(depth.T, dtype=np.float32),
-        np.ascontiguousarray(cell.T),
-        np.ascontiguousarray(kind.T),
-    )
+    side = hit_ground & (s_plane <= s0)
+    kind = (np.int8(KIND_CEILING) * ~hit_ground + side).astype(np.int8)
+    kind[none] = KIND_NONE
+    depth = s_hit * (1.0 / norm[None, :]).astype(np.float32)
+    depth[none] = 0.0
+    cell = np.take(flat.astype(np.int32), idx).astype(np.int64)
+    cell[none] = -1
+    if cell_of is not None:
+        cell = np.where(cell >= 0, cell_of[np.maximum(cell, 0)], -1)
+    return RayHits(depth.astype(np.float32, copy=False), cell, kind)
 
 
 def _footprint_offsets(radius_m: float, res: float) -> IntArray:
