@@ -20,6 +20,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from zonda._typing import ArrayLike, BoolArray, FloatArray, IntArray
 from zonda._validation import check_array, check_positive, describe
@@ -67,7 +68,9 @@ class ExplorationPlan:
     switched : bool
         The goal changed this step.
     reason : str
-        Why this goal (kept, reached, vanished, switched, first goal) or why none.
+        Why this goal ("first goal", "kept", "previous goal reached" or "previous goal
+        vanished" (either possibly followed by "; continuing its block"), "switched: ..."), or
+        why there is none.
     """
 
     goal_rc: tuple[int, int] | None
@@ -115,6 +118,7 @@ class _State:
     goal_rc: tuple[int, int] | None = None
     abandoned: list[tuple[int, int]] = field(default_factory=list)
     blocked: list[tuple[int, int]] = field(default_factory=list)
+    block_cells: IntArray | None = None  # frontier cells of the current goal's block
 
 
 def _cells_near(cells: IntArray, marks: list[tuple[int, int]], radius_cells: float) -> BoolArray:
@@ -391,6 +395,21 @@ class ExplorationPlanner:
         out: IntArray = np.concatenate(parts).astype(np.int64)
         return out
 
+    def _previous_block(self, frontiers: Frontiers, scored: _Scored) -> int | None:
+        """The block that continues the last goal's block (its frontiers are still near)."""
+        cells = self._state.block_cells
+        if cells is None or cells.shape[0] == 0 or self.config.strategy != "blocks":
+            return None
+        tree = cKDTree(cells)
+        dist, _ = tree.query(
+            frontiers.cells, k=1, distance_upper_bound=self.config.goal_match_m / self.resolution_m
+        )
+        near = np.isfinite(dist)
+        if not np.any(near):
+            return None
+        counts = np.bincount(scored.labels[frontiers.labels[near]], minlength=len(scored.scores))
+        return int(np.argmax(counts))
+
     def _decide(
         self,
         frontiers: Frontiers,
@@ -443,10 +462,18 @@ class ExplorationPlanner:
                 reason = "kept"
                 switched = False
         else:
-            queue = self._queue(scored, best, robot_dist, None)
+            chosen = best
+            previous = self._previous_block(frontiers, scored)
+            if previous is not None and not scores[best] > scores[previous] + self._margin:
+                chosen = previous
+                reason += "; continuing its block"
+            queue = self._queue(scored, chosen, robot_dist, None)
         goal_frontier = int(queue[0])
         goal_cell = (int(reps[goal_frontier, 0]), int(reps[goal_frontier, 1]))
         state.goal_rc = goal_cell
+        if cfg.strategy == "blocks":
+            in_block = scored.labels[frontiers.labels] == scored.labels[goal_frontier]
+            state.block_cells = frontiers.cells[in_block]
         return ExplorationPlan(
             goal_cell,
             goal_frontier,
