@@ -662,6 +662,7 @@ class OpenAICompatibleVLM:
 
     Examples
     --------
+    >>> import pytest; _ = pytest.importorskip("httpx")  # the example needs httpx
     >>> vlm = OpenAICompatibleVLM("http://127.0.0.1:8000/v1", "qwen3-vl-flash", timeout_s=5.0)
     >>> vlm.endpoint
     'http://127.0.0.1:8000/v1/chat/completions'
