@@ -1,0 +1,141 @@
+"""The ETH/UCY loader and protocol, and prediction quality on the real univ and zara1 scenes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from zonda.config import TrackingConfig
+from zonda.errors import InvalidInputError
+from zonda.tracking import (
+    PedestrianTrajectories,
+    constant_velocity_forecast,
+    displacement_errors,
+    filter_sequences,
+    future_at,
+    load_eth_ucy,
+    trajectory_windows,
+)
+
+OBS, PRED, DT = 8, 12, 0.4
+H_48 = DT * np.arange(1, PRED + 1)  # the protocol's 12 steps, 4.8 s
+H_30 = np.array([0.5, 1.0, 1.5, 2.0, 2.5, 3.0])  # the paper's horizons
+
+
+@pytest.fixture(scope="module", params=["univ", "zara1"])
+def scene(request, shared_data):
+    data = load_eth_ucy(shared_data / "pedestrians_eth_ucy" / request.param)
+    windows, keys = trajectory_windows(data, length=OBS + PRED)
+    return request.param, data, windows, keys
+
+
+def test_loader_reads_every_sequence_sorted_and_consistent(scene):
+    name, data, windows, keys = scene
+    assert data.names == (
+        ("students001.txt", "students003.txt") if name == "univ" else ("crowds_zara01.txt",)
+    )
+    order = np.lexsort((data.frames, data.ped_ids, data.sequence))
+    np.testing.assert_array_equal(order, np.arange(len(data)))
+    assert np.all(data.frames % data.frame_step == 0)
+    assert len(windows) > 1000 and windows.shape[1:] == (20, 2)
+    # every window is one pedestrian on 20 consecutive annotation steps
+    for w, (seq, ped, first) in zip(windows[::997], keys[::997], strict=True):
+        rows = (data.sequence == seq) & (data.ped_ids == ped)
+        rows &= (data.frames >= first) & (data.frames < first + 20 * data.frame_step)
+        np.testing.assert_array_equal(data.xy[rows], w)
+
+
+def test_constant_velocity_baseline_reproduces_the_published_numbers(scene):
+    # Published 'Linear' rows (12 steps): univ 0.52 / 1.17, zara1 0.43 / 0.95, agreeing to ~0.01.
+    name, _, windows, _ = scene
+    ade, fde = displacement_errors(
+        constant_velocity_forecast(windows[:, :OBS], H_48), windows[:, OBS:]
+    )
+    ref = {"univ": (0.52, 1.17), "zara1": (0.43, 0.95)}[name]
+    assert ade == pytest.approx(ref[0], abs=0.01)
+    assert fde == pytest.approx(ref[1], abs=0.01)
+
+
+@pytest.mark.parametrize("horizons", [H_48, H_30], ids=["4.8s", "3.0s"])
+def test_filtered_prediction_is_no_worse_than_constant_velocity(scene, horizons):
+    # Both predictors see the same detections: the annotated positions with 0.1 m noise (the
+    # tracker's measurement model), seeded. Truth at the paper's 0.5 s horizons is interpolated
+    # between the 0.4 s annotation steps.
+    _, _, windows, _ = scene
+    rng = np.random.default_rng(0)
+    observed = windows[:, :OBS] + rng.normal(0.0, 0.1, windows[:, :OBS].shape)
+    truth = future_at(windows[:, OBS:], horizons, dt_s=DT)
+    cfg = TrackingConfig()
+    x, _ = filter_sequences(
+        observed,
+        DT,
+        measurement_std_m=cfg.measurement_std_m,
+        accel_std_mps2=cfg.accel_std_mps2,
+        initial_velocity_std_mps=cfg.initial_velocity_std_mps,
+    )
+    kalman = x[:, None, :2] + x[:, None, 2:] * horizons[None, :, None]
+    ade_kf, fde_kf = displacement_errors(kalman, truth)
+    ade_cv, fde_cv = displacement_errors(constant_velocity_forecast(observed, horizons), truth)
+    assert ade_kf <= ade_cv
+    assert fde_kf <= fde_cv
+
+
+def test_future_at_interpolates_between_steps():
+    fut = np.array([[[0.4, 0.0], [0.8, 1.0], [1.2, 0.0]]])
+    got = future_at(fut, [0.4, 0.6, 1.0, 1.2])
+    np.testing.assert_allclose(got[0], [[0.4, 0.0], [0.6, 0.5], [1.0, 0.5], [1.2, 0.0]], atol=1e-12)
+    np.testing.assert_allclose(future_at(fut, DT * np.arange(1, 4)), fut, atol=1e-12)
+
+
+def test_windows_skip_gaps_and_pedestrian_changes():
+    frames = np.array([0, 10, 20, 40, 50, 60, 0, 10, 20])
+    peds = np.array([1, 1, 1, 1, 1, 1, 2, 2, 2])
+    data = PedestrianTrajectories(
+        frames, peds, np.arange(18.0).reshape(9, 2), np.zeros(9, dtype=np.int64), ("toy",)
+    )
+    w, keys = trajectory_windows(data, length=3)
+    assert keys.tolist() == [[0, 1, 0], [0, 1, 40], [0, 2, 0]]
+    np.testing.assert_array_equal(w[1], data.xy[3:6])
+    assert trajectory_windows(data, length=10)[0].shape == (0, 10, 2)
+
+
+def test_loader_and_protocol_errors(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no such trajectory file or folder"):
+        load_eth_ucy(tmp_path / "missing.txt")
+    with pytest.raises(FileNotFoundError, match=r"no \.txt trajectory file in"):
+        load_eth_ucy(tmp_path)
+    bad = tmp_path / "bad.txt"
+    bad.write_text("0\t1\t2.0\n10\t1\t3.0\n")
+    with pytest.raises(InvalidInputError, match=r"bad\.txt must have 4 columns"):
+        load_eth_ucy(bad)
+    bad.write_text("0\t1\tx\t2.0\n")
+    with pytest.raises(InvalidInputError, match=r"bad\.txt must hold numeric rows"):
+        load_eth_ucy(bad)
+    bad.write_text("0\t1\t1.0\t2.0\n0\t1\t1.5\t2.0\n")
+    with pytest.raises(InvalidInputError, match=r"each \(frame, ped_id\) once, got \(0, 1\)"):
+        load_eth_ucy(bad)
+    bad.write_text("0\t1\tnan\t2.0\n")
+    with pytest.raises(InvalidInputError, match=r"bad\.txt must hold finite values"):
+        load_eth_ucy(bad)
+    with pytest.raises(InvalidInputError, match="frame_step must be a positive integer"):
+        load_eth_ucy(bad, frame_step=0)
+    with pytest.raises(InvalidInputError, match="length must be an integer >= 1"):
+        trajectory_windows(load_eth_ucy(_good(tmp_path)), length=0)
+    with pytest.raises(InvalidInputError, match="trajectories must be a PedestrianTrajectories"):
+        trajectory_windows(np.zeros((3, 4)))  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match=r"observed_xy must have O >= 2 steps"):
+        constant_velocity_forecast(np.zeros((2, 1, 2)), [0.4])
+    with pytest.raises(InvalidInputError, match=r"horizons_s must be >= 0"):
+        constant_velocity_forecast(np.zeros((2, 3, 2)), [-0.4])
+    with pytest.raises(InvalidInputError, match=r"horizons_s must lie in \[dt_s, F \* dt_s\]"):
+        future_at(np.zeros((2, 3, 2)), [1.3])
+    with pytest.raises(InvalidInputError, match=r"truth_xy must have shape \(W, P, 2\)"):
+        displacement_errors(np.zeros((2, 3, 2)), np.zeros((2, 4, 2)))
+    with pytest.raises(InvalidInputError, match=r"predicted_xy must have W, P >= 1"):
+        displacement_errors(np.zeros((0, 3, 2)), np.zeros((0, 3, 2)))
+
+
+def _good(tmp_path):
+    p = tmp_path / "good.txt"
+    p.write_text("0\t1\t1.0\t2.0\n10\t1\t1.5\t2.0\n")
+    return p
