@@ -458,8 +458,13 @@ def _place_objects(
     res: float,
     rng: np.random.Generator,
     next_id: int,
+    blocked: BoolArray | None = None,
 ) -> list[tuple[int, str, int, tuple[int, int, int, int], float]]:
-    """Place the objects of one room (cells ``[r0, r1) x [c0, c1)``); returns the placed ones."""
+    """Place the objects of one room (cells ``[r0, r1) x [c0, c1)``); returns the placed ones.
+
+    An object keeps 0.6 m from every ``reserved`` cell (other objects, door approaches) and
+    may not overlap a ``blocked`` cell (walls, other rooms); it may touch walls.
+    """
     r0, c0, r1, c1 = interior
     placed = []
     gap = round(0.6 / res)
@@ -487,6 +492,8 @@ def _place_objects(
                     cc = c1 - w
                 box = reserved[max(rr - gap, 0) : rr + h + gap, max(cc - gap, 0) : cc + w + gap]
                 if box.any():
+                    continue
+                if blocked is not None and blocked[rr : rr + h, cc : cc + w].any():
                     continue
                 plan.obj_height[floor, rr : rr + h, cc : cc + w] = h_m
                 plan.obj_id[floor, rr : rr + h, cc : cc + w] = next_id
@@ -994,7 +1001,7 @@ def building_from_occupancy_map(
         plan.room[f][free_full] = np.asarray([_ROOM_INDEX[t] for t in types], dtype=np.int16)[owner]
         stair_cells = ~np.isnan(plan.stair_offset[f]) | plan.hole[f]
         plan.room[f][stair_cells] = _ROOM_INDEX["staircase"]
-        reserved = ~free_full | ndimage.binary_dilation(taken, iterations=2)
+        reserved = ndimage.binary_dilation(taken, iterations=2)
         for i, rtype in enumerate(types):
             cells_i = np.argwhere(room_map == i)
             if cells_i.size == 0:
@@ -1004,9 +1011,16 @@ def building_from_occupancy_map(
             rooms.append(Room(f, rtype, _cells_box(grid, (int(r0), int(c0), int(r1), int(c1)))))
             if not objects_per_room:
                 continue
-            other = reserved | (room_map != i)
             got = _place_objects(
-                plan, f, rtype, (int(r0), int(c0), int(r1), int(c1)), other, res, gen, next_id
+                plan,
+                f,
+                rtype,
+                (int(r0), int(c0), int(r1), int(c1)),
+                reserved,
+                res,
+                gen,
+                next_id,
+                blocked=room_map != i,
             )
             for g in got:
                 rr0, cc0, rr1, cc1 = g[3]

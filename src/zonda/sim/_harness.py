@@ -325,7 +325,7 @@ def run_benchmark(
     base = (config or ZondaConfig()).to_dict()
     sim_cfg = sim_config.to_dict() if sim_config is not None else None
     per_cfg = perception.to_dict() if perception is not None else None
-    tasks = []
+    tasks: list[tuple[str, Episode, dict[str, Any], Any, Any]] = []
     for name in names:
         updates = ZondaConfig.from_dict(base).with_updates(ABLATIONS[name]).to_dict()
         tasks.extend((name, ep, updates, sim_cfg, per_cfg) for ep in eps)
@@ -353,9 +353,7 @@ def run_benchmark(
     if progress:
         sys.stderr.write("\n")
     order = [ep.episode_id for ep in eps]
-    variants = {
-        n: VariantReport.from_records(n, [results[n][eid] for eid in order]) for n in names
-    }
+    variants = {n: VariantReport.from_records(n, [results[n][eid] for eid in order]) for n in names}
     return BenchmarkReport(suite, seed, variants, time.perf_counter() - t0, workers)
 
 
@@ -364,7 +362,7 @@ def _single_thread() -> None:
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
     try:  # threadpoolctl comes with scikit-learn; it limits BLAS pools already loaded
-        from threadpoolctl import threadpool_limits
+        from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
 
         threadpool_limits(1)
     except ImportError:  # pragma: no cover
