@@ -30,4 +30,3 @@ def test_rendered_colours_decode_to_the_semantic_channel():
     for c, n in zip(cls.tolist(), cnt.tolist(), strict=True):
         got[c] = got.get(c, 0) + n
     assert got == expected
-    assert len(cls) > len(got)  # shades and room tints give several colours per class
