@@ -50,6 +50,37 @@ class IntegrationStats:
     detections_used: int = 0
 
 
+def unique_sorted(values: Any) -> Any:
+    """Sorted unique values of a 1-D integer array (sort + diff; faster than ``np.unique``)."""
+    if values.size == 0:
+        return values.copy()
+    s = np.sort(values)
+    keep = np.empty(s.size, dtype=bool)
+    keep[0] = True
+    np.not_equal(s[1:], s[:-1], out=keep[1:])
+    return s[keep]
+
+
+def unique_counts(values: Any) -> tuple[Any, Any]:
+    """Sorted unique values and their counts (sort + diff)."""
+    if values.size == 0:
+        return values.copy(), np.zeros(0, dtype=np.int64)
+    s = np.sort(values)
+    starts = np.flatnonzero(np.r_[True, s[1:] != s[:-1]])
+    counts = np.diff(np.r_[starts, s.size])
+    return s[starts], counts
+
+
+def unique_inverse(values: Any) -> tuple[Any, Any]:
+    """Sorted unique values and the index of each input value in them."""
+    order = np.argsort(values, kind="stable")
+    s = values[order]
+    new = np.r_[True, s[1:] != s[:-1]] if s.size else np.zeros(0, dtype=bool)
+    inverse = np.empty(values.size, dtype=np.int64)
+    inverse[order] = np.cumsum(new) - 1
+    return s[new], inverse
+
+
 def readonly(array: NDArray[Any]) -> NDArray[Any]:
     """A read-only view of ``array`` (the maps hand out their state without copying)."""
     view = array.view()

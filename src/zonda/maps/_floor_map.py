@@ -212,11 +212,11 @@ class FloorMap:
         s = self._stride
         depth = observation.depth[::s, ::s]
         low_d = self._min_depth if self._min_depth > 0.0 else float(np.finfo(np.float32).tiny)
-        valid = (depth >= low_d) & (depth <= self._max_depth)
+        valid = depth >= low_d
+        valid &= depth <= self._max_depth
         if exclude is not None:
             valid &= ~exclude[::s, ::s]
-        dv = depth[valid]
-        n_valid = int(dv.size)
+        n_valid = int(np.count_nonzero(valid))
         if n_valid == 0:
             self.objects.integrate_local(*_EMPTY_POINTS, [], [], np.zeros(0))
             return IntegrationStats()
@@ -225,60 +225,85 @@ class FloorMap:
         x0, y0 = self.grid.origin_xy
         shift = observation.cam2world[:3, 3] - np.array([x0, y0, self.base_height_m])
         coords = []
-        for axis in range(3):
-            direction = np.add.outer(
-                (rot[axis, 1] * ry + rot[axis, 2]).astype(np.float32),
-                (rot[axis, 0] * rx).astype(np.float32),
-            )[valid]
-            direction *= dv
-            direction += np.float32(shift[axis])
-            coords.append(direction)
-        xl, yl, zr = coords
-        rows_n, cols_n = self.grid.shape
-        inv = np.float32(1.0 / self.grid.resolution_m)
-        colf = xl * inv
-        rowf = yl * inv
-        in_grid = (colf >= 0) & (colf < cols_n) & (rowf >= 0) & (rowf < rows_n)
-        low, high = self.traversable.height_band_m
-        keep = in_grid & (zr >= low) & (zr <= high)
-        n_grid = int(np.count_nonzero(in_grid))
+        with np.errstate(invalid="ignore", over="ignore"):
+            for axis in range(3):
+                p = np.add.outer(
+                    (rot[axis, 1] * ry + rot[axis, 2]).astype(np.float32),
+                    (rot[axis, 0] * rx).astype(np.float32),
+                )
+                p *= depth
+                p += np.float32(shift[axis])
+                coords.append(p)
+            px, py, pz = coords
+            rows_n, cols_n = self.grid.shape
+            res = self.grid.resolution_m
+            reach = self._max_depth * math.sqrt(1.0 + float(np.max(rx**2)) + float(np.max(ry**2)))
+            x_min, x_max, y_min, y_max = self.grid.extent_xy
+            cam_x, cam_y = observation.cam2world[0, 3], observation.cam2world[1, 3]
+            inside_all = (
+                cam_x - reach > x_min + res
+                and cam_x + reach < x_max - res
+                and cam_y - reach > y_min + res
+                and cam_y + reach < y_max - res
+            )
+            if inside_all:
+                in_grid = valid
+                n_grid = n_valid
+            else:
+                in_grid = valid & (px >= 0) & (py >= 0)
+                in_grid &= px < np.float32(cols_n * res)
+                in_grid &= py < np.float32(rows_n * res)
+                n_grid = int(np.count_nonzero(in_grid))
+            low, high = self.traversable.height_band_m
+            keep = pz >= low
+            keep &= pz <= high
+            keep &= in_grid
         n_used = int(np.count_nonzero(keep))
-        rows = np.minimum(rowf[keep].astype(np.int64), rows_n - 1)
-        cols = np.minimum(colf[keep].astype(np.int64), cols_n - 1)
-        zk = zr[keep]
+        inv = np.float32(1.0 / res)
+        zk = pz[keep]
+        yk = py[keep]
+        xk = px[keep]
+        rows = (yk * inv).astype(np.int64)
+        np.minimum(rows, rows_n - 1, out=rows)
+        cols = (xk * inv).astype(np.int64)
+        np.minimum(cols, cols_n - 1, out=cols)
         window = None
+        local_cell = None
         touched = np.zeros(0, dtype=np.int64)
         if n_used:
             window = (int(rows.min()), int(rows.max()), int(cols.min()), int(cols.max()))
-            touched = self.traversable.integrate_cells(rows, cols, zk, window=window)
+            local_cell = rows - window[0]
+            local_cell *= window[3] - window[2] + 1
+            local_cell += cols
+            local_cell -= window[2]
+            touched = self.traversable.integrate_window(local_cell, zk, window)
         cells_in_view = 0
         if sim is not None and touched.size:
             fwd = rot[:, 2]
             yaw = math.atan2(fwd[1], fwd[0]) if math.hypot(fwd[0], fwd[1]) > 1e-9 else 0.0
-            cam_xy = (float(observation.cam2world[0, 3]), float(observation.cam2world[1, 3]))
+            cam_xy = (float(cam_x), float(cam_y))
             cells_in_view = self.semantic._integrate_flat(touched, cam_xy, yaw, k.hfov_rad, sim)
-        det_points, labels, deltas = self._detection_points(detections, k, valid, dv, keep, s, h, w)
-        aligned = self.objects.voxels_aligned
+        det_points, labels, deltas = self._detection_points(detections, k, valid, depth, keep, h, w)
         self.objects.integrate_local(
-            xl[keep] if not aligned else np.zeros(0, np.float32),
-            yl[keep] if not aligned else np.zeros(0, np.float32),
+            xk,
+            yk,
             zk,
             rows,
             cols,
             det_points,
             labels,
             deltas,
-            window=window if aligned else None,
+            window=window,
+            local_cell=local_cell,
         )
+        used = sum(1 for p, d in zip(det_points, deltas, strict=True) if p.size and d > 0)
         return IntegrationStats(
             points_valid=n_valid,
             points_used=n_used,
             points_outside_grid=n_valid - n_grid,
             points_outside_band=n_grid - n_used,
             cells_in_view=cells_in_view,
-            detections_used=sum(
-                1 for p, d in zip(det_points, deltas, strict=True) if p.size and d > 0
-            ),
+            detections_used=used,
         )
 
     def _detection_points(
@@ -286,9 +311,8 @@ class FloorMap:
         detections: Detections,
         k: CameraIntrinsics,
         valid: BoolArray,
-        dv: Any,
+        depth: Any,
         keep: BoolArray,
-        s: int,
         h: int,
         w: int,
     ) -> tuple[list[Any], list[str], FloatArray]:
@@ -297,6 +321,7 @@ class FloorMap:
         if n == 0:
             return [], [], np.zeros(0)
         maps = self.config.maps
+        s = self._stride
         rank = None
         medians = np.full(n, np.nan)
         det_points: list[Any] = []
@@ -304,21 +329,22 @@ class FloorMap:
             if detections.masks is not None:
                 mask = detections.masks[i, ::s, ::s]
             else:
-                mask = np.zeros((valid.shape[0], valid.shape[1]), dtype=bool)
+                mask = np.zeros(valid.shape, dtype=bool)
                 x_min, y_min, x_max, y_max = detections.boxes_xyxy[i]
                 r0 = max(0, math.ceil(max(y_min, 0.0) / s))
                 r1 = min(valid.shape[0], math.floor(min(y_max, h - 1) / s) + 1)
                 c0 = max(0, math.ceil(max(x_min, 0.0) / s))
                 c1 = min(valid.shape[1], math.floor(min(x_max, w - 1) / s) + 1)
                 mask[r0:r1, c0:c1] = True
-            sel = mask[valid]
-            if not sel.any():
+            seen = mask & valid
+            if not seen.any():
                 det_points.append(np.zeros(0, dtype=np.int64))
                 continue
-            medians[i] = float(np.median(dv[sel]))
+            medians[i] = float(np.median(depth[seen]))
             if rank is None:
-                rank = np.cumsum(keep) - 1
-            det_points.append(rank[np.flatnonzero(sel & keep)])
+                rank = np.cumsum(keep, axis=None) - 1
+            seen &= keep
+            det_points.append(rank[np.flatnonzero(seen)])
         f_fov = fov_factor(
             detections.boxes_xyxy,
             k,

@@ -32,7 +32,14 @@ from zonda._typing import ArrayLike, BoolArray, FloatArray, IntArray
 from zonda._validation import check_array, check_in_range, check_positive, describe
 from zonda.errors import InvalidInputError
 from zonda.geometry import GridSpec
-from zonda.maps._common import SortedStore, check_band, check_height
+from zonda.maps._common import (
+    SortedStore,
+    check_band,
+    check_height,
+    unique_counts,
+    unique_inverse,
+    unique_sorted,
+)
 from zonda.types import CameraIntrinsics
 
 __all__ = [
@@ -331,7 +338,7 @@ class ObjectMap:
         if np.any((deltas < 0.0) | (deltas > 1.0)):
             raise InvalidInputError(f"delta must be in [0, 1], got {deltas.tolist()}")
         member = check_array(
-            np.reshape(membership, (d, n)) if np.size(membership) == 0 else membership,
+            np.zeros((d, n), dtype=bool) if np.size(membership) == 0 else membership,
             "membership",
             shape=(d, n),
             dtype=bool,
@@ -374,13 +381,15 @@ class ObjectMap:
         labels: Sequence[str],
         deltas: FloatArray,
         window: tuple[int, int, int, int] | None = None,
+        local_cell: IntArray | None = None,
     ) -> None:
         """Fast path for points already filtered to the grid and band (used by FloorMap).
 
         Parameters
         ----------
         x_local, y_local : numpy.ndarray of shape (N,)
-            ``x - x0`` and ``y - y0`` of the grid origin (m).
+            ``x - x0`` and ``y - y0`` of the grid origin (m); only read when the voxel size
+            differs from the grid resolution.
         z_rel : numpy.ndarray of shape (N,)
             Height above the base height, inside the band.
         rows, cols : numpy.ndarray of shape (N,), int
@@ -391,45 +400,56 @@ class ObjectMap:
         deltas : numpy.ndarray of shape (D,)
         window : tuple of int, optional
             ``(r0, r1, c0, c1)`` inclusive cell bounds of the points.
+        local_cell : numpy.ndarray of shape (N,), int64, optional
+            ``(row - r0) * (c1 - c0 + 1) + (col - c0)``, reused when voxels align with cells.
         """
         self._frame += 1
         self._bev = None
-        if rows.size == 0:
+        if z_rel.size == 0:
             return
         vs = self.voxel_size_m
-        iz = ((z_rel - self.height_band_m[0]) * (1.0 / vs)).astype(np.int64)
-        np.clip(iz, 0, self._zv - 1, out=iz)
+        iz = (z_rel.astype(np.float64) - self.height_band_m[0]) * (1.0 / vs)
+        izi = iz.astype(np.int64)
+        np.minimum(izi, self._zv - 1, out=izi)
         if self._aligned:
-            iy, ix = rows.astype(np.int64, copy=False), cols.astype(np.int64, copy=False)
             if window is None:
-                window = (int(iy.min()), int(iy.max()), int(ix.min()), int(ix.max()))
+                window = (int(rows.min()), int(rows.max()), int(cols.min()), int(cols.max()))
+            r0, r1, c0, c1 = window
+            wc = c1 - c0 + 1
+            if local_cell is None:
+                local_cell = (rows - r0) * wc + (cols - c0)
         else:
             iy = np.minimum((y_local / vs).astype(np.int64), self._rv - 1)
             ix = np.minimum((x_local / vs).astype(np.int64), self._cv - 1)
-            window = (int(iy.min()), int(iy.max()), int(ix.min()), int(ix.max()))
-        r0, r1, c0, c1 = window
-        wc = c1 - c0 + 1
+            r0, r1, c0, c1 = int(iy.min()), int(iy.max()), int(ix.min()), int(ix.max())
+            wc = c1 - c0 + 1
+            local_cell = (iy - r0) * wc + (ix - c0)
         zv = self._zv
         size = (r1 - r0 + 1) * wc * zv
         local: IntArray | None = None
         inverse: IntArray | None = None
+        occupied: Any = None
         if size <= _MAX_LOCAL_BINS:
-            local = ((iy - r0) * wc + (ix - c0)) * zv + iz
-            occupied = np.bincount(local, minlength=size) > 0
+            local = local_cell * zv
+            local += izi
+            occupied = np.zeros(size, dtype=bool)
+            occupied[local] = True
             u = np.flatnonzero(occupied)
             lz = u % zv
             col_local = u // zv
             keys = ((col_local // wc + r0) * self._cv + (col_local % wc + c0)) * zv + lz
         else:
-            occupied = None
-            keys, inverse = np.unique((iy * self._cv + ix) * zv + iz, return_inverse=True)
+            col_local = local_cell
+            gkeys = ((col_local // wc + r0) * self._cv + (col_local % wc + c0)) * zv + izi
+            keys, inverse = unique_inverse(gkeys)
         self._obs.add(keys, {"n": np.ones(keys.size, dtype=np.int32)})
         active = [i for i, p in enumerate(det_points) if p.size and deltas[i] > 0.0]
         if not active:
             return
         lut: IntArray | None = None
         if occupied is not None and local is not None:
-            lut = np.cumsum(occupied) - 1
+            lut = np.empty(size, dtype=np.int64)
+            lut[u] = np.arange(u.size)
         per_class: dict[int, FloatArray] = {}
         for i in active:
             pts = det_points[i]
@@ -464,19 +484,38 @@ class ObjectMap:
             self.class_names.append(label)
         return idx
 
-    def _cells_of_voxels(self, vkeys: IntArray) -> IntArray:
-        """Unique sorted flat grid cells of voxel keys."""
+    def _voxel_cells(self, vkeys: IntArray) -> tuple[IntArray, IntArray]:
+        """Grid cells covered by voxels: (index into vkeys, flat cell) pairs.
+
+        Aligned voxels cover exactly their cell; larger voxels cover every cell their footprint
+        overlaps; smaller ones the cell of their centre.
+        """
         column = vkeys // self._zv
         iy, ix = column // self._cv, column % self._cv
+        idx = np.arange(vkeys.size)
+        rows, cols = self.grid.shape
         if self._aligned:
-            flat = iy * self.grid.shape[1] + ix
-        else:
-            rows, cols = self.grid.shape
-            scale = self.voxel_size_m / self.grid.resolution_m
+            return idx, iy * cols + ix
+        scale = self.voxel_size_m / self.grid.resolution_m
+        if scale <= 1.0:
             r = np.minimum(((iy + 0.5) * scale).astype(np.int64), rows - 1)
             c = np.minimum(((ix + 0.5) * scale).astype(np.int64), cols - 1)
-            flat = r * cols + c
-        out: IntArray = np.unique(flat)
+            return idx, r * cols + c
+        span = math.ceil(scale) + 1
+        off = np.arange(span)
+        r_lo = np.floor(iy * scale + 1e-9).astype(np.int64)
+        r_hi = np.minimum(np.ceil((iy + 1) * scale - 1e-9).astype(np.int64), rows)
+        c_lo = np.floor(ix * scale + 1e-9).astype(np.int64)
+        c_hi = np.minimum(np.ceil((ix + 1) * scale - 1e-9).astype(np.int64), cols)
+        rr = r_lo[:, None, None] + off[None, :, None]
+        cc = c_lo[:, None, None] + off[None, None, :]
+        ok = (rr < r_hi[:, None, None]) & (cc < c_hi[:, None, None])
+        shape = (vkeys.size, span, span)
+        return np.broadcast_to(idx[:, None, None], shape)[ok], (rr * cols + cc)[ok]
+
+    def _cells_of_voxels(self, vkeys: IntArray) -> IntArray:
+        """Unique sorted flat grid cells covered by voxel keys."""
+        out: IntArray = unique_sorted(self._voxel_cells(vkeys)[1])
         return out
 
     # ------------------------------------------------------------------ queries
@@ -487,16 +526,9 @@ class ObjectMap:
         cls = (ekeys % _CLASS_MOD).astype(np.int64)
         n_obs = self._obs.lookup(vkeys, "n").astype(np.float64)
         conf = self._ev.all_values("sum") / np.maximum(n_obs, 1.0)
-        column = vkeys // self._zv
-        iy, ix = column // self._cv, column % self._cv
-        if self._aligned:
-            flat = iy * self.grid.shape[1] + ix
-        else:
-            rows, cols = self.grid.shape
-            scale = self.voxel_size_m / self.grid.resolution_m
-            r = np.minimum(((iy + 0.5) * scale).astype(np.int64), rows - 1)
-            c = np.minimum(((ix + 0.5) * scale).astype(np.int64), cols - 1)
-            flat = r * cols + c
+        idx, flat = self._voxel_cells(vkeys)
+        if not self._aligned:
+            vkeys, cls, conf = vkeys[idx], cls[idx], conf[idx]
         return vkeys, cls, conf, flat
 
     def _compute_bev(self) -> tuple[IntArray, FloatArray]:
@@ -640,7 +672,7 @@ class ObjectMap:
             sub_labels = labels[r0:r1, c0:c1]
             sub_mask = mask[r0:r1, c0:c1]
             sub = comp[r0:r1, c0:c1]
-            for c in np.unique(sub_labels[sub_mask]).tolist():
+            for c in unique_sorted(sub_labels[sub_mask]).tolist():
                 lab, n = ndimage.label(sub_mask & (sub_labels == c), structure=np.ones((3, 3)))
                 hit = lab > 0
                 sub[hit] = lab[hit] - 1 + len(comp_label)
@@ -677,7 +709,7 @@ class ObjectMap:
         if both.any():
             prev_labels = {k: self._class_index[v.label] for k, v in self._instances.items()}
             pairs = comp_flat[both] * (self._next_id + 1) + prev_flat[both]
-            upairs, counts = np.unique(pairs, return_counts=True)
+            upairs, counts = unique_counts(pairs)
             pc, pp = upairs // (self._next_id + 1), upairs % (self._next_id + 1)
             for k in np.lexsort((pp, pc, -counts)).tolist():
                 a, b = int(pc[k]), int(pp[k])
@@ -713,7 +745,7 @@ class ObjectMap:
             lc = comp_flat[cells]
             good = lc >= 0
             good[good] = comp_cls[lc[good]] == lcls[good]
-            fc = np.unique(frames[good] * n_comp + lc[good])
+            fc = unique_sorted(frames[good] * n_comp + lc[good])
             hits = np.bincount(fc % n_comp, minlength=n_comp)
         self._log = []
         instances: dict[int, ObjectInstance] = {}

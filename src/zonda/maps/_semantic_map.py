@@ -27,7 +27,7 @@ from zonda._typing import ArrayLike, BoolArray, FloatArray, IntArray
 from zonda._validation import check_array, check_finite_scalar, check_in_range, check_positive
 from zonda.errors import InvalidInputError
 from zonda.geometry import GridSpec
-from zonda.maps._common import readonly
+from zonda.maps._common import readonly, unique_sorted
 from zonda.maps._traversable_map import disk_offsets
 
 __all__ = ["SemanticMap", "fov_weight", "visible_cells"]
@@ -116,6 +116,10 @@ def _visible_flat(
     seen = inside & (gdist <= reach[gbin_i] + 1e-9)
     flat = gr * cols + gc
     seen[np.searchsorted(flat, hit_flat)] = True
+    if 0.0 <= cam_row < rows and 0.0 <= cam_col < cols:  # the camera's own cell
+        own = (cr - r0) * (c1 - c0 + 1) + (cc - c0)
+        seen[own] = True
+        gbear[own] = 0.0
     return flat[seen], gbear[seen]
 
 
@@ -141,7 +145,7 @@ def visible_cells(
     Returns
     -------
     cells_rc : numpy.ndarray of shape (M, 2), int64
-        Cells in view, row-major order.
+        Cells in view, row-major order (the camera's own cell included, at bearing 0).
     theta_rad : numpy.ndarray of shape (M,), float64
         Bearing of each cell centre from the optical axis, in (-pi, pi].
 
@@ -173,7 +177,7 @@ def visible_cells(
     yaw = check_finite_scalar(yaw_rad, "yaw_rad")
     if cells.shape[0] == 0:
         return np.zeros((0, 2), dtype=np.int64), np.zeros(0)
-    flat = np.unique(grid.flat_index(cells))
+    flat = unique_sorted(grid.flat_index(cells))
     vis, theta = _visible_flat(flat, grid, (float(cam[0]), float(cam[1])), yaw)
     cols = grid.shape[1]
     return np.stack([vis // cols, vis % cols], axis=1), theta
@@ -259,7 +263,7 @@ class SemanticMap:
         if not np.all(self.grid.contains(cells)):
             raise InvalidInputError("cells_rc must all lie inside the grid")
         flat = self.grid.flat_index(cells)
-        if np.unique(flat).size != flat.size:
+        if unique_sorted(flat).size != flat.size:
             raise InvalidInputError("cells_rc must not repeat a cell")
         self._update_flat(flat, values)
 

@@ -436,17 +436,43 @@ class TraversableMap:
             return np.zeros(0, dtype=np.int64)
         if window is None:
             window = (int(rows.min()), int(rows.max()), int(cols.min()), int(cols.max()))
+        r0, _, c0, c1 = window
+        local_cell = rows - r0
+        local_cell *= c1 - c0 + 1
+        local_cell += cols
+        local_cell -= c0
+        return self.integrate_window(local_cell, z_rel, window)
+
+    def integrate_window(
+        self, local_cell: IntArray, z_rel: Any, window: tuple[int, int, int, int]
+    ) -> IntArray:
+        """Add points given as window-local cell indices (the fast path used by FloorMap).
+
+        Parameters
+        ----------
+        local_cell : numpy.ndarray of shape (N,), int64
+            ``(row - r0) * (c1 - c0 + 1) + (col - c0)`` of each point.
+        z_rel : numpy.ndarray of shape (N,)
+            Heights above the base height, inside the band.
+        window : tuple of int
+            ``(r0, r1, c0, c1)`` inclusive cell bounds.
+
+        Returns
+        -------
+        numpy.ndarray of shape (T,), int64
+            Sorted flat indices of the cells that received points.
+        """
         r0, r1, c0, c1 = window
         wc = c1 - c0 + 1
         n_win = (r1 - r0 + 1) * wc
         nb = self.n_bins
-        low = self.height_band_m[0]
-        zb = ((z_rel - low) * (1.0 / self.overhead_gap_m)).astype(np.int64)
-        np.clip(zb, 0, nb - 1, out=zb)
-        local_cell = (rows - r0) * wc + (cols - c0)
-        bins = local_cell * nb + zb
+        z64 = z_rel.astype(np.float64)
+        zb = z64 - self.height_band_m[0]
+        zb *= 1.0 / self.overhead_gap_m
+        bins = zb.astype(np.int64)
+        np.minimum(bins, nb - 1, out=bins)
+        bins += local_cell * nb
         size = n_win * nb
-        z64 = z_rel.astype(np.float64, copy=False)
         cnt = np.bincount(bins, minlength=size)
         zs = np.bincount(bins, weights=z64, minlength=size)
         mn = np.full(size, np.inf)
@@ -457,7 +483,7 @@ class TraversableMap:
         touched_local = np.flatnonzero(cnt2.any(axis=1))
         t_rows = touched_local // wc + r0
         t_cols = touched_local % wc + c0
-        flat = t_rows * self.grid.shape[1] + t_cols
+        flat: IntArray = t_rows * self.grid.shape[1] + t_cols
         self._merge(
             flat,
             mn.reshape(n_win, nb)[touched_local],
@@ -466,7 +492,7 @@ class TraversableMap:
             zs.reshape(n_win, nb)[touched_local],
         )
         self._refresh((r0, r1, c0, c1))
-        return flat.astype(np.int64)
+        return flat
 
     def _merge(self, flat: IntArray, mn: Any, mx: Any, cnt: Any, zs: Any) -> None:
         zmin = np.concatenate([self._zmin[flat].astype(np.float64), mn], axis=1)
