@@ -136,7 +136,7 @@ def test_high_semantic_region_first_with_blocks_not_with_nearest(
 ) -> None:
     free, observed, semantic, robot = two_room_map()
     known = free & observed
-    planner = ExplorationPlanner(ExplorationConfig(strategy=strategy), resolution_m=RES)  # type: ignore[arg-type]
+    planner = ExplorationPlanner(ExplorationConfig(strategy=strategy), resolution_m=RES)
     plan = planner.plan(known, observed, np.where(observed, semantic, 0.0), robot)
     assert plan
     goal = plan.require_goal()
