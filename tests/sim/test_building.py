@@ -11,11 +11,11 @@ from zonda.sim import (
     CLASSES,
     LOOKALIKES,
     TARGET_CATEGORIES,
+    BuildingSpec,
     building_from_occupancy_map,
     class_id,
     generate_building,
     load_scene,
-    BuildingSpec,
 )
 from zonda.sim._building import REGION_LANDING, REGION_STAIRS
 

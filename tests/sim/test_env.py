@@ -48,7 +48,7 @@ def episode_at(spec, xy, yaw, floor, target="bed", peds=0, seed=0):
 def stair_bottom(spec):
     b = load_scene(spec).building
     s = b.stairs[0]
-    x0, y0, x1, y1 = s.box_xy
+    x0, y0, _x1, y1 = s.box_xy
     return b, s, (x0 - 0.6, 0.5 * (y0 + y1))
 
 
@@ -70,7 +70,7 @@ def test_observation_follows_the_contract():
 
 
 def test_depth_of_the_wall_ahead_is_the_analytic_distance():
-    b, s, (x, y) = stair_bottom(SPEC)
+    b, _s, (x, y) = stair_bottom(SPEC)
     env = SimEnv()
     # face -x from the bottom landing: the outer wall's face is the first solid cell
     obs = env.reset(episode_at(SPEC, (x, y), math.pi, 0))
@@ -91,7 +91,7 @@ def test_depth_of_the_wall_ahead_is_the_analytic_distance():
 
 
 def test_stairs_are_climbable():
-    b, s, (x, y) = stair_bottom(SPEC)
+    b, _s, (x, y) = stair_bottom(SPEC)
     env = SimEnv()
     env.reset(episode_at(SPEC, (x, y), 0.0, 0))
     zs = []
@@ -110,7 +110,7 @@ def test_stairs_are_climbable():
 
 
 def test_walls_stop_forward_motion():
-    b, s, (x, y) = stair_bottom(SPEC)
+    _b, _s, (x, y) = stair_bottom(SPEC)
     env = SimEnv()
     env.reset(episode_at(SPEC, (x, y), math.pi, 0))
     infos = [env.step(DiscreteAction.MOVE_FORWARD)[1] for _ in range(12)]
@@ -122,7 +122,7 @@ def test_walls_stop_forward_motion():
 
 
 def test_turns_and_velocity_commands():
-    b, s, (x, y) = stair_bottom(SPEC)
+    _b, _s, (x, y) = stair_bottom(SPEC)
     env = SimEnv()
     env.reset(episode_at(SPEC, (x, y), 0.0, 0))
     _, info = env.step(DiscreteAction.TURN_LEFT)

@@ -29,8 +29,20 @@ def at_node(scene, node, target, *, spec=SPEC, cross=False):
     xyz = scene.graph.node_xyz[node]
     floor = int(scene.node_floor[node])
     floors = tuple(sorted({o.floor for o in scene.building.objects_of(target)}))
-    return Episode("m", "static", 0, spec, (float(xyz[0]), float(xyz[1])), 0.0, floor, target,
-                   0, floors, floor not in floors, float(scene.distance_to_goal(target, 1.0)[node]))
+    return Episode(
+        "m",
+        "static",
+        0,
+        spec,
+        (float(xyz[0]), float(xyz[1])),
+        0.0,
+        floor,
+        target,
+        0,
+        floors,
+        floor not in floors,
+        float(scene.distance_to_goal(target, 1.0)[node]),
+    )
 
 
 def test_stop_next_to_a_target_succeeds():

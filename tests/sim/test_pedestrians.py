@@ -8,7 +8,14 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from zonda.errors import InvalidInputError
-from zonda.sim import Pedestrian, advance_pedestrian, load_scene, make_episodes, position_at, spawn_pedestrian
+from zonda.sim import (
+    Pedestrian,
+    advance_pedestrian,
+    load_scene,
+    make_episodes,
+    position_at,
+    spawn_pedestrian,
+)
 
 PATH = np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0], [3.0, 4.0, 1.0]])
 
@@ -43,16 +50,37 @@ def test_spawn_distance_and_path_to_the_target():
     scene = load_scene(ep.building)
     robot = np.array([*ep.start_xy, scene.building.floor_z_m[ep.start_floor]])
     goals = scene.goal_nodes(ep.target, 1.0)
-    ped = spawn_pedestrian(scene.graph, robot, goals, node_floor=scene.node_floor,
-                           floor=ep.start_floor, instance_id=5, rng=1)
+    ped = spawn_pedestrian(
+        scene.graph,
+        robot,
+        goals,
+        node_floor=scene.node_floor,
+        floor=ep.start_floor,
+        instance_id=5,
+        rng=1,
+    )
     assert ped is not None
     d = np.hypot(*(ped.path_xyz[0, :2] - robot[:2]))
     assert 3.0 <= d <= 5.0
     end = scene.graph.node_at(ped.path_xyz[-1])
     assert end in set(goals.tolist())
-    assert spawn_pedestrian(scene.graph, robot, [], node_floor=scene.node_floor, floor=0,
-                            instance_id=5) is None
-    assert spawn_pedestrian(scene.graph, robot, goals, node_floor=scene.node_floor, floor=0,
-                            instance_id=5, spawn_range_m=(500.0, 600.0)) is None
+    assert (
+        spawn_pedestrian(
+            scene.graph, robot, [], node_floor=scene.node_floor, floor=0, instance_id=5
+        )
+        is None
+    )
+    assert (
+        spawn_pedestrian(
+            scene.graph,
+            robot,
+            goals,
+            node_floor=scene.node_floor,
+            floor=0,
+            instance_id=5,
+            spawn_range_m=(500.0, 600.0),
+        )
+        is None
+    )
     with pytest.raises(InvalidInputError, match="node_floor must have shape"):
         spawn_pedestrian(scene.graph, robot, goals, node_floor=[0], floor=0, instance_id=5)

@@ -103,7 +103,7 @@ def test_lookalike_false_positives(env):
             assert lab == "tv" and iid == radio.instance_id
             scores.append(s)
     assert binomial_ok(fp, n, 0.3)
-    assert 0.4 <= min(scores) and max(scores) <= 0.8
+    assert min(scores) >= 0.4 and max(scores) <= 0.8
 
 
 def test_detector_is_deterministic_per_frame_and_skips_tiny_masks(env):
@@ -157,7 +157,9 @@ def test_embedder_reads_rooms_and_objects_from_colours():
     emb = SimEmbedder(seed=2)
     texts = emb.embed_texts(["bedroom", "kitchen", "tv", "bed"])
     np.testing.assert_allclose(np.linalg.norm(texts, axis=1), 1.0)
-    np.testing.assert_array_equal(texts, SimEmbedder(seed=2).embed_texts(["bedroom", "kitchen", "tv", "bed"]))
+    np.testing.assert_array_equal(
+        texts, SimEmbedder(seed=2).embed_texts(["bedroom", "kitchen", "tv", "bed"])
+    )
     bedroom = emb.embed_image(paint([("floor", "bedroom", 0.6), ("ceiling", "bedroom", 0.2)]))
     assert np.linalg.norm(bedroom) == pytest.approx(1.0)
     sims = texts @ bedroom
@@ -189,7 +191,9 @@ def test_room_prior():
 
 
 def view(iid, distance):
-    return View(None, [0, 0, 10, 10], 0.1, 0.8, distance, np.eye(4), 0.0, 0.5, extras={"instance_id": iid})
+    return View(
+        None, [0, 0, 10, 10], 0.1, 0.8, distance, np.eye(4), 0.0, 0.5, extras={"instance_id": iid}
+    )
 
 
 @pytest.mark.parametrize(
@@ -223,7 +227,16 @@ def test_verifier_errors(env):
 
 def pano(region, floor, left):
     extras = {"region": region, "floor_index": floor, "departure_floor_index": left}
-    return [Observation(np.zeros((4, 4)), CameraIntrinsics.from_hfov(4, 4, 1.0), np.eye(4), np.eye(4), 0.0, extras=extras)]
+    return [
+        Observation(
+            np.zeros((4, 4)),
+            CameraIntrinsics.from_hfov(4, 4, 1.0),
+            np.eye(4),
+            np.eye(4),
+            0.0,
+            extras=extras,
+        )
+    ]
 
 
 def test_floor_reasoner_truth_and_error_rate():
@@ -237,7 +250,9 @@ def test_floor_reasoner_truth_and_error_rate():
     assert binomial_ok(wrong, n, 0.1)
     with pytest.raises(InvalidInputError, match="at least one Observation"):
         noisy.classify([])
-    bare = Observation(np.zeros((4, 4)), CameraIntrinsics.from_hfov(4, 4, 1.0), np.eye(4), np.eye(4), 0.0)
+    bare = Observation(
+        np.zeros((4, 4)), CameraIntrinsics.from_hfov(4, 4, 1.0), np.eye(4), np.eye(4), 0.0
+    )
     with pytest.raises(InvalidInputError, match="simulator extras"):
         noisy.classify([bare])
 

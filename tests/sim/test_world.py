@@ -127,6 +127,7 @@ def _brute_force_graph(ground, ceil, walk, res, step):
     walk_any = {}
     for (f, r, c), k in key.items():
         walk_any[k] = walk_any.get(k, False) or bool(walk[f, r, c])
+
     def ok(f, r, c, z):
         if not (0 <= r < nr and 0 <= c < nc):
             return None
@@ -137,6 +138,7 @@ def _brute_force_graph(ground, ceil, walk, res, step):
             if walk_any[k] and d <= step and (best is None or d < best[0]):
                 best = (d, k)
         return None if best is None else best[1]
+
     for (f, r, c), k in key.items():
         if not walk_any[k]:
             continue
@@ -160,7 +162,9 @@ def test_geodesic_matches_brute_force_dijkstra_across_floors():
     dist = wg.distances_from([0])
     ref_dist = nx.single_source_dijkstra_path_length(ref, src_cell)
     assert len(ref_dist) == int(np.isfinite(dist).sum())
-    got = {tuple(int(v) for v in wg.node_cells[i]): dist[i] for i in np.nonzero(np.isfinite(dist))[0]}
+    got = {
+        tuple(int(v) for v in wg.node_cells[i]): dist[i] for i in np.nonzero(np.isfinite(dist))[0]
+    }
     for cell, d in ref_dist.items():
         assert got[cell] == pytest.approx(d, rel=1e-9, abs=1e-9)
     # the stairs join the floors: some reachable node is on the upper floor

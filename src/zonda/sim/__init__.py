@@ -26,6 +26,7 @@ from zonda.sim._env import PEDESTRIAN_ID_BASE, SimEnv, StepInfo
 from zonda.sim._episodes import SUITES, Episode, make_episodes
 from zonda.sim._metrics import FAILURE_KINDS, EpisodeResult, score_episode, spl_term, summarize
 from zonda.sim._palette import PALETTE, colour_lut, decode_colours
+from zonda.sim._pedestrians import Pedestrian, advance_pedestrian, position_at, spawn_pedestrian
 from zonda.sim._perception import (
     SimDetector,
     SimEmbedder,
@@ -35,7 +36,6 @@ from zonda.sim._perception import (
     SimVerifier,
     sim_perception,
 )
-from zonda.sim._pedestrians import Pedestrian, advance_pedestrian, position_at, spawn_pedestrian
 from zonda.sim._scene import BuildingSpec, Scene, load_scene
 from zonda.sim._world import RayHits, WalkGraph, build_walk_graph, cast_rays, walkable_mask
 

@@ -21,7 +21,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from zonda._typing import BoolArray, FloatArray, IntArray
+from zonda._typing import BoolArray, FloatArray
 from zonda._validation import check_choice, check_positive, describe
 from zonda.errors import InvalidInputError
 from zonda.geometry import GridSpec
@@ -577,7 +577,7 @@ def _finish(
     arrays = _extrude(plan, grid, floor_z, ceiling_m)
     objects = []
     for iid, label, f, rc, h_m in placed:
-        r0, c0, r1, c1 = rc
+        r0, c0, _r1, _c1 = rc
         room_id = int(plan.room[f, r0, c0])
         objects.append(
             ObjectInstance(
@@ -709,9 +709,13 @@ def generate_building(
         )
     lo_len, hi_len = (check_positive(v, "length_m") for v in length_m)
     if lo_len > hi_len or lo_len < 10.0:
-        raise InvalidInputError(f"length_m must be (low, high) with 10 <= low <= high, got {length_m}")
+        raise InvalidInputError(
+            f"length_m must be (low, high) with 10 <= low <= high, got {length_m}"
+        )
 
-    cells = lambda m: max(1, round(m / res))  # noqa: E731
+    def cells(m: float) -> int:
+        return max(1, round(m / res))
+
     wt = cells(0.2)
     margin = 2
     south = cells(gen.uniform(3.6, 4.6))
@@ -780,8 +784,15 @@ def generate_building(
 
     for f in range(floors):
         carve(f, y_corr, (wt, wt + inner), "hallway")
-        rooms.append(Room(f, "hallway", _cells_box(grid, (y_corr[0] + margin, wt + margin,
-                                                           y_corr[1] + margin, wt + inner + margin))))
+        rooms.append(
+            Room(
+                f,
+                "hallway",
+                _cells_box(
+                    grid, (y_corr[0] + margin, wt + margin, y_corr[1] + margin, wt + inner + margin)
+                ),
+            )
+        )
         all_slots = [(y_south, s, 0) for s in south_slots] + [(y_north, s, 1) for s in north_slots]
         # stairwell slots that are plain rooms on this floor
         for i, cols in enumerate(stair_cols):
@@ -799,11 +810,17 @@ def generate_building(
             d0 = int(gen.integers(a + 2, b - door - 1))
             wall_rows = (ys[0] - wt, ys[0]) if north_side else (ys[1], ys[1] + wt)
             carve(f, wall_rows, (d0, d0 + door), None)
-            plan.room[f][wall_rows[0] + margin : wall_rows[1] + margin,
-                         d0 + margin : d0 + door + margin] = _ROOM_INDEX[rtype]
+            plan.room[f][
+                wall_rows[0] + margin : wall_rows[1] + margin, d0 + margin : d0 + door + margin
+            ] = _ROOM_INDEX[rtype]
             door_spans.append((ys, (d0, d0 + door), north_side))
-            rooms.append(Room(f, rtype, _cells_box(grid, (ys[0] + margin, a + margin,
-                                                          ys[1] + margin, b + margin))))
+            rooms.append(
+                Room(
+                    f,
+                    rtype,
+                    _cells_box(grid, (ys[0] + margin, a + margin, ys[1] + margin, b + margin)),
+                )
+            )
         for ys, (d0, d1), north_side in door_spans:
             depth = cells(1.2)
             rr = (ys[0], ys[0] + depth) if north_side else (ys[1] - depth, ys[1])
@@ -825,11 +842,20 @@ def generate_building(
         c0 = a + margin
         for f in (lower, lower + 1):
             carve(f, y_north, (a, b), "staircase")
-            rooms.append(Room(f, "staircase", _cells_box(grid, (y_north[0] + margin, a + margin,
-                                                                y_north[1] + margin, b + margin))))
+            rooms.append(
+                Room(
+                    f,
+                    "staircase",
+                    _cells_box(
+                        grid, (y_north[0] + margin, a + margin, y_north[1] + margin, b + margin)
+                    ),
+                )
+            )
         rc = _place_stairs(plan, oriented, r0, c0, lower, stair_ids[i])
         stairs.append(
-            Stairs(stair_ids[i], lower, kind, _cells_box(grid, (rc[0], rc[1], rc[2] + 1, rc[3] + 1)))
+            Stairs(
+                stair_ids[i], lower, kind, _cells_box(grid, (rc[0], rc[1], rc[2] + 1, rc[3] + 1))
+            )
         )
         # doors from the corridor onto the entry landings of each floor
         wall_rows = (y_north[0] - wt + margin, y_north[0] + margin)
@@ -950,7 +976,9 @@ def building_from_occupancy_map(
     next_id = 0
     taken = np.zeros(shape, dtype=bool)
     for lower in range(floors - 1):
-        kind = stair_kind if stair_kind != "random" else ("straight", "landing")[int(gen.integers(2))]
+        kind = (
+            stair_kind if stair_kind != "random" else ("straight", "landing")[int(gen.integers(2))]
+        )
         loc = _stair_local(kind, res, rise)
         options = []
         pad = max(1, round(0.6 / res))
@@ -964,7 +992,9 @@ def building_from_occupancy_map(
             )
             rr, cc = np.nonzero(fit)
             for r, c in zip(rr, cc, strict=True):
-                options.append((k, int(r) - (h + 2 * pad) // 2 + pad, int(c) - (w + 2 * pad) // 2 + pad))
+                options.append(
+                    (k, int(r) - (h + 2 * pad) // 2 + pad, int(c) - (w + 2 * pad) // 2 + pad)
+                )
         if not options:
             raise InvalidInputError(
                 f"{yaml_path}: no free rectangle fits a {kind} stair at resolution {res} m"
@@ -974,7 +1004,9 @@ def building_from_occupancy_map(
         rc = _place_stairs(plan, o, r0, c0, lower, next_id)
         h, w = o["offset"].shape
         taken[max(r0 - pad, 0) : r0 + h + pad, max(c0 - pad, 0) : c0 + w + pad] = True
-        stairs.append(Stairs(next_id, lower, kind, _cells_box(grid, (rc[0], rc[1], rc[2] + 1, rc[3] + 1))))
+        stairs.append(
+            Stairs(next_id, lower, kind, _cells_box(grid, (rc[0], rc[1], rc[2] + 1, rc[3] + 1)))
+        )
         next_id += 1
 
     # rooms: nearest-seed partition of free space
@@ -986,9 +1018,11 @@ def building_from_occupancy_map(
     choices = [t for t in ROOM_TYPES if t not in ("hallway", "staircase")]
     for f in range(floors):
         seeds = free_rc[gen.choice(len(free_rc), size=min(n_rooms, len(free_rc)), replace=False)]
-        d2 = ((free_rc[:, None, :] - seeds[None, :, :]) ** 2).sum(-1) if len(free_rc) * len(
-            seeds
-        ) <= 2e7 else None
+        d2 = (
+            ((free_rc[:, None, :] - seeds[None, :, :]) ** 2).sum(-1)
+            if len(free_rc) * len(seeds) <= 2e7
+            else None
+        )
         if d2 is None:  # pragma: no cover - very large maps
             from scipy.spatial import cKDTree
 

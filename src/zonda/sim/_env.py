@@ -221,9 +221,7 @@ class SimEnv:
         spec = getattr(episode, "building", None)
         if spec is None:
             raise InvalidInputError(f"episode must be an Episode, got {describe(episode)}")
-        self._scene = load_scene(
-            spec, cfg.robot_radius_m, cfg.max_step_m, cfg.robot_height_m
-        )
+        self._scene = load_scene(spec, cfg.robot_radius_m, cfg.max_step_m, cfg.robot_height_m)
         self._episode = episode
         b = self._scene.building
         self._views: dict[float, tuple[Any, ...]] = {}
@@ -471,7 +469,9 @@ class SimEnv:
         safe = np.maximum(cell, 0)
         ceiling = hits.kind == KIND_CEILING
         n_cells = code_map.size
-        code = np.take(np.concatenate([code_map.ravel(), maps[4].ravel()]), safe + ceiling * n_cells)
+        code = np.take(
+            np.concatenate([code_map.ravel(), maps[4].ravel()]), safe + ceiling * n_cells
+        )
         code = np.where(outside, _WALL * self._n_room1, code)
         semantic = np.take(self._sem_of_code, code)
         semantic[hits.kind == KIND_NONE] = -1

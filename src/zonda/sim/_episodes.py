@@ -91,12 +91,10 @@ def _pick(
             if cross == (f in on) or (cross and not on):
                 continue
             options.append((target, f))
-    gen.shuffle(options)  # type: ignore[arg-type]
+    gen.shuffle(options)
     for target, f in options:
         dist = scene.distance_to_goal(target, success_distance_m)
-        cand = np.nonzero(
-            (scene.node_floor == f) & np.isfinite(dist) & (dist >= min_distance_m)
-        )[0]
+        cand = np.nonzero((scene.node_floor == f) & np.isfinite(dist) & (dist >= min_distance_m))[0]
         if cand.size == 0:
             continue
         node = int(cand[int(gen.integers(cand.size))])
@@ -175,7 +173,7 @@ def make_episodes(
     check_choice(stair_kind, "stair_kind", ("straight", "landing", "random"))
     n_cross = math.ceil(share * n - 1e-9)
     # spread the cross-floor episodes evenly over the set
-    cross_at = {int(math.floor((i + 0.5) * n / n_cross)) for i in range(n_cross)} if n_cross else set()
+    cross_at = {math.floor((i + 0.5) * n / n_cross) for i in range(n_cross)} if n_cross else set()
     episodes = []
     for i in range(n):
         gen = np.random.default_rng([int(seed), i])

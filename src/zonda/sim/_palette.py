@@ -53,7 +53,7 @@ PALETTE: dict[tuple[int, int, int], tuple[int, int]] = {}
 
 
 def _shade(rgb: tuple[int, int, int], factor: float) -> tuple[int, int, int]:
-    r, g, b = (int(round(v * factor)) for v in rgb)
+    r, g, b = (round(v * factor) for v in rgb)
     return (r, g, b)
 
 

@@ -534,7 +534,9 @@ def build_walk_graph(
     _, first = np.unique(key, return_index=True)
     matrix = csr_matrix((w_all[first], (src_all[first], dst_all[first])), shape=(n, n))
     centres = grid.cell_to_world(cells[:, 1:]) if n else np.zeros((0, 2))
-    xyz = np.column_stack([centres, gz[cells[:, 0], cells[:, 1], cells[:, 2]]]) if n else np.zeros(
-        (0, 3)
+    xyz = (
+        np.column_stack([centres, gz[cells[:, 0], cells[:, 1], cells[:, 2]]])
+        if n
+        else np.zeros((0, 3))
     )
     return WalkGraph(grid, node_id, cells.astype(np.int64), xyz, matrix)
