@@ -348,6 +348,14 @@ class MPPIConfig(_Section):
     path_spacing_m: float = Field(
         0.1, gt=0.0, description="Resampling step of the path for distance and progress (m)."
     )
+    w_heading: float = Field(
+        2.0, ge=0.0, description="Weight of facing away from the look-ahead point (when active)."
+    )
+    heading_activation_rad: float = Field(
+        math.pi / 4.0,
+        ge=0.0,
+        description="The heading cost is active while the robot faces farther than this away.",
+    )
 
     @model_validator(mode="after")
     def _check_limits(self) -> MPPIConfig:
@@ -389,6 +397,12 @@ class AgentConfig(_Section):
     max_wait_steps: int = Field(10, ge=0, description="Steps to wait when people block every path.")
     max_stuck_replans: int = Field(
         20, ge=0, description="Stuck recoveries before the agent gives up."
+    )
+    planning_margin_m: float = Field(
+        0.1,
+        ge=0.0,
+        description="Added to the robot radius when eroding obstacles for planning: half a "
+        "0.1 m cell plus clearance for 30-degree discrete turns (m).",
     )
 
 

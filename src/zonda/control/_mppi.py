@@ -50,6 +50,7 @@ __all__ = [
 COST_TERMS: tuple[str, ...] = (
     "path",
     "progress",
+    "heading",
     "goal",
     "obstacle",
     "collision",
@@ -61,6 +62,7 @@ COST_TERMS: tuple[str, ...] = (
 """Names of the cost terms, in the order of :attr:`MPPIResult.cost_terms`."""
 
 _F32 = np.float32
+_BEHIND_M = 0.5  # path kept behind the robot's projection (m)
 
 
 # --------------------------------------------------------------------------------------------
@@ -622,7 +624,8 @@ class _LocalPath:
 
 
 def _resample_path(path: FloatArray, spacing: float) -> tuple[FloatArray, FloatArray]:
-    """Points every ``spacing`` metres (at most) along a polyline (M, 2) and their arc lengths."""
+    """Points every ``spacing`` metres (at most) along a polyline (M, 2), its vertices included,
+    and their arc lengths."""
     if path.shape[0] > 1:
         keep = np.ones(path.shape[0], dtype=bool)
         keep[1:] = np.any(np.diff(path, axis=0) != 0.0, axis=1)
@@ -632,7 +635,7 @@ def _resample_path(path: FloatArray, spacing: float) -> tuple[FloatArray, FloatA
     seg = np.hypot(*np.diff(path, axis=0).T)
     cum = np.concatenate([[0.0], np.cumsum(seg)])
     n = max(math.ceil(cum[-1] / spacing), 1)
-    s = np.linspace(0.0, cum[-1], n + 1)
+    s = np.union1d(np.linspace(0.0, cum[-1], n + 1), cum)  # keep the corners exactly
     pts = np.stack([np.interp(s, cum, path[:, 0]), np.interp(s, cum, path[:, 1])], axis=1)
     return pts, s
 
@@ -644,7 +647,7 @@ def _local_path(
     rel = pts - origin
     i_robot = int(np.argmin(np.einsum("ij,ij->i", rel, rel)))
     s_robot = float(s[i_robot])
-    window = (s >= s_robot - spacing) & (s <= s_robot + reach)
+    window = (s >= s_robot - max(spacing, _BEHIND_M)) & (s <= s_robot + reach)
     local = rel[window].astype(_F32)
     arc = s[window].astype(_F32)
     d = np.zeros_like(local)
@@ -753,8 +756,10 @@ class MPPIResult:
     cost_terms : Mapping[str, float]
         The weighted terms of ``cost`` (names in :data:`COST_TERMS`; they sum to ``cost``).
     feasible : bool
-        False when every sampled rollout collides with an obstacle or a predicted person; the
-        command then stops and turns in place toward the path (never an exception).
+        False when every sampled rollout collides with a predicted person or goes deeper into
+        a static obstacle; the command then stops and turns in place toward the path (never an
+        exception). A robot that already touches an obstacle is not infeasible: rollouts that
+        do not go deeper are collision-free (standing still always is).
     goal_reached : bool
         True when the robot is within ``goal_tolerance_m`` of the path's end; the command is a
         stop.
@@ -973,6 +978,8 @@ class MPPIController:
             field=obstacle_field,
             origin=(_F32(origin[0]), _F32(origin[1])),
             peds=None if peds is None else self._relevant_pedestrians(peds - origin.astype(_F32)),
+            heading=self._heading_active(lp, float(yaw0)),
+            clearance_floor=self._clearance_floor(obstacle_field, origin),
         )
 
         # sample K control sequences around the warm start (sample 0 is the warm start itself)
@@ -988,7 +995,7 @@ class MPPIController:
         np.clip(v, *self._v_lim, out=v)
         np.clip(w, *self._w_lim, out=w)
         xs, ys, yaws = _rollout(v, w, _F32(0.0), _F32(0.0), yaw0, self._dt, ws)
-        terms, collided = self._costs(xs, ys, v, w, scene, ws)
+        terms, collided = self._costs(xs, ys, yaws, v, w, scene, ws)
         total = np.sum(np.stack(list(terms.values())), axis=0)
         free = ~collided
         n_free = int(np.count_nonzero(free))
@@ -1002,7 +1009,7 @@ class MPPIController:
         best_w = weights @ w
         bv, bw = best_v[None], best_w[None]
         bx, by, byaw = _rollout(bv, bw, _F32(0.0), _F32(0.0), yaw0, self._dt, self._ws1)
-        best_terms, best_collided = self._costs(bx, by, bv, bw, scene, self._ws1)
+        best_terms, best_collided = self._costs(bx, by, byaw, bv, bw, scene, self._ws1)
         if best_collided[0]:
             # the weighted mean of colliding and free samples can collide: use the best free one
             k = int(np.flatnonzero(free)[np.argmin(total[free])])
@@ -1052,10 +1059,30 @@ class MPPIController:
             y=np.ascontiguousarray(peds[n_idx, t_idx, 1]),
         )
 
+    def _clearance_floor(self, field: ObstacleField | None, origin: FloatArray) -> Any:
+        """``min(0, clearance now)``: a robot already touching an obstacle may stay or back
+        out; only rollouts that go deeper count as colliding."""
+        if field is None:
+            return _F32(0.0)
+        here = _bilinear(
+            field.distance_m, field.grid, origin[:1].astype(_F32), origin[1:].astype(_F32)
+        )
+        return min(_F32(0.0), _F32(here[0] - _F32(self.robot_radius_m)))
+
+    def _heading_active(self, lp: _LocalPath, yaw: float) -> bool:
+        """Whether the robot faces more than ``heading_activation_rad`` away from the
+        look-ahead point (the heading cost then helps it turn toward the path first)."""
+        lx, ly = float(lp.lookahead[0]), float(lp.lookahead[1])
+        if self.config.w_heading == 0.0 or math.hypot(lx, ly) <= self.config.goal_tolerance_m:
+            return False
+        err = abs((math.atan2(ly, lx) - yaw + math.pi) % (2.0 * math.pi) - math.pi)
+        return err > self.config.heading_activation_rad
+
     def _costs(
         self,
         x_all: Float32Array,
         y_all: Float32Array,
+        yaw_all: Float32Array,
         v: Float32Array,
         w: Float32Array,
         scene: _Scene,
@@ -1063,7 +1090,8 @@ class MPPIController:
     ) -> tuple[dict[str, Float32Array], BoolArray]:
         """Weighted cost terms (each (K,)) and whether each rollout collides.
 
-        ``x_all``, ``y_all`` are robot-centred states (K, T + 1); ``v``, ``w`` controls (K, T).
+        ``x_all``, ``y_all``, ``yaw_all`` are robot-centred states (K, T + 1); ``v``, ``w``
+        controls (K, T).
         Uses the workspace buffers ``f[0:7]``, ``i[0:2]`` and the pedestrian buffers.
         """
         cfg = self.config
@@ -1081,6 +1109,21 @@ class MPPIController:
         terms["path"] = d2.sum(axis=1) * _F32(cfg.w_path * inv_t)
         _, arc_end = _path_distance(x[:, -1].copy(), y[:, -1].copy(), lp)
         terms["progress"] = (arc_end - _F32(lp.s_robot)) * _F32(-cfg.w_progress)
+        if scene.heading:
+            # (1 - cos(angle between heading and the bearing to the look-ahead point)) / 2
+            t7 = ws.f[7]
+            np.subtract(lp.lookahead[0], x, out=t5)
+            np.subtract(lp.lookahead[1], y, out=t6)
+            np.hypot(t5, t6, out=t7)
+            t7 += _F32(1e-6)
+            yaw = yaw_all[:, 1:]
+            cy = np.cos(yaw)
+            cy *= t5
+            sy = np.sin(yaw)
+            sy *= t6
+            cy += sy
+            cy /= t7
+            terms["heading"] = (_F32(1.0) - cy).sum(axis=1) * _F32(0.5 * cfg.w_heading * inv_t)
         if lp.length_m - lp.s_robot <= self._reach:
             np.subtract(x, lp.goal[0], out=t5)
             np.subtract(y, lp.goal[1], out=t6)
@@ -1101,7 +1144,7 @@ class MPPIController:
                 ws,
             )
             sdf -= _F32(self.robot_radius_m)  # clearance
-            collided |= np.min(sdf, axis=1) < 0.0
+            collided |= np.min(sdf, axis=1) < scene.clearance_floor
             near = np.subtract(_F32(cfg.obstacle_margin_m), sdf, out=sdf)
             np.maximum(near, _F32(0.0), out=near)
             terms["obstacle"] = np.einsum("kt,kt->k", near, near) * _F32(
@@ -1199,6 +1242,8 @@ class _Scene:
     field: ObstacleField | None
     origin: tuple[Any, Any]  # robot position (float32), world = robot-centred + origin
     peds: _PersonSteps | None  # robot-centred predictions some rollout can reach
+    heading: bool  # whether the heading cost is active this call
+    clearance_floor: Any  # float32: static collision = clearance below min(0, start clearance)
 
 
 @dataclass(frozen=True)
