@@ -230,3 +230,17 @@ def test_errors():
         SimConfig(width=0)
     with pytest.raises(InvalidInputError, match="min_depth_m must be < max_depth_m"):
         SimConfig(min_depth_m=6.0)
+
+
+def test_pedestrians_can_vanish_on_arrival():
+    x, y = corridor_start(SPEC)
+    for mode, visible in (("stand", True), ("vanish", False)):
+        env = SimEnv(SimConfig(pedestrian_on_arrival=mode))
+        env.reset(episode_at(SPEC, (x, y), 0.0, 0))
+        path = np.array([[x + 1.5, y + 0.2, 0.0], [x + 1.5, y, 0.0]])
+        env.pedestrians = [Pedestrian(100_000, path)]
+        env.state.pedestrian_tracks = [[tuple(path[0])]]
+        obs, _ = env.step(DiscreteAction.TURN_LEFT)
+        obs, _ = env.step(DiscreteAction.TURN_RIGHT)
+        assert env.pedestrians[0].arrived
+        assert bool((obs.extras["instance_id"] == 100_000).any()) == visible

@@ -36,6 +36,7 @@ from zonda.sim._perception import (
     SimVerifier,
     sim_perception,
 )
+from zonda.sim._render import render_top_down, save_top_down_png, top_down_image
 from zonda.sim._scene import BuildingSpec, Scene, load_scene
 from zonda.sim._world import RayHits, WalkGraph, build_walk_graph, cast_rays, walkable_mask
 
@@ -81,10 +82,13 @@ __all__ = [
     "load_scene",
     "make_episodes",
     "position_at",
+    "render_top_down",
+    "save_top_down_png",
     "score_episode",
     "sim_perception",
     "spawn_pedestrian",
     "spl_term",
     "summarize",
+    "top_down_image",
     "walkable_mask",
 ]

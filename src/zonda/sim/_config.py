@@ -13,7 +13,7 @@ Examples
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import Field, model_validator
 
@@ -58,6 +58,9 @@ class SimConfig(_Section):
     pedestrian_height_m: float = Field(1.7, gt=0.0, description="Height of a person (m).")
     pedestrian_spawn_m: tuple[float, float] = Field(
         (3.0, 5.0), description="People spawn this far from the robot (m, min and max)."
+    )
+    pedestrian_on_arrival: Literal["stand", "vanish"] = Field(
+        "stand", description="What a pedestrian does at the end of its path."
     )
     stuck_window_steps: int = Field(
         50, ge=1, description="Window of the 'stuck' failure test (steps)."

@@ -5,7 +5,8 @@ The robot is a cylinder (radius 0.18 m) that stands on the walkable graph of the
 cell it cannot stand on (walls, furniture, drops, steps higher than 0.2 m); stair steps
 (0.167 m) are climbed. Turns are 30 degrees. A :class:`~zonda.types.VelocityCommand` is
 integrated as a unicycle over one ``velocity_dt_s``. Pedestrians walk during every step; a
-pedestrian closer than the two radii ends the episode as a collision.
+pedestrian closer than the two radii ends the episode as a collision. At the end of its path a
+pedestrian stands still (or vanishes with ``pedestrian_on_arrival="vanish"``).
 
 Observations are real :class:`~zonda.types.Observation` frames rendered by exact ray casting
 (:func:`~zonda.sim.cast_rays`): depth in metres (0 outside 0.5-5.0 m), the colour-coded RGB image
@@ -291,10 +292,16 @@ class SimEnv:
         st.node = int(ids[best])
         return True
 
+    def _active(self) -> list[Pedestrian]:
+        """Pedestrians that are in the world (not vanished at the end of their path)."""
+        if self.config.pedestrian_on_arrival == "stand":
+            return self.pedestrians
+        return [p for p in self.pedestrians if not p.arrived]
+
     def _touching(self) -> bool:
         st = self.state
         reach = self.config.robot_radius_m
-        for ped in self.pedestrians:
+        for ped in self._active():
             p = ped.position
             close = math.hypot(p[0] - st.xyz[0], p[1] - st.xyz[1]) < reach + ped.radius_m
             if close and abs(p[2] - st.xyz[2]) < 1.0:
@@ -430,13 +437,14 @@ class SimEnv:
     def _stamp_pedestrians(self, maps: tuple[Any, ...]) -> tuple[Any, Any, Any]:
         """Copies of the ground, instance and code maps with the people drawn in."""
         ground, ceil, inst, code = maps[0], maps[1], maps[2], maps[3]
-        if not self.pedestrians:
+        people = self._active()
+        if not people:
             return ground, inst, code
         ground, inst, code = ground.copy(), inst.copy(), code.copy()
         grid = self.building.grid
         res = grid.resolution_m
         person_code = _PERSON * self._n_room1
-        for ped in self.pedestrians:
+        for ped in people:
             p = ped.position
             reach = math.ceil(ped.radius_m / res) + 1
             r0, c0 = grid.world_to_cell(p[None, :2])[0]
