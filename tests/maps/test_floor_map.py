@@ -1,0 +1,344 @@
+"""FloorMap: the per-frame update on rendered scenes, a real TUM RGB-D frame, save/load, errors."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy import ndimage
+
+from zonda.config import ZondaConfig
+from zonda.errors import InvalidInputError
+from zonda.geometry import GridSpec, backproject_depth, transform_points
+from zonda.maps import FloorMap, IntegrationStats
+from zonda.types import CameraIntrinsics, Detections, Observation
+
+CFG = ZondaConfig().with_updates({"maps": {"extent_m": 16.0}})
+
+
+def _obs(scenes, x=0.0, y=0.0, yaw=0.0, boxes=(), ceiling=None, z=0.0, pitch=0.35):
+    cam2world, base = scenes.camera(x, y, yaw, z=z, pitch=pitch)
+    depth, inst = scenes.render_boxes(
+        cam2world,
+        scenes.SMALL_K,
+        np.array(boxes).reshape(-1, 6),
+        floor_z=z,
+        ceiling_z=ceiling,
+    )
+    return Observation(depth, scenes.SMALL_K, cam2world, base, 0.0), inst
+
+
+def test_floor_frame_marks_the_seen_floor_traversable(scenes):
+    fmap = FloorMap.create((0.0, 0.0), 0.0, CFG)
+    obs, _ = _obs(scenes)
+    stats = fmap.integrate(obs, Detections.empty(), 0.6)
+    assert isinstance(stats, IntegrationStats)
+    assert stats.points_used == stats.points_valid > 0
+    assert stats.points_outside_grid == 0 and stats.points_outside_band == 0
+    t = fmap.traversable
+    assert t.observed.sum() > 100 and np.array_equal(t.traversable, t.observed)
+    assert np.nanmax(np.abs(t.ground_height)) < 0.01
+    sem = fmap.semantic
+    assert stats.cells_in_view == sem.observed.sum() >= t.observed.sum()
+    assert sem.score.max() == pytest.approx(0.6)  # on the optical axis
+    assert np.all(sem.score[sem.observed] <= 0.6 + 1e-12)
+
+
+def test_box_obstacle_and_detection_reach_all_three_maps(scenes):
+    fmap = FloorMap.create((0.0, 0.0), 0.0, CFG)
+    box = (2.0, -0.3, 0.0, 2.6, 0.3, 0.5)
+    obs, inst = _obs(scenes, boxes=[box])
+    mask = inst == 0
+    rr, cc = np.nonzero(mask)
+    det = Detections(["sofa"], [0.9], [[cc.min(), rr.min(), cc.max(), rr.max()]], mask[None])
+    stats = fmap.integrate(obs, det, 0.5)
+    assert stats.detections_used == 1
+    cell = tuple(fmap.grid.world_to_cell([[2.05, 0.0]])[0])
+    assert fmap.traversable.obstacle[cell]
+    assert fmap.objects.label_mask("sofa")[cell]
+    insts = fmap.objects.instances()
+    # the front face and the top are seen; at 160 x 120 px the top is sampled sparsely, so the
+    # BEV footprint may split into more than one component
+    assert insts and all(i.label == "sofa" for i in insts)
+    for i in insts:
+        assert 2.0 <= i.centroid_world[0] <= 2.6 and abs(i.centroid_world[1]) <= 0.3
+        # depth ~2 m: f_dist = 1; box centre near the image centre: f_fov = 1 -> delta = 0.9
+        assert i.confidence == pytest.approx(0.9)
+
+
+def test_boxes_only_detections_use_the_box(scenes):
+    fmap = FloorMap.create((0.0, 0.0), 0.0, CFG)
+    obs, inst = _obs(scenes, boxes=[(2.0, -0.3, 0.0, 2.6, 0.3, 0.5)])
+    rr, cc = np.nonzero(inst == 0)
+    det = Detections(["sofa"], [0.9], [[cc.min(), rr.min(), cc.max(), rr.max()]])
+    assert fmap.integrate(obs, det, None).detections_used == 1
+    assert fmap.objects.label_mask("sofa").any()
+    assert not fmap.semantic.observed.any()  # no similarity: semantic map untouched
+
+
+def test_exclude_mask_removes_person_pixels_from_every_map(scenes):
+    person = (2.0, -0.2, 0.0, 2.4, 0.2, 1.7)
+    obs, inst = _obs(scenes, boxes=[person])
+    fmap = FloorMap.create((0.0, 0.0), 0.0, CFG)
+    det = Detections(["person"], [0.9], [[0, 0, 10, 10]], (inst == 0)[None])
+    stats = fmap.integrate(obs, det, 0.5, exclude_mask=inst == 0)
+    assert stats.detections_used == 0
+    in_range = (obs.depth >= 0.5) & (obs.depth <= 5.0)
+    assert stats.points_valid == int((in_range & (inst != 0)).sum())
+    assert not fmap.traversable.obstacle.any()
+    assert not fmap.objects.class_names
+
+
+def test_other_floors_and_out_of_grid_points_are_counted(scenes):
+    # the camera stands on the floor at z = 3 m and looks down a stairwell onto the floor at 0:
+    # a map for the floor at base 3 m sees the lower floor as out of band
+    fmap = FloorMap(GridSpec((-1.0, -4.0), 0.1, (80, 40)), 3.0, CFG)
+    obs, _ = _obs(scenes, z=3.0, pitch=0.9)
+    cam2world, base = scenes.camera(0.0, 0.0, 0.0, z=3.0, pitch=0.9)
+    depth, _ = scenes.render_boxes(cam2world, scenes.SMALL_K, np.zeros((0, 6)), floor_z=0.0)
+    low = Observation(depth, scenes.SMALL_K, cam2world, base, 0.0)
+    stats = fmap.integrate(low, Detections.empty(), None)
+    assert stats.points_used == 0 and stats.points_outside_band > 0
+    assert stats.points_outside_band + stats.points_outside_grid == stats.points_valid
+    # the same camera looking along +x past the grid's end at x = 3 m
+    obs, _ = _obs(scenes, z=3.0, pitch=0.2)
+    stats = fmap.integrate(obs, Detections.empty(), None)
+    assert stats.points_outside_grid > 0 and stats.points_used > 0
+    assert stats.points_used + stats.points_outside_grid == stats.points_valid
+
+
+def test_empty_and_degenerate_inputs_are_valid(scenes):
+    fmap = FloorMap.create((0.0, 0.0), 0.0, CFG)
+    k = scenes.SMALL_K
+    cam2world, base = scenes.camera(0.0, 0.0, 0.0)
+    bad = np.full(k.shape, np.nan, np.float32)
+    bad[0, 0], bad[0, 1] = np.inf, 0.0
+    obs = Observation(bad, k, cam2world, base, 0.0)
+    zero_mask = Detections(["tv"], [0.8], [[0, 0, 5, 5]], np.zeros((1, *k.shape), bool))
+    assert fmap.integrate(obs, zero_mask, 0.5) == IntegrationStats()
+    floor, _ = _obs(scenes)
+    stats = fmap.integrate(floor, zero_mask, 0.5)
+    assert stats.detections_used == 0 and stats.points_used > 0
+    assert fmap.integrate(floor, Detections.empty(k.shape), None).points_used > 0
+
+
+def test_overhead_table_top_and_ceiling_in_rendered_frames(scenes):
+    # a table top at 1.2 m (over free floor, above the clearance) and a ceiling at 2.5 m
+    fmap = FloorMap.create((0.0, 0.0), 0.0, CFG)
+    top = (2.0, -0.5, 1.15, 3.0, 0.5, 1.2)
+    for yaw in np.radians([-20.0, 0.0, 20.0]):
+        for x in (-1.0, 0.0):
+            for pitch in (0.35, -0.2):
+                obs, _ = _obs(scenes, x=x, yaw=yaw, boxes=[top], ceiling=2.5, pitch=pitch)
+                fmap.integrate(obs, Detections.empty(), None)
+    under = fmap.grid.world_to_cell([[2.5, 0.0]])[0]
+    t = fmap.traversable
+    assert t.observed[tuple(under)] and t.traversable[tuple(under)]
+    seen_floor = t.observed & (np.abs(t.ground_height) < 0.01)
+    # every floor cell among floor cells is traversable (cells where only the ceiling was seen
+    # get the ceiling's height, DESIGN 4.3's rule, and make their floor neighbours obstacles)
+    among_floor = ndimage.minimum_filter(seen_floor.astype(np.uint8), size=3).astype(bool)
+    assert among_floor.sum() > 100 and t.traversable[among_floor].all()
+
+
+def _level_camera_on_floor(points_cam, rows_px, rng):
+    """RANSAC a floor plane in the lower image, return (cam2world, camera height)."""
+    cand = points_cam[rows_px > 360]
+    best = (0, None, 0.0)
+    for _ in range(300):
+        a, b, c = cand[rng.choice(len(cand), 3, replace=False)]
+        n = np.cross(b - a, c - a)
+        norm = np.linalg.norm(n)
+        if norm < 1e-9:
+            continue
+        n = n / norm
+        n = -n if n[1] > 0 else n  # the floor normal points to the camera (up = -y optical)
+        if -n[1] < 0.7:
+            continue
+        d = -n @ a
+        count = int((np.abs(cand @ n + d) < 0.02).sum())
+        if count > best[0]:
+            best = (count, n, d)
+    _, n, d = best
+    inliers = points_cam[np.abs(points_cam @ n + d) < 0.02]
+    centre = inliers.mean(axis=0)
+    n = np.linalg.svd(inliers - centre, full_matrices=False)[2][2]
+    n = -n if n[1] > 0 else n
+    height = float(-n @ centre)
+    x = np.array([0.0, 0.0, 1.0]) - n * n[2]
+    x /= np.linalg.norm(x)
+    cam2world = np.eye(4)
+    cam2world[:3, :3] = np.stack([x, np.cross(n, x), n])
+    cam2world[2, 3] = height
+    return cam2world, height
+
+
+def test_real_tum_frame_floor_traversable_desk_and_chairs_obstacles(shared_data, png):
+    """The TUM office frame: levelled by a RANSAC floor fit, then integrated.
+
+    Cells are classified from the levelled points themselves: *floor cells* hold points within
+    3 cm of the floor plane and none above 5 cm; *interior* floor cells also have only floor or
+    unknown neighbours (a floor cell next to a chair is an obstacle by the 8-neighbour dh rule).
+    *Object cells* hold points 0.25-1.2 m above the floor (desk, chairs). Asserted:
+    - >= 95 % of interior floor cells are traversable (measured: 100 %; the margin is for
+      the sensor's 1-2 cm noise at 2-4 m), with a median ground height within 1 cm of 0;
+    - >= 85 % of object cells are obstacles (measured: 89 %; the others are inside the flat desk
+      top, whose cells differ by less than H_agent from each other: the paper's dh rule makes an
+      unreachable island there), and
+    - no object cell is in the floor's traversable 8-connected component (measured: 0), i.e.
+      the robot can plan onto none of them.
+    """
+    raw = png.read_png(shared_data / "rgbd" / "tum" / "TUM_depth.png")
+    depth = raw.astype(np.float32) / 5000.0
+    meta = json.loads((shared_data / "rgbd" / "camera_primesense.json").read_text())
+    m = np.array(meta["intrinsic_matrix"]).reshape(3, 3).T
+    k = CameraIntrinsics(m[0, 0], m[1, 1], m[0, 2], m[1, 2], meta["width"], meta["height"])
+    pts, px = backproject_depth(depth, k, min_depth_m=0.3, max_depth_m=6.0)
+    cam2world, height = _level_camera_on_floor(pts, px[:, 0], np.random.default_rng(0))
+    assert 1.0 < height < 2.5  # a hand-held Kinect
+    cfg = ZondaConfig().with_updates(
+        {"maps": {"extent_m": 12.0, "min_depth_m": 0.3, "max_depth_m": 6.0}}
+    )
+    fmap = FloorMap.create((0.0, 0.0), 0.0, cfg)
+    stats = fmap.integrate(
+        Observation(depth, k, cam2world, np.eye(4), 0.0), Detections.empty(), None
+    )
+    assert stats.points_used == stats.points_valid == pts.shape[0]
+    world = transform_points(pts, cam2world)
+    rows, cols = fmap.grid.shape
+    cells = fmap.grid.world_to_cell(world)
+    flat = cells[:, 0] * cols + cells[:, 1]
+
+    def cells_with(sel):
+        out = np.zeros(rows * cols, bool)
+        out[flat[sel]] = True
+        return out.reshape(rows, cols)
+
+    floor = cells_with(np.abs(world[:, 2]) < 0.03) & ~cells_with(world[:, 2] > 0.05)
+    objects = cells_with((world[:, 2] > 0.25) & (world[:, 2] < 1.2))
+    t = fmap.traversable
+    ok_nb = ndimage.minimum_filter(
+        (floor | ~t.observed).astype(np.uint8), size=3, mode="constant", cval=1
+    ).astype(bool)
+    interior = floor & ok_nb
+    assert interior.sum() > 50 and objects.sum() > 100
+    assert t.traversable[interior].mean() >= 0.95
+    assert abs(float(np.median(t.ground_height[interior]))) < 0.01
+    assert t.obstacle[objects].mean() >= 0.85
+    lab, _ = ndimage.label(t.traversable, structure=np.ones((3, 3)))
+    ids, counts = np.unique(lab[interior & (lab > 0)], return_counts=True)
+    main = ids[np.argmax(counts)]
+    assert not np.any(objects & (lab == main))
+
+
+def _assert_same(a: FloorMap, b: FloorMap):
+    assert a.grid == b.grid and a.base_height_m == b.base_height_m and a.config == b.config
+    for sa, sb in (
+        (a.traversable.state(), b.traversable.state()),
+        (a.semantic.state(), b.semantic.state()),
+    ):
+        assert sa.keys() == sb.keys()
+        for key in sa:
+            assert sa[key].dtype == sb[key].dtype
+            assert np.array_equal(sa[key], sb[key], equal_nan=True), key
+    (oa, ma), (ob, mb) = a.objects.state(), b.objects.state()
+    assert ma == mb
+    for key in oa:
+        assert np.array_equal(oa[key], ob[key]), key
+    assert np.array_equal(a.objects.bev_labels(), b.objects.bev_labels())
+    assert np.array_equal(a.objects.bev_confidence(), b.objects.bev_confidence())
+
+
+@settings(max_examples=15)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 4), st.booleans())
+def test_save_load_round_trip_is_lossless(tmp_path_factory, scenes, seed, n_frames, peek):
+    rng = np.random.default_rng(seed)
+    cfg = ZondaConfig().with_updates({"maps": {"extent_m": 8.0}})
+    fmap = FloorMap.create((0.0, 0.0), 0.0, cfg)
+    labels = ["chair", "tv", "stairs"]
+    for _ in range(n_frames):
+        box = (rng.uniform(1.5, 2.5), rng.uniform(-1, 0.5), 0.0, 2.8, 0.8, rng.uniform(0.2, 1.5))
+        obs, inst = _obs(scenes, x=rng.uniform(-1, 0), yaw=rng.uniform(-0.5, 0.5), boxes=[box])
+        mask = inst == 0
+        dets = Detections.empty()
+        if mask.any():
+            rr, cc = np.nonzero(mask)
+            dets = Detections(
+                [labels[rng.integers(3)]],
+                [rng.uniform(0.3, 1.0)],
+                [[cc.min(), rr.min(), cc.max(), rr.max()]],
+                mask[None],
+            )
+        fmap.integrate(obs, dets, float(rng.uniform(-1, 1)))
+        if peek:
+            fmap.objects.instances()
+    path = fmap.save(tmp_path_factory.mktemp("maps") / "floor")
+    assert path.suffix == ".npz"
+    loaded = FloorMap.load(path)
+    _assert_same(fmap, loaded)
+    # both continue identically
+    obs, _ = _obs(scenes, x=0.5, yaw=0.3)
+    assert fmap.integrate(obs, Detections.empty(), 0.2) == loaded.integrate(
+        obs, Detections.empty(), 0.2
+    )
+    _assert_same(fmap, loaded)
+    ia, ib = fmap.objects.instances(), loaded.objects.instances()
+    assert [(i.id, i.label, i.frames_seen, i.confidence) for i in ia] == [
+        (i.id, i.label, i.frames_seen, i.confidence) for i in ib
+    ]
+
+
+def test_load_rejects_other_files(tmp_path):
+    np.savez(tmp_path / "x.npz", a=np.zeros(3))
+    with pytest.raises(InvalidInputError, match="is not a zonda floor map"):
+        FloorMap.load(tmp_path / "x.npz")
+    meta = np.frombuffer(json.dumps({"format": "other"}).encode(), np.uint8)
+    np.savez(tmp_path / "y.npz", meta=meta)
+    with pytest.raises(InvalidInputError, match="has format 'other'"):
+        FloorMap.load(tmp_path / "y.npz")
+    with pytest.raises(FileNotFoundError):
+        FloorMap.load(tmp_path / "missing.npz")
+
+
+def test_planning_mask_defaults_to_the_robot_radius(scenes):
+    fmap = FloorMap.create((0.0, 0.0), 0.0, CFG)
+    obs, _ = _obs(scenes, boxes=[(2.0, -0.3, 0.0, 2.6, 0.3, 0.5)])
+    fmap.integrate(obs, Detections.empty(), None)
+    assert np.array_equal(fmap.planning_mask(), fmap.traversable.planning_mask(0.18))
+    assert fmap.planning_mask().sum() < fmap.traversable.traversable.sum()
+    assert fmap.nbytes > 0
+
+
+def test_errors(scenes):
+    fmap = FloorMap.create((0.0, 0.0), 0.0, CFG)
+    obs, _ = _obs(scenes)
+    h, w = obs.shape
+    with pytest.raises(InvalidInputError, match="grid must be a GridSpec"):
+        FloorMap("grid", 0.0)  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match="config must be a ZondaConfig"):
+        FloorMap.create((0, 0), 0.0, {"maps": {}})  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match=r"center_xy must have shape \(2,\)"):
+        FloorMap.create((0, 0, 0), 0.0)
+    with pytest.raises(InvalidInputError, match="observation must be an Observation"):
+        fmap.integrate(obs.depth, Detections.empty(), None)  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match="detections must be Detections"):
+        fmap.integrate(obs, [], None)  # type: ignore[arg-type]
+    wrong = Detections(["tv"], [0.5], [[0, 0, 1, 1]], np.zeros((1, h, w + 1), bool))
+    with pytest.raises(
+        InvalidInputError, match=r"masks must have shape \(N, H, W\) = \(1, 120, 160\)"
+    ):
+        fmap.integrate(obs, wrong, None)
+    with pytest.raises(InvalidInputError, match=r"exclude_mask must have shape \(H, W\)"):
+        fmap.integrate(obs, Detections.empty(), None, exclude_mask=np.zeros((h, w - 1), bool))
+    with pytest.raises(InvalidInputError, match="image_similarity must be a finite"):
+        fmap.integrate(obs, Detections.empty(), math.inf)
+    bad_pose = obs.cam2world.copy()
+    bad_pose[0, 3] = np.nan
+    with pytest.raises(InvalidInputError, match="cam2world must be finite"):
+        Observation(obs.depth, obs.intrinsics, bad_pose, obs.base2world, 0.0)
+    with pytest.raises(InvalidInputError, match="depth must have shape"):
+        Observation(obs.depth[:, :-1], obs.intrinsics, obs.cam2world, obs.base2world, 0.0)
