@@ -24,6 +24,15 @@ from zonda.sim._building import (
 from zonda.sim._config import PerceptionConfig, SimConfig
 from zonda.sim._env import PEDESTRIAN_ID_BASE, SimEnv, StepInfo
 from zonda.sim._episodes import SUITES, Episode, make_episodes
+from zonda.sim._harness import (
+    ABLATIONS,
+    BenchmarkReport,
+    EpisodeRecord,
+    VariantReport,
+    make_agent,
+    run_benchmark,
+    run_episode,
+)
 from zonda.sim._metrics import FAILURE_KINDS, EpisodeResult, score_episode, spl_term, summarize
 from zonda.sim._palette import PALETTE, colour_lut, decode_colours
 from zonda.sim._pedestrians import Pedestrian, advance_pedestrian, position_at, spawn_pedestrian
@@ -41,6 +50,7 @@ from zonda.sim._scene import BuildingSpec, Scene, load_scene
 from zonda.sim._world import RayHits, WalkGraph, build_walk_graph, cast_rays, walkable_mask
 
 __all__ = [
+    "ABLATIONS",
     "CLASSES",
     "FAILURE_KINDS",
     "LOOKALIKES",
@@ -50,9 +60,11 @@ __all__ = [
     "ROOM_TYPES",
     "SUITES",
     "TARGET_CATEGORIES",
+    "BenchmarkReport",
     "Building",
     "BuildingSpec",
     "Episode",
+    "EpisodeRecord",
     "EpisodeResult",
     "ObjectInstance",
     "Pedestrian",
@@ -70,6 +82,7 @@ __all__ = [
     "SimVerifier",
     "Stairs",
     "StepInfo",
+    "VariantReport",
     "WalkGraph",
     "advance_pedestrian",
     "build_walk_graph",
@@ -80,9 +93,12 @@ __all__ = [
     "decode_colours",
     "generate_building",
     "load_scene",
+    "make_agent",
     "make_episodes",
     "position_at",
     "render_top_down",
+    "run_benchmark",
+    "run_episode",
     "save_top_down_png",
     "score_episode",
     "sim_perception",
