@@ -8,6 +8,8 @@ and :class:`ZondaAgent` is resolved lazily on first access.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 from zonda.config import ZondaConfig
 from zonda.errors import (
     InvalidInputError,
@@ -34,6 +36,9 @@ from zonda.types import (
     View,
 )
 
+if TYPE_CHECKING:  # pragma: no cover
+    from zonda.agent import ZondaAgent
+
 __version__ = "0.1.0"
 
 __all__ = [
@@ -54,7 +59,17 @@ __all__ = [
     "VelocityCommand",
     "Verdict",
     "View",
+    "ZondaAgent",
     "ZondaConfig",
     "ZondaError",
     "__version__",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """Resolve :class:`ZondaAgent` on first use, so ``import zonda`` stays light."""
+    if name == "ZondaAgent":
+        from zonda.agent import ZondaAgent
+
+        return ZondaAgent
+    raise AttributeError(f"module 'zonda' has no attribute {name!r}")

@@ -64,7 +64,7 @@ class _SectionMeta(ModelMetaclass):
     pydantic's core, so the error path (e.g. ``tracking.gate_m``) stays whole.
     """
 
-    def __call__(cls, *args: Any, **kwargs: Any) -> Any:
+    def __call__(cls, *args: Any, **kwargs: Any) -> Any:  # noqa: N805 (a metaclass method)
         try:
             return super().__call__(*args, **kwargs)
         except ValidationError as exc:
@@ -322,7 +322,9 @@ class MPPIConfig(_Section):
     )
     w_obstacle: float = Field(10.0, ge=0.0, description="Weight of static obstacle proximity.")
     w_collision: float = Field(
-        1000.0, ge=0.0, description="Penalty of a rollout entering an obstacle or touching a person."
+        1000.0,
+        ge=0.0,
+        description="Penalty of a rollout entering an obstacle or touching a person.",
     )
     w_pedestrian: float = Field(50.0, ge=0.0, description="Weight of pedestrian proximity.")
     w_effort: float = Field(0.05, ge=0.0, description="Weight of control effort.")
@@ -397,6 +399,12 @@ class AgentConfig(_Section):
     max_wait_steps: int = Field(10, ge=0, description="Steps to wait when people block every path.")
     max_stuck_replans: int = Field(
         20, ge=0, description="Stuck recoveries before the agent gives up."
+    )
+    explore_replan_steps: int = Field(
+        5,
+        ge=1,
+        description="Re-run the exploration planner at least every this many steps (sooner "
+        "when the goal is reached or its path breaks).",
     )
     planning_margin_m: float = Field(
         0.1,

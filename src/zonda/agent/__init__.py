@@ -1,0 +1,20 @@
+"""The ZONDA agent: every part wired into one step function (DESIGN.md section 3).
+
+:class:`ZondaAgent` turns observations into actions; :class:`AgentState` is its read-only
+snapshot for display and debugging; :class:`Mode` and :class:`AgentEvent` describe what it is
+doing and what happened.
+"""
+
+from zonda.agent._agent import ZondaAgent
+from zonda.agent._models import ModelGuard, embed_texts, image_similarity
+from zonda.agent._state import AgentEvent, AgentState, Mode
+
+__all__ = [
+    "AgentEvent",
+    "AgentState",
+    "Mode",
+    "ModelGuard",
+    "ZondaAgent",
+    "embed_texts",
+    "image_similarity",
+]

@@ -1,0 +1,951 @@
+"""ZondaAgent: wires maps, exploration, stairs, verification, tracking and control (DESIGN.md 3)."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from zonda._typing import BoolArray, FloatArray, IntArray
+from zonda._validation import describe
+from zonda.agent._models import ModelGuard, embed_texts, image_similarity
+from zonda.agent._state import AgentEvent, AgentState, Mode
+from zonda.config import ZondaConfig
+from zonda.control import (
+    MPPIController,
+    ObstacleField,
+    astar,
+    cell_ahead,
+    interpolate_predictions,
+    is_stuck,
+    next_discrete_action,
+)
+from zonda.errors import InvalidInputError, NoPathError
+from zonda.frontiers import ExplorationPlan, ExplorationPlanner
+from zonda.geometry import GridSpec, backproject_depth, transform_points, wrap_angle, yaw_of
+from zonda.maps import FloorMap, planning_mask, visible_cells
+from zonda.protocols import (
+    FloorReasoner,
+    ImageTextEmbedder,
+    ObjectDetector,
+    RoomPrior,
+    TargetVerifier,
+)
+from zonda.topology import CrossFloorCommand, CrossFloorOutcome, CrossFloorPlanner
+from zonda.tracking import (
+    PedestrianTracker,
+    Track,
+    person_centroids,
+    predict_positions,
+    rasterize_predictions,
+    static_depth_mask,
+)
+from zonda.types import Detections, DiscreteAction, Observation, VelocityCommand, Verdict
+from zonda.verify import MultiViewVerifier, approach_cell, make_view
+
+__all__ = ["ZondaAgent"]
+
+Action = DiscreteAction | VelocityCommand
+
+
+class ZondaAgent:
+    """Zero-shot object navigation agent (the ZONDA method).
+
+    Parameters
+    ----------
+    config : ZondaConfig, optional
+        Every parameter; the ablation flags are ``exploration.strategy``,
+        ``floors.enable_cross_floor``, ``verify.mode`` and ``tracking.enable``.
+    detector : ObjectDetector
+        Open-vocabulary detector; asked for the target, ``floors.stair_label`` and
+        ``tracking.person_label`` every step.
+    embedder : ImageTextEmbedder, optional
+        For the semantic heat map; without one the semantic map stays empty and exploration is
+        by distance only.
+    room_prior : RoomPrior, optional
+        Names the room most likely to hold the target (once per episode).
+    verifier : TargetVerifier, optional
+        Required unless ``verify.mode == "none"``.
+    floor_reasoner : FloorReasoner, optional
+        Classifies the panorama after a stair climb; without one the height change decides.
+    rng : numpy.random.Generator or int or None
+        For the few random choices (the turn direction of a stuck recovery).
+    clock : callable, optional
+        Wall-clock seconds for the per-module timing (``time.perf_counter``); timing never
+        influences a decision.
+
+    Notes
+    -----
+    Call :meth:`reset` with the target label, then :meth:`step` once per frame. ``step`` returns
+    a :class:`DiscreteAction` (``control.action_space == "discrete"``) or a
+    :class:`VelocityCommand` (``"continuous"``; the final stop is ``DiscreteAction.STOP`` in
+    both). Model failures never raise: the detector's give no detections, the embedder's no
+    semantic update, the verifier's the configured fallback verdict.
+
+    Examples
+    --------
+    >>> from zonda.testing import FakeDetector
+    >>> agent = ZondaAgent(detector=FakeDetector(), config=ZondaConfig().with_updates(
+    ...     {"verify": {"mode": "none"}}))
+    >>> agent.reset("tv")
+    >>> agent.state().mode
+    <Mode.INITIAL_SPIN: 'initial_spin'>
+    """
+
+    def __init__(
+        self,
+        config: ZondaConfig | None = None,
+        *,
+        detector: ObjectDetector,
+        embedder: ImageTextEmbedder | None = None,
+        room_prior: RoomPrior | None = None,
+        verifier: TargetVerifier | None = None,
+        floor_reasoner: FloorReasoner | None = None,
+        rng: np.random.Generator | int | None = None,
+        clock: Callable[[], float] = time.perf_counter,
+    ) -> None:
+        self.config = config if config is not None else ZondaConfig()
+        if not isinstance(self.config, ZondaConfig):
+            raise InvalidInputError(f"config must be a ZondaConfig, got {describe(config)}")
+        if not isinstance(detector, ObjectDetector):
+            raise InvalidInputError(
+                f"detector must implement ObjectDetector.detect, got {describe(detector)}"
+            )
+        for name, value, proto in (
+            ("embedder", embedder, ImageTextEmbedder),
+            ("room_prior", room_prior, RoomPrior),
+            ("verifier", verifier, TargetVerifier),
+            ("floor_reasoner", floor_reasoner, FloorReasoner),
+        ):
+            if value is not None and not isinstance(value, proto):
+                raise InvalidInputError(
+                    f"{name} must implement {proto.__name__} or be None, got {describe(value)}"
+                )
+        if verifier is None and self.config.verify.mode != "none":
+            raise InvalidInputError(
+                f"verifier is required with verify.mode = {self.config.verify.mode!r}; "
+                "pass a TargetVerifier or set verify.mode = 'none'"
+            )
+        self.detector = detector
+        self.embedder = embedder
+        self.room_prior = room_prior
+        self.verifier = verifier
+        self.floor_reasoner = floor_reasoner
+        self._rng = np.random.default_rng(rng)
+        self._clock = clock
+        cfg = self.config
+        self._res = cfg.maps.resolution_m
+        self._radius = cfg.robot.radius_m
+        self._inflation = cfg.robot.radius_m + cfg.agent.planning_margin_m
+        self._continuous = cfg.control.action_space == "continuous"
+        self._tracking = cfg.tracking.enable
+        self._target: str | None = None
+        self._reset_episode()
+
+    # ================================================================== episode state
+
+    def _reset_episode(self) -> None:
+        cfg = self.config
+        self._events: list[AgentEvent] = []
+        self._guard = ModelGuard(self._on_model_failure)
+        self._step = 0
+        self._mode = Mode.INITIAL_SPIN
+        self._room: str | None = None
+        self._texts: FloatArray | None = None
+        self._map: FloorMap | None = None
+        self._floor_id: int | None = None
+        self._cross = CrossFloorPlanner(
+            reasoner=self.floor_reasoner, config=cfg, clock=time.monotonic
+        )
+        self._explored_floors: set[int] = set()
+        self._planner = ExplorationPlanner(cfg.exploration, resolution_m=self._res)
+        self._plan: ExplorationPlan | None = None
+        self._plan_age = 0
+        self._tracker = PedestrianTracker(cfg.tracking)
+        self._tracks: tuple[Track, ...] = ()
+        self._predictions: FloatArray | None = None
+        self._dynamic: BoolArray | None = None
+        self._dynamic_now: BoolArray | None = None
+        self._mv = (
+            MultiViewVerifier(self.verifier, cfg.verify) if self.verifier is not None else None
+        )
+        self._candidate: int | None = None
+        self._given_up_candidates: set[int] = set()
+        self._blocked: dict[int, BoolArray] = {}
+        self._near: dict[int, BoolArray] = {}
+        self._mask_cache: tuple[int, int, BoolArray] | None = None
+        self._goal: tuple[int, int] | None = None
+        self._path: IntArray | None = None
+        self._path_goal: tuple[int, int] | None = None
+        self._path_age = 0
+        self._spin_turns = 0
+        self._spin_yaw = 0.0
+        self._wait_steps = 0
+        self._stuck_count = 0
+        self._recover_turns = 0
+        self._last_pose: FloatArray | None = None
+        self._last_action: Action | None = None
+        self._last_t: float | None = None
+        self._stop_reason: str | None = None
+        self._timing: dict[str, float] = {}
+        self._cross_cmd: CrossFloorCommand | None = None
+        self._mppi = (
+            MPPIController(cfg.control.mppi, robot_radius_m=self._radius, rng=self._rng)
+            if self._continuous
+            else None
+        )
+        self._view_seq = 0
+
+    def reset(self, target: str) -> None:
+        """Start an episode searching for ``target`` (an open-vocabulary label).
+
+        Raises
+        ------
+        InvalidInputError
+            When ``target`` is not a non-empty str.
+        """
+        if not isinstance(target, str) or not target.strip():
+            raise InvalidInputError(f"target must be a non-empty str, got {describe(target)}")
+        self._target = target
+        self._reset_episode()
+        if self.room_prior is not None:
+            room = self._guard.call("room_prior", self.room_prior.likely_room, target)
+            if isinstance(room, str) and room.strip():
+                self._room = room
+            elif room is not None:
+                self._guard.fail("room_prior", f"returned {describe(room)}, not a str")
+        texts = [target] if self._room is None else [target, self._room]
+        self._texts = embed_texts(self._guard, self.embedder, texts)
+        self._event("mode", f"searching for {target!r} (room prior: {self._room})")
+
+    # ================================================================== public views
+
+    @property
+    def mode(self) -> Mode:
+        """The current mode."""
+        return self._mode
+
+    def state(self) -> AgentState:
+        """A snapshot of maps, plans, tracks, events and timing (see :class:`AgentState`)."""
+        return AgentState(
+            mode=self._mode,
+            step=self._step,
+            target=self._target,
+            room=self._room,
+            floor_id=self._floor_id,
+            floor_map=self._map,
+            floor_graph=self._cross.graph,
+            goal_rc=self._goal,
+            path_rc=self._path,
+            exploration=self._plan,
+            tracks=self._tracks,
+            predictions=self._predictions,
+            candidate_id=self._candidate,
+            events=tuple(self._events),
+            timing_ms=dict(self._timing),
+            stop_reason=self._stop_reason,
+            model_failures=dict(self._guard.failures),
+        )
+
+    # ================================================================== the step
+
+    def step(self, observation: Observation) -> Action:
+        """Integrate one frame and return the next action.
+
+        Parameters
+        ----------
+        observation : Observation
+            The current frame (depth, intrinsics, poses, time stamp, optional RGB).
+
+        Returns
+        -------
+        DiscreteAction or VelocityCommand
+
+        Raises
+        ------
+        InvalidInputError
+            When ``observation`` is not an :class:`Observation` or :meth:`reset` was not
+            called. Nothing a model does raises.
+        """
+        if self._target is None:
+            raise InvalidInputError("call reset(target) before step()")
+        if not isinstance(observation, Observation):
+            raise InvalidInputError(
+                f"observation must be an Observation, got {describe(observation)}"
+            )
+        self._step += 1
+        self._timing = {}
+        t_start = self._clock()
+        if self._mode is Mode.STOP:
+            return DiscreteAction.STOP
+        pose = observation.base2world
+        self._check_motion(pose)
+        fmap = self._ensure_map(observation)
+
+        t0 = self._clock()
+        cfg = self.config
+        labels = [self._target, cfg.floors.stair_label, cfg.tracking.person_label]
+        detections = self._guard.detect(self.detector, observation, list(dict.fromkeys(labels)))
+        self._timing["perception_ms"] = (self._clock() - t0) * 1e3
+
+        t0 = self._clock()
+        people = detections.with_labels([cfg.tracking.person_label])
+        static = detections.without_labels([cfg.tracking.person_label])
+        exclude = self._track_people(observation, people)
+        self._timing["tracking_ms"] = (self._clock() - t0) * 1e3
+
+        t0 = self._clock()
+        sim = image_similarity(self._guard, self.embedder, observation.rgb, self._texts)
+        self._timing["embedding_ms"] = (self._clock() - t0) * 1e3
+
+        t0 = self._clock()
+        fmap.integrate(observation, static, sim, exclude_mask=exclude)
+        self._mark_near_field(observation, fmap)
+        self._collect_views(observation, static, fmap)
+        self._timing["mapping_ms"] = (self._clock() - t0) * 1e3
+
+        t0 = self._clock()
+        action = self._decide(observation, fmap)
+        self._timing["planning_ms"] = (self._clock() - t0) * 1e3
+        self._timing["total_ms"] = (self._clock() - t_start) * 1e3
+        self._last_pose = pose.copy()
+        self._last_action = action
+        self._last_t = observation.timestamp_s
+        return action
+
+    # ================================================================== bookkeeping
+
+    def _event(self, kind: str, message: str, **data: Any) -> None:
+        self._events.append(AgentEvent(self._step, kind, message, data))
+
+    def _on_model_failure(self, name: str, message: str) -> None:
+        self._event("model_failure", f"{name} failed: {message}", model=name)
+
+    def _set_mode(self, mode: Mode, why: str) -> None:
+        if mode is not self._mode:
+            self._event(
+                "mode",
+                f"{self._mode.value} -> {mode.value}: {why}",
+                old=self._mode.value,
+                new=mode.value,
+            )
+            self._mode = mode
+            self._clear_path()
+
+    def _stop(self, reason: str) -> DiscreteAction:
+        self._stop_reason = reason
+        self._set_mode(Mode.STOP, reason)
+        self._event("stop", reason)
+        return DiscreteAction.STOP
+
+    def _clear_path(self) -> None:
+        self._path = None
+        self._path_goal = None
+        self._goal = None
+
+    def _ensure_map(self, obs: Observation) -> FloorMap:
+        if self._map is None:
+            pose = obs.base2world
+            self._map = FloorMap.create(pose[:2, 3], float(pose[2, 3]), self.config)
+            self._floor_id = self._cross.graph.add_floor(float(pose[2, 3]), self._map)
+            self._event(
+                "floor",
+                f"started floor {self._floor_id} at z = {pose[2, 3]:.2f} m",
+                floor_id=self._floor_id,
+            )
+        return self._map
+
+    def _layer(self, store: dict[int, BoolArray], fmap: FloorMap) -> BoolArray:
+        key = id(fmap)
+        mask = store.get(key)
+        if mask is None or mask.shape != fmap.grid.shape:
+            mask = np.zeros(fmap.grid.shape, dtype=bool)
+            store[key] = mask
+        return mask
+
+    def _blocked_mask(self, fmap: FloorMap) -> BoolArray:
+        """Cells marked as obstacles by stuck forward steps."""
+        return self._layer(self._blocked, fmap)
+
+    def _mark_near_field(self, obs: Observation, fmap: FloorMap) -> None:
+        """Assume free the floor near the robot that the camera flies over but cannot see.
+
+        A forward camera at height ``h`` sees the floor only beyond
+        ``d = h / tan(angle of the lowest image row below the optical axis)`` (about 1.4 m for
+        the default 0.88 m, 79 degree camera), so the robot's surroundings stay unknown. The
+        lowest image rows' rays pass low over that disc: where they return a valid depth, the
+        cells under them (up to ``d``) are assumed free, and so is the robot's own footprint.
+        Where a wall is closer than the minimum depth the rays return nothing and nothing is
+        assumed. Obstacles lower than the rays (under about half the camera height) are caught
+        by the stuck detector.
+        """
+        k = obs.intrinsics
+        grid = fmap.grid
+        maps = self.config.maps
+        h = float(obs.cam2world[2, 3] - obs.base2world[2, 3])
+        down = math.atan2(k.height - 1 - k.cy, k.fy)
+        pitch = math.asin(float(np.clip(-obs.cam2world[2, 2], -1.0, 1.0)))
+        angle = down + pitch
+        blind = float(np.clip(h / math.tan(angle) if angle > 1e-3 else 2.0, self._radius, 2.5))
+        near = self._layer(self._near, fmap)
+        rc = self._robot_cell(fmap, obs.base2world)
+        n = math.ceil(self._radius / self._res)
+        rr, cc = np.mgrid[-n : n + 1, -n : n + 1]
+        foot = rr**2 + cc**2 <= (self._radius / self._res) ** 2
+        cells = np.stack([rr[foot] + rc[0], cc[foot] + rc[1]], axis=1)
+        cells = cells[grid.contains(cells)]
+        near[cells[:, 0], cells[:, 1]] = True
+        rows = np.zeros(obs.shape, dtype=bool)
+        rows[-3:, :: max(1, maps.depth_stride)] = True
+        pts, _ = backproject_depth(
+            obs.depth, k, min_depth_m=maps.min_depth_m, max_depth_m=maps.max_depth_m, mask=rows
+        )
+        if len(pts):
+            world = transform_points(pts, obs.cam2world)
+            hits = grid.world_to_cell(world)
+            hits = np.unique(hits[grid.contains(hits)], axis=0)
+            cam_xy = obs.cam2world[:2, 3]
+            yaw = math.atan2(obs.cam2world[1, 2], obs.cam2world[0, 2])
+            seen, _ = visible_cells(hits, grid, camera_xy=cam_xy, yaw_rad=yaw)
+            centres = grid.cell_to_world(seen)
+            close = np.hypot(*(centres - obs.base2world[:2, 3]).T) <= blind
+            near[seen[close, 0], seen[close, 1]] = True
+        self._mask_cache = None
+
+    def _check_motion(self, pose: FloatArray) -> None:
+        """Stuck detection (a forward step that barely moved) and pose-jump handling."""
+        if self._last_pose is None or self._map is None:
+            return
+        moved = float(np.linalg.norm(pose[:2, 3] - self._last_pose[:2, 3]))
+        cfg = self.config.control
+        if moved > 4.0 * cfg.forward_m + 0.5:
+            self._event("pose_jump", f"the pose jumped {moved:.2f} m: re-planning", moved_m=moved)
+            self._clear_path()
+            self._planner.reset()
+            return
+        last = self._last_action
+        if isinstance(last, DiscreteAction) and is_stuck(
+            self._last_pose, pose, last, threshold_m=cfg.stuck_threshold_m
+        ):
+            grid = self._map.grid
+            ahead_rc = cell_ahead(grid, self._last_pose, distance_m=cfg.forward_m)
+            ahead = grid.cell_to_world([ahead_rc])[0]
+            person_near = any(
+                t.confirmed and float(np.linalg.norm(t.position - ahead)) < 1.0
+                for t in self._tracks
+            )
+            self._stuck_count += 1
+            if not person_near and grid.contains([ahead_rc])[0]:
+                self._blocked_mask(self._map)[ahead_rc] = True
+            self._event(
+                "stuck",
+                f"forward step moved {moved:.3f} m: marked the cell ahead",
+                person_near=person_near,
+            )
+            self._clear_path()
+
+    # ================================================================== perception parts
+
+    def _track_people(self, obs: Observation, people: Detections) -> BoolArray | None:
+        """Update the tracker; returns the person pixels to exclude from static mapping."""
+        if not self._tracking:
+            self._tracks = ()
+            self._predictions = None
+            self._dynamic = None
+            self._dynamic_now = None
+            return None
+        cfg = self.config.tracking
+        centroids = person_centroids(
+            people,
+            obs.depth,
+            obs.intrinsics,
+            obs.cam2world,
+            person_label=cfg.person_label,
+            min_depth_m=self.config.maps.min_depth_m,
+            max_depth_m=self.config.maps.max_depth_m,
+        )
+        self._tracks = tuple(self._tracker.update(centroids.xy, obs.timestamp_s))
+        confirmed = [t for t in self._tracks if t.confirmed]
+        fmap = self._map
+        assert fmap is not None
+        if confirmed:
+            horizons = (0.0, *cfg.horizons_s)
+            self._predictions = predict_positions(confirmed, horizons)
+            self._dynamic = rasterize_predictions(
+                self._predictions,
+                fmap.grid,
+                inflation_m=cfg.inflation_m,
+                person_radius_m=cfg.person_radius_m,
+            )
+            self._dynamic_now = rasterize_predictions(
+                self._predictions[:, :1],
+                fmap.grid,
+                inflation_m=cfg.inflation_m,
+                person_radius_m=cfg.person_radius_m,
+            )
+        else:
+            self._predictions = None
+            self._dynamic = None
+            self._dynamic_now = None
+        if len(people) == 0:
+            return None
+        keep = static_depth_mask(obs.depth, people, person_label=cfg.person_label)
+        exclude: BoolArray = ~keep
+        return exclude
+
+    def _collect_views(self, obs: Observation, static: Detections, fmap: FloorMap) -> None:
+        """Add a view of every target detection to its object instance's buffer."""
+        if self._mv is None or len(static) == 0:
+            return
+        assert self._target is not None
+        idx = [i for i, lab in enumerate(static.labels) if lab == self._target]
+        if not idx:
+            return
+        inst_grid = fmap.objects.instance_grid()
+        maps = self.config.maps
+        for i in idx:
+            cell = self._detection_cell(obs, static, i, fmap.grid)
+            if cell is None:
+                continue
+            iid = self._instance_near(inst_grid, cell, fmap)
+            if iid is None:
+                continue
+            view = make_view(
+                obs,
+                static,
+                i,
+                config=self.config.verify,
+                min_depth_m=maps.min_depth_m,
+                max_depth_m=maps.max_depth_m,
+                sequence=self._view_seq,
+            )
+            if view is not None:
+                self._view_seq += 1
+                self._mv.add_view(iid, view)
+
+    def _detection_cell(
+        self, obs: Observation, dets: Detections, i: int, grid: GridSpec
+    ) -> tuple[int, int] | None:
+        """The map cell under the median valid-depth point of detection ``i``'s mask or box."""
+        h, w = obs.shape
+        if dets.masks is not None:
+            rows, cols = np.nonzero(dets.masks[i])
+        else:
+            x0, y0, x1, y1 = np.clip(dets.boxes_xyxy[i], 0, [w - 1, h - 1, w - 1, h - 1])
+            rr, cc = np.mgrid[int(y0) : int(y1) + 1, int(x0) : int(x1) + 1]
+            rows, cols = rr.ravel(), cc.ravel()
+        if rows.size == 0:
+            return None
+        d = obs.depth[rows, cols].astype(np.float64)
+        maps = self.config.maps
+        ok = np.isfinite(d) & (d >= maps.min_depth_m) & (d <= maps.max_depth_m)
+        if not ok.any():
+            return None
+        k = obs.intrinsics
+        z = d[ok]
+        pts = np.stack([(cols[ok] - k.cx) * z / k.fx, (rows[ok] - k.cy) * z / k.fy, z], axis=1)
+        world = transform_points(np.median(pts, axis=0, keepdims=True), obs.cam2world)
+        cell = grid.world_to_cell(world)
+        if not grid.contains(cell)[0]:
+            return None
+        return int(cell[0, 0]), int(cell[0, 1])
+
+    def _instance_near(self, inst_grid: Any, cell: tuple[int, int], fmap: FloorMap) -> int | None:
+        """The target-label instance at or within ``instance_match_radius_m`` of ``cell``."""
+        assert self._target is not None
+        r = max(1, round(self.config.maps.instance_match_radius_m / self._res))
+        rows, cols = inst_grid.shape
+        r0, r1 = max(0, cell[0] - r), min(rows, cell[0] + r + 1)
+        c0, c1 = max(0, cell[1] - r), min(cols, cell[1] + r + 1)
+        window = inst_grid[r0:r1, c0:c1]
+        ids = np.unique(window[window >= 0])
+        best: int | None = None
+        best_d = math.inf
+        for iid in ids.tolist():
+            inst = fmap.objects.instance(int(iid))
+            if inst.label != self._target:
+                continue
+            dd = np.min(np.hypot(inst.cells[:, 0] - cell[0], inst.cells[:, 1] - cell[1]))
+            if dd < best_d:
+                best, best_d = int(iid), float(dd)
+        return best
+
+    # ================================================================== decisions
+
+    def _decide(self, obs: Observation, fmap: FloorMap) -> Action:
+        pose = obs.base2world
+        if self._stuck_count > self.config.agent.max_stuck_replans:
+            return self._stop(f"gave up: stuck {self._stuck_count} times")
+        if self._recover_turns > 0 and self._mode is not Mode.INITIAL_SPIN:
+            # stuck recovery: turn once (random side) so the next plan starts from a new heading
+            self._recover_turns -= 1
+            return self._turn(pose, left=bool(self._rng.integers(2)))
+        if self._mode is Mode.INITIAL_SPIN:
+            action = self._spin(obs)
+            if action is not None:
+                return action
+            self._set_mode(Mode.EXPLORE, "initial spin done")
+        if self._mode in (Mode.EXPLORE, Mode.APPROACH) and self._candidate is None:
+            cand = self._best_candidate(fmap)
+            if cand is not None:
+                self._candidate = cand
+                inst = fmap.objects.instance(cand)
+                self._event(
+                    "candidate",
+                    f"candidate {self._target} #{cand} (confidence {inst.confidence:.2f})",
+                    instance_id=cand,
+                )
+                self._set_mode(Mode.APPROACH, f"candidate #{cand}")
+        if self._mode is Mode.APPROACH:
+            action = self._approach(obs, fmap)
+            if action is not None:
+                return action
+        if self._mode is Mode.VERIFY:
+            action = self._verify()
+            if action is not None:
+                return action
+        if self._mode is Mode.EXPLORE:
+            return self._explore(obs, fmap)
+        if self._mode is Mode.CROSS_FLOOR:
+            return self._cross_floor(obs)
+        if self._mode is Mode.STOP:
+            return DiscreteAction.STOP
+        return self._turn(pose, left=True)  # pragma: no cover - every mode returned above
+
+    # ---------------------------------------------------------------- spin
+
+    def _spin(self, obs: Observation) -> Action | None:
+        """Turn 360 degrees in place; ``None`` when the spin is complete."""
+        turns = self.config.agent.initial_spin_turns
+        if self._continuous:
+            if self._last_pose is not None and self._spin_turns > 0:
+                self._spin_yaw += abs(
+                    float(wrap_angle(yaw_of(obs.base2world) - yaw_of(self._last_pose)))
+                )
+            if self._spin_yaw >= turns * self.config.control.turn_rad - 1e-6 or turns == 0:
+                return None
+            self._spin_turns += 1
+            return VelocityCommand(0.0, self.config.control.mppi.w_limits_radps[1])
+        if self._spin_turns >= turns:
+            return None
+        self._spin_turns += 1
+        return DiscreteAction.TURN_LEFT
+
+    # ---------------------------------------------------------------- candidates
+
+    def _best_candidate(self, fmap: FloorMap) -> int | None:
+        best: tuple[float, int] | None = None
+        for inst in fmap.objects.instances():
+            if inst.label != self._target or inst.id in self._given_up_candidates:
+                continue
+            ok = (
+                inst.confidence >= self.config.verify.delta_target
+                if self._mv is None
+                else self._mv.is_candidate(inst.id, inst.confidence)
+            )
+            if ok and (best is None or inst.confidence > best[0]):
+                best = (inst.confidence, inst.id)
+        return None if best is None else best[1]
+
+    def _drop_candidate(self, why: str) -> None:
+        if self._candidate is not None:
+            self._given_up_candidates.add(self._candidate)
+            if self._mv is not None and not self._mv.is_rejected(self._candidate):
+                self._mv.reject(self._candidate, why)
+        self._candidate = None
+        self._set_mode(Mode.EXPLORE, why)
+
+    def _approach(self, obs: Observation, fmap: FloorMap) -> Action | None:
+        assert self._candidate is not None
+        try:
+            inst = fmap.objects.instance(self._candidate)
+        except InvalidInputError:
+            self._drop_candidate(f"candidate #{self._candidate} vanished from the map")
+            return None
+        pose = obs.base2world
+        robot_rc = self._robot_cell(fmap, pose)
+        mask = self._plan_mask(fmap, dynamic=False)
+        goal = approach_cell(
+            inst.cells,
+            mask,
+            robot_rc,
+            resolution_m=self._res,
+            distance_m=self.config.verify.approach_distance_m,
+        )
+        if goal is None:
+            self._drop_candidate(f"no reachable cell near candidate #{inst.id}")
+            return None
+        here = fmap.grid.cell_to_world([goal.cell_rc])[0]
+        if float(np.linalg.norm(pose[:2, 3] - here)) <= max(self._res * 2.5, 0.25):
+            err = float(wrap_angle(goal.yaw_rad - yaw_of(pose)))
+            if abs(err) > self.config.control.heading_tolerance_rad:
+                return self._turn(pose, left=err > 0)
+            self._set_mode(Mode.VERIFY, f"at candidate #{inst.id}, facing it")
+            return None
+        action = self._navigate(obs, fmap, goal.cell_rc)
+        if action is None:
+            self._drop_candidate(f"candidate #{inst.id} cannot be reached")
+            return None
+        return action
+
+    def _verify(self) -> Action | None:
+        assert self._candidate is not None and self._target is not None
+        cid = self._candidate
+        if self.config.verify.mode == "none" or self._mv is None:
+            return self._stop(f"target reached (candidate #{cid}, no verification)")
+        verdict: Verdict = self._mv.verify(self._target, cid)
+        self._event(
+            "verdict",
+            f"#{cid}: {'accepted' if verdict.accepted else 'rejected'} "
+            f"({verdict.confidence:.2f}) {verdict.reason}",
+            instance_id=cid,
+            accepted=verdict.accepted,
+            confidence=verdict.confidence,
+        )
+        if verdict.accepted:
+            return self._stop(f"target verified (candidate #{cid})")
+        self._drop_candidate(f"candidate #{cid} rejected")
+        return None
+
+    # ---------------------------------------------------------------- exploration
+
+    def _explore(self, obs: Observation, fmap: FloorMap) -> Action:
+        pose = obs.base2world
+        robot_rc = self._robot_cell(fmap, pose)
+        mask = self._plan_mask(fmap, dynamic=False)
+        self._plan_age += 1
+        plan = self._plan
+        if (
+            plan is not None
+            and plan.goal_rc is not None
+            and self._plan_age < self.config.agent.explore_replan_steps
+            and self._path_goal == plan.goal_rc
+            and self._path_valid(fmap, robot_rc, plan.goal_rc)
+        ):
+            action = self._navigate(obs, fmap, plan.goal_rc)
+            if action is not None:
+                return action
+        self._plan_age = 0
+        for _ in range(4):
+            plan = self._planner.plan(
+                mask, self._observed(fmap), fmap.semantic.normalized(), robot_rc
+            )
+            self._plan = plan
+            if plan.goal_rc is None:
+                return self._floor_exhausted(obs, fmap, plan.reason)
+            action = self._navigate(obs, fmap, plan.goal_rc)
+            if action is not None:
+                return action
+            self._planner.mark_unreachable(np.array(plan.goal_rc, dtype=np.int64))
+        return self._turn(pose, left=True)
+
+    def _floor_exhausted(self, obs: Observation, fmap: FloorMap, why: str) -> Action:
+        if self._floor_id is not None:
+            self._explored_floors.add(self._floor_id)
+        if not self.config.floors.enable_cross_floor:
+            return self._stop(f"gave up: floor explored ({why}), cross-floor disabled")
+        self._set_mode(Mode.CROSS_FLOOR, f"no frontier left ({why})")
+        self._cross_cmd = self._cross.begin(fmap, obs.base2world, self._explored_floors)
+        return self._cross_floor(obs, fresh=True)
+
+    # ---------------------------------------------------------------- cross-floor
+
+    def _cross_floor(self, obs: Observation, *, fresh: bool = False) -> Action:
+        pose = obs.base2world
+        cmd = self._cross_cmd if fresh and self._cross_cmd is not None else None
+        if cmd is None:
+            cmd = self._cross.step(obs, pose)
+        self._cross_cmd = cmd
+        if cmd.floor_map is not None and cmd.floor_map is not self._map:
+            self._map = cmd.floor_map
+        if cmd.kind == "done":
+            outcome = cmd.outcome
+            if outcome in (CrossFloorOutcome.NEW_FLOOR, CrossFloorOutcome.KNOWN_FLOOR):
+                self._floor_id = cmd.floor_id
+                self._event(
+                    "floor",
+                    f"{outcome.value if outcome else ''}: floor {cmd.floor_id} "
+                    f"at z = {cmd.base_height_m}",
+                    floor_id=cmd.floor_id,
+                )
+                self._planner.reset()
+                self._candidate = None
+                self._spin_turns = 0
+                self._spin_yaw = 0.0
+                self._set_mode(Mode.INITIAL_SPIN, f"on floor {cmd.floor_id}")
+                spin = self._spin(obs)
+                return spin if spin is not None else DiscreteAction.TURN_LEFT
+            return self._stop(f"gave up: {cmd.reason or 'no usable stairs'}")
+        if cmd.kind == "turn":
+            return self._turn(pose, left=cmd.turn_rad >= 0)
+        fmap = self._map
+        assert fmap is not None
+        if cmd.waypoints_world.shape[0] == 0:
+            return self._turn(pose, left=True)
+        action = self._follow_world(obs, fmap, cmd.waypoints_world)
+        return action
+
+    # ---------------------------------------------------------------- navigation
+
+    def _robot_cell(self, fmap: FloorMap, pose: FloatArray) -> tuple[int, int]:
+        cell = fmap.grid.world_to_cell(pose[None, :2, 3])[0]
+        r = int(np.clip(cell[0], 0, fmap.grid.shape[0] - 1))
+        c = int(np.clip(cell[1], 0, fmap.grid.shape[1] - 1))
+        return r, c
+
+    def _observed(self, fmap: FloorMap) -> BoolArray:
+        """Observed cells, plus the robot's assumed-free near field."""
+        out: BoolArray = fmap.traversable.observed | self._layer(self._near, fmap)
+        return out
+
+    def _static_mask(self, fmap: FloorMap) -> BoolArray:
+        """Plannable cells: traversable (or assumed-free near field) and farther than the robot
+        radius from every obstacle (observed or marked by a stuck step). Cached per step."""
+        key = (id(fmap), self._step)
+        if self._mask_cache is not None and self._mask_cache[:2] == key:
+            return self._mask_cache[2]
+        trav = fmap.traversable
+        near = self._layer(self._near, fmap) & ~trav.observed
+        mask = planning_mask(
+            trav.traversable | near,
+            trav.obstacle | self._blocked_mask(fmap),
+            robot_radius_m=self._inflation,
+            resolution_m=self._res,
+        )
+        self._mask_cache = (key[0], key[1], mask)
+        return mask
+
+    def _plan_mask(self, fmap: FloorMap, *, dynamic: bool) -> BoolArray:
+        mask = self._static_mask(fmap)
+        if dynamic and self._dynamic is not None:
+            mask = mask & ~self._dynamic
+        return mask
+
+    def _free_start(self, mask: BoolArray, fmap: FloorMap, robot_rc: tuple[int, int]) -> BoolArray:
+        """Open the robot's own cell (and traversable cells within its radius) for planning."""
+        out = mask.copy()
+        r = max(1, math.ceil(self._radius / self._res))
+        rows, cols = mask.shape
+        r0, r1 = max(0, robot_rc[0] - r), min(rows, robot_rc[0] + r + 1)
+        c0, c1 = max(0, robot_rc[1] - r), min(cols, robot_rc[1] + r + 1)
+        trav = fmap.traversable.traversable[r0:r1, c0:c1]
+        out[r0:r1, c0:c1] |= trav
+        out[robot_rc] = True
+        return out
+
+    def _find_path(
+        self, fmap: FloorMap, robot_rc: tuple[int, int], goal_rc: tuple[int, int]
+    ) -> IntArray | None:
+        """A* on the planning mask without, then with only current, people; else ``None``."""
+        layers: list[BoolArray | None] = [self._dynamic, self._dynamic_now, None]
+        base = self._static_mask(fmap)
+        for k, layer in enumerate(layers):
+            if k > 0 and layer is None and layers[k - 1] is None:
+                continue
+            mask = base if layer is None else base & ~layer
+            mask = self._free_start(mask, fmap, robot_rc)
+            mask[goal_rc] = mask[goal_rc] or bool(base[goal_rc])
+            if not mask[goal_rc]:
+                continue
+            try:
+                path = astar(mask, robot_rc, goal_rc, resolution_m=self._res)
+            except (NoPathError, InvalidInputError):
+                continue
+            if (
+                layer is None
+                and self._dynamic is not None
+                and self._wait_steps < (self.config.agent.max_wait_steps)
+            ):
+                # every path crosses people: wait (bounded) before driving through predictions
+                self._wait_steps += 1
+                self._event("wait", "people block every path: waiting", step=self._wait_steps)
+                return np.zeros((0, 2), dtype=np.int64)
+            if layer is not None:
+                self._wait_steps = 0
+            cells: IntArray = path.cells
+            return cells
+        return None
+
+    def _navigate(
+        self, obs: Observation, fmap: FloorMap, goal_rc: tuple[int, int]
+    ) -> Action | None:
+        """One action toward ``goal_rc``; ``None`` when no path exists."""
+        pose = obs.base2world
+        robot_rc = self._robot_cell(fmap, pose)
+        self._goal = goal_rc
+        if not self._path_valid(fmap, robot_rc, goal_rc):
+            path = self._find_path(fmap, robot_rc, goal_rc)
+            if path is None:
+                self._clear_path()
+                return None
+            if path.shape[0] == 0:  # waiting for people to pass
+                return self._turn(pose, left=True)
+            self._path, self._path_goal, self._path_age = path, goal_rc, 0
+        assert self._path is not None
+        self._path_age += 1
+        waypoints = fmap.grid.cell_to_world(self._path)
+        return self._follow_xy(obs, fmap, waypoints)
+
+    def _path_valid(
+        self, fmap: FloorMap, robot_rc: tuple[int, int], goal_rc: tuple[int, int]
+    ) -> bool:
+        if self._path is None or self._path_goal != goal_rc or self._path_age >= 15:
+            return False
+        path = self._path
+        d = np.hypot(path[:, 0] - robot_rc[0], path[:, 1] - robot_rc[1])
+        if float(d.min()) * self._res > 0.5:
+            return False
+        ahead = path[int(np.argmin(d)) :]
+        blocked = self._blocked_mask(fmap)[ahead[:, 0], ahead[:, 1]]
+        if blocked.any():
+            return False
+        if self._dynamic is not None and self._dynamic[ahead[:, 0], ahead[:, 1]].any():
+            return False
+        return bool(self._static_mask(fmap)[ahead[1:, 0], ahead[1:, 1]].all())
+
+    def _follow_world(
+        self, obs: Observation, fmap: FloorMap, waypoints_world: FloatArray
+    ) -> Action:
+        return self._follow_xy(obs, fmap, np.asarray(waypoints_world)[:, :2])
+
+    def _follow_xy(self, obs: Observation, fmap: FloorMap, waypoints_xy: FloatArray) -> Action:
+        pose = obs.base2world
+        if self._continuous:
+            assert self._mppi is not None
+            state = np.array([pose[0, 3], pose[1, 3], yaw_of(pose)])
+            path_xy = np.vstack([state[None, :2], waypoints_xy])
+            field = ObstacleField.from_obstacles(
+                fmap.traversable.obstacle | self._blocked_mask(fmap), fmap.grid
+            )
+            peds = None
+            if self._predictions is not None:
+                mp = self.config.control.mppi
+                peds = interpolate_predictions(
+                    self._predictions[:, 1:],
+                    self.config.tracking.horizons_s,
+                    horizon_steps=mp.horizon_steps,
+                    dt_s=mp.dt_s,
+                    current_xy=self._predictions[:, 0],
+                )
+            result = self._mppi.command(state, path_xy, obstacle_field=field, pedestrians_xy=peds)
+            return result.command
+        cfg = self.config.control
+        action = next_discrete_action(
+            waypoints_xy,
+            pose,
+            lookahead_m=cfg.lookahead_m,
+            heading_tolerance_rad=cfg.heading_tolerance_rad,
+        )
+        if action is DiscreteAction.STOP:  # at the end of the path: look around, re-plan
+            self._clear_path()
+            return self._turn(pose, left=True)
+        return action
+
+    def _turn(self, pose: FloatArray, *, left: bool) -> Action:
+        if self._continuous:
+            w = self.config.control.mppi.w_limits_radps[1 if left else 0]
+            return VelocityCommand(0.0, w)
+        return DiscreteAction.TURN_LEFT if left else DiscreteAction.TURN_RIGHT

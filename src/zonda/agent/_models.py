@@ -1,0 +1,113 @@
+"""Model calls that never crash the agent: each failure is caught, counted and reported."""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from zonda._typing import FloatArray
+from zonda.protocols import ImageTextEmbedder, ObjectDetector
+from zonda.types import Detections, Observation
+
+__all__ = ["ModelGuard", "embed_texts", "image_similarity"]
+
+
+class ModelGuard:
+    """Runs plug-in model calls, turning any exception into a counted failure.
+
+    ``failures`` counts failures per model name; ``last_errors`` keeps the latest message of
+    each. A failing call returns ``None`` to the caller, which applies its fallback.
+    """
+
+    def __init__(self, on_failure: Callable[[str, str], None] | None = None) -> None:
+        self.failures: Counter[str] = Counter()
+        self.last_errors: dict[str, str] = {}
+        self._on_failure = on_failure
+
+    def call(self, name: str, fn: Callable[..., Any], *args: Any) -> Any:
+        """``fn(*args)``, or ``None`` when it raised (the failure is counted under ``name``)."""
+        try:
+            return fn(*args)
+        except Exception as exc:  # a model may raise anything; none of it reaches the robot
+            self.fail(name, f"{type(exc).__name__}: {exc}")
+            return None
+
+    def fail(self, name: str, message: str) -> None:
+        """Record a failure of ``name`` (also used for unusable return values)."""
+        self.failures[name] += 1
+        self.last_errors[name] = message
+        if self._on_failure is not None:
+            self._on_failure(name, message)
+
+    def detect(
+        self, detector: ObjectDetector, frame: Observation, labels: Sequence[str]
+    ) -> Detections:
+        """Detections of ``labels``; empty when the detector fails or returns something unusable
+        (not a :class:`Detections`, or masks of another image size)."""
+        out = self.call("detector", detector.detect, frame, list(labels))
+        if out is None:
+            return Detections.empty(frame.shape)
+        if not isinstance(out, Detections):
+            self.fail("detector", f"returned {type(out).__name__}, not Detections")
+            return Detections.empty(frame.shape)
+        if out.masks is not None and out.masks.shape[1:] != frame.shape:
+            self.fail(
+                "detector",
+                f"masks have image shape {out.masks.shape[1:]}, the frame {frame.shape}",
+            )
+            return Detections.empty(frame.shape)
+        wanted = set(labels)
+        if any(label not in wanted for label in out.labels):
+            out = out.with_labels(wanted)
+        return out
+
+
+def image_similarity(
+    guard: ModelGuard,
+    embedder: ImageTextEmbedder | None,
+    rgb: Any,
+    text_vectors: FloatArray | None,
+) -> float | None:
+    """``sim = max(<v_img, v_room>, <v_img, v_obj>)`` (the paper's equation), or ``None``.
+
+    ``None`` when there is no embedder, no image, no text vectors, or the embedder failed or
+    returned a vector of the wrong size or a non-finite one.
+    """
+    if embedder is None or rgb is None or text_vectors is None:
+        return None
+    vec = guard.call("embedder", embedder.embed_image, rgb)
+    if vec is None:
+        return None
+    v = np.asarray(vec, dtype=np.float64).reshape(-1)
+    if v.shape[0] != text_vectors.shape[1] or not np.all(np.isfinite(v)):
+        guard.fail("embedder", f"image vector of shape {v.shape} does not match the texts")
+        return None
+    norm = float(np.linalg.norm(v))
+    if norm == 0.0:
+        guard.fail("embedder", "image vector is zero")
+        return None
+    return float(np.max(text_vectors @ (v / norm)))
+
+
+def embed_texts(
+    guard: ModelGuard, embedder: ImageTextEmbedder | None, texts: Sequence[str]
+) -> FloatArray | None:
+    """Unit-norm text vectors (len(texts), D), or ``None`` when the embedder fails."""
+    if embedder is None:
+        return None
+    out = guard.call("embedder", embedder.embed_texts, list(texts))
+    if out is None:
+        return None
+    m = np.asarray(out, dtype=np.float64)
+    if m.ndim != 2 or m.shape[0] != len(texts) or not np.all(np.isfinite(m)):
+        guard.fail("embedder", f"text vectors of shape {m.shape} for {len(texts)} texts")
+        return None
+    norms = np.linalg.norm(m, axis=1, keepdims=True)
+    if np.any(norms == 0.0):
+        guard.fail("embedder", "a text vector is zero")
+        return None
+    result: FloatArray = m / norms
+    return result
