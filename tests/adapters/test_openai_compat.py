@@ -143,8 +143,24 @@ def make_frame(i: int, rgb: bool = True) -> Observation:
     return Observation(np.ones((6, 8)), k, np.eye(4), np.eye(4), float(i), rgb=img)
 
 
+def _unpaeth(rows: np.ndarray, bpp: int) -> np.ndarray:
+    """Undo PNG's Paeth filter byte by byte, as the PNG specification writes it."""
+    out = np.zeros(rows.shape, dtype=np.int64)
+    h, n = rows.shape
+    for r in range(h):
+        for i in range(n):
+            a = out[r, i - bpp] if i >= bpp else 0
+            b = out[r - 1, i] if r > 0 else 0
+            c = out[r - 1, i - bpp] if r > 0 and i >= bpp else 0
+            p = a + b - c
+            pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
+            pred = a if pa <= pb and pa <= pc else (b if pb <= pc else c)
+            out[r, i] = (int(rows[r, i]) + pred) % 256
+    return out.astype(np.uint8)
+
+
 def decode_png(data: bytes) -> np.ndarray:
-    """A minimal PNG reader for unfiltered 8-bit RGB/grey files (an independent check)."""
+    """A minimal PNG reader for 8-bit RGB/grey files with filter 0 or 4 (an independent check)."""
     assert data[:8] == b"\x89PNG\r\n\x1a\n"
     pos, chunks = 8, {}
     idat = b""
@@ -162,8 +178,10 @@ def decode_png(data: bytes) -> np.ndarray:
     assert depth == 8 and b"IEND" in chunks
     channels = 3 if color == 2 else 1
     rows = np.frombuffer(zlib.decompress(idat), dtype=np.uint8).reshape(h, 1 + w * channels)
-    assert np.all(rows[:, 0] == 0)
-    img = rows[:, 1:].reshape(h, w, channels)
+    filters = set(rows[:, 0].tolist())
+    assert filters <= {0, 4} and len(filters) == 1
+    pixels = rows[:, 1:] if filters == {0} else _unpaeth(rows[:, 1:], channels)
+    img = pixels.reshape(h, w, channels)
     return img if channels == 3 else img[:, :, 0]
 
 
@@ -179,18 +197,32 @@ def image_urls(request: dict[str, object]) -> list[str]:
 # ---------------------------------------------------------------------------------------------
 
 
+@pytest.mark.parametrize("paeth", [True, False])
 @pytest.mark.parametrize("shape", [(1, 1, 3), (7, 5, 3), (16, 9), (3, 64, 3)])
-def test_encode_png_round_trips_through_an_independent_decoder(shape):
+def test_encode_png_round_trips_through_an_independent_decoder(shape, paeth):
     img = np.random.default_rng(1).integers(0, 256, size=shape, dtype=np.uint8)
-    assert np.array_equal(decode_png(encode_png(img)), img)
+    assert np.array_equal(decode_png(encode_png(img, paeth=paeth)), img)
 
 
-def test_encode_png_is_readable_by_pillow_when_installed():
+def test_real_camera_frame_round_trips_and_paeth_shrinks_it(shared_data):
     image_mod = pytest.importorskip("PIL.Image")
     import io
 
-    img = np.random.default_rng(2).integers(0, 256, size=(5, 9, 3), dtype=np.uint8)
-    decoded = np.asarray(image_mod.open(io.BytesIO(encode_png(img))).convert("RGB"))
+    rgb = np.asarray(image_mod.open(shared_data / "rgbd" / "tum" / "TUM_color.png").convert("RGB"))
+    assert rgb.shape == (480, 640, 3)
+    filtered, plain = encode_png(rgb), encode_png(rgb, paeth=False)
+    for png in (filtered, plain):
+        assert np.array_equal(np.asarray(image_mod.open(io.BytesIO(png)).convert("RGB")), rgb)
+    assert len(filtered) < len(plain)  # the predictor pays on a real image
+
+
+@pytest.mark.parametrize("shape", [(5, 9, 3), (6, 4)])
+def test_encode_png_is_readable_by_pillow_when_installed(shape):
+    image_mod = pytest.importorskip("PIL.Image")
+    import io
+
+    img = np.random.default_rng(2).integers(0, 256, size=shape, dtype=np.uint8)
+    decoded = np.asarray(image_mod.open(io.BytesIO(encode_png(img))))
     assert np.array_equal(decoded, img)
 
 

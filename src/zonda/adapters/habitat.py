@@ -289,7 +289,7 @@ def depth_to_metric(
     ...                 normalize_depth=True).tolist()
     [[0.0, 2.75, 0.0]]
     """
-    raw = check_array(depth, "depth", ndim=(2, 3), dtype=np.float64, kinds="fiu")
+    raw = check_array(depth, "depth", ndim=(2, 3), dtype=np.float32, kinds="fiu")
     if raw.ndim == 3:
         if raw.shape[2] != 1:
             raise InvalidInputError(f"depth must have shape (H, W, 1) or (H, W), got {raw.shape}")
@@ -299,15 +299,19 @@ def depth_to_metric(
     if high <= low:
         raise InvalidInputError(f"max_depth_m must be > min_depth_m = {low}, got {high}")
     span = high - low
-    normalised = raw if normalize_depth else (raw - low) / span
-    metric = low + normalised * span if normalize_depth else raw.copy()
+    tol = 1e-5  # of the range: what float32 rounding leaves of a clipped value
+    if normalize_depth:
+        metric: Float32Array = raw * np.float32(span) + np.float32(low)
+        first, last = tol, 1.0 - tol
+        source = raw
+    else:
+        metric = raw.copy()
+        first, last = low + tol * span, high - tol * span
+        source = metric
     if invalidate_clipped:
-        tol = 1e-5
         with np.errstate(invalid="ignore"):
-            clipped = (normalised <= tol) | (normalised >= 1.0 - tol)
-        metric[clipped] = 0.0
-    out: Float32Array = metric.astype(np.float32)
-    return out
+            metric[(source <= first) | (source >= last)] = 0.0
+    return metric
 
 
 def quaternion_to_matrix(rotation: Any, *, order: Literal["xyzw", "wxyz"] = "xyzw") -> FloatArray:

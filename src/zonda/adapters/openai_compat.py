@@ -83,8 +83,28 @@ def _png_chunk(kind: bytes, data: bytes) -> bytes:
     return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", crc)
 
 
-def encode_png(rgb: ArrayLike, *, compress_level: int = 6) -> bytes:
-    """Encode an 8-bit image as a PNG file (no filtering, zlib-compressed).
+def _paeth_residuals(rows: np.ndarray, bpp: int) -> np.ndarray:
+    """PNG filter type 4 on every scanline at once: ``x - paeth(left, up, up_left)`` mod 256.
+
+    The Paeth predictor reads the *unfiltered* neighbours, so the whole image filters in one
+    vectorised pass (only decoding is sequential).
+    """
+    x = rows.astype(np.int16)
+    a = np.zeros_like(x)
+    a[:, bpp:] = x[:, :-bpp]  # left
+    b = np.zeros_like(x)
+    b[1:] = x[:-1]  # up
+    c = np.zeros_like(x)
+    c[1:, bpp:] = x[:-1, :-bpp]  # up-left
+    p = a + b - c
+    pa, pb, pc = np.abs(p - a), np.abs(p - b), np.abs(p - c)
+    pred = np.where((pa <= pb) & (pa <= pc), a, np.where(pb <= pc, b, c))
+    residual: np.ndarray = ((x - pred) & 0xFF).astype(np.uint8)
+    return residual
+
+
+def encode_png(rgb: ArrayLike, *, compress_level: int = 6, paeth: bool = True) -> bytes:
+    """Encode an 8-bit image as a PNG file (zlib-compressed, Paeth-filtered by default).
 
     Parameters
     ----------
@@ -92,6 +112,9 @@ def encode_png(rgb: ArrayLike, *, compress_level: int = 6) -> bytes:
         Colour (RGB) or grey image.
     compress_level : int, keyword-only
         zlib level 0-9.
+    paeth : bool, keyword-only
+        Filter every scanline with PNG's Paeth predictor (smaller files for camera images);
+        ``False`` stores the rows unfiltered.
 
     Returns
     -------
@@ -113,10 +136,11 @@ def encode_png(rgb: ArrayLike, *, compress_level: int = 6) -> bytes:
     if isinstance(compress_level, bool) or compress_level not in range(10):
         raise InvalidInputError(f"compress_level must be an integer in 0-9, got {compress_level!r}")
     h, w = img.shape[:2]
-    color_type = 2 if img.ndim == 3 else 0
+    color_type, bpp = (2, 3) if img.ndim == 3 else (0, 1)
     rows = np.ascontiguousarray(img).reshape(h, -1)
-    # Each scanline starts with its filter type byte (0 = none).
-    raw = np.concatenate([np.zeros((h, 1), dtype=np.uint8), rows], axis=1).tobytes()
+    data, kind = (_paeth_residuals(rows, bpp), 4) if paeth else (rows, 0)
+    # Each scanline starts with its filter type byte (0 = none, 4 = Paeth).
+    raw = np.concatenate([np.full((h, 1), kind, dtype=np.uint8), data], axis=1).tobytes()
     header = struct.pack(">IIBBBBB", w, h, 8, color_type, 0, 0, 0)
     return b"".join(
         (
