@@ -13,10 +13,11 @@ pedestrians, progress, smoothness) is vectorised over K x T in its terminal cost
 fastest way to write this problem for it. Its path field is precomputed once (zonda rebuilds its
 robot-centred path field on every call), so the comparison does not favour zonda.
 
-Iterations of the two are interleaved so both see the same machine load; each number is the
-median over the iterations, wall clock and CPU time (``time.process_time``). Runs single-thread
-(``OMP_NUM_THREADS=1``, ``torch.set_num_threads(1)``) and with the default thread count, each in
-a fresh interpreter.
+Each number is the median over the iterations, wall clock and CPU time
+(``time.process_time``, all threads of the process). Runs single-thread (``OMP_NUM_THREADS=1``,
+``torch.set_num_threads(1)``; iterations of the two interleaved so both see the same machine
+load) and with the default thread count (in blocks, so that torch's spinning OpenMP workers are
+not charged to zonda), each in a fresh interpreter.
 
 Run: ``python benchmarks/bench_mppi.py`` (``--quick`` for fewer iterations).
 """
@@ -216,12 +217,20 @@ def child(threads: str, iters: int) -> None:
         wall: dict[str, list[float]] = {"zonda": [], "pytorch_mppi": []}
         cpu: dict[str, list[float]] = {"zonda": [], "pytorch_mppi": []}
         cmds: dict[str, tuple[float, float]] = {}
-        for _ in range(iters):
-            for name, fn in (("zonda", z_step), ("pytorch_mppi", t_step)):
-                w0, c0 = time.perf_counter(), time.process_time()
-                cmds[name] = fn()
-                wall[name].append(time.perf_counter() - w0)
-                cpu[name].append(time.process_time() - c0)
+        runs = (("zonda", z_step), ("pytorch_mppi", t_step))
+        # single thread: interleave iterations (both see the same load). With several threads
+        # torch's OpenMP workers keep spinning after each call and would be charged to zonda's
+        # next iteration (CPU time counts every thread of the process): run in blocks instead.
+        order = (
+            [r for _ in range(iters) for r in runs]
+            if threads == "1"
+            else [r for r in runs for _ in range(iters)]
+        )
+        for name, fn in order:
+            w0, c0 = time.perf_counter(), time.process_time()
+            cmds[name] = fn()
+            wall[name].append(time.perf_counter() - w0)
+            cpu[name].append(time.process_time() - c0)
         out["shapes"].append(
             {
                 "K": k,
@@ -274,7 +283,8 @@ def main() -> None:
         )
         data = json.loads(res.stdout.strip().splitlines()[-1])
         label = "1 thread" if threads == "1" else f"default threads (torch {data['torch_threads']})"
-        print(f"\n== {label}; median of {iters} interleaved iterations ==")
+        how = "interleaved" if threads == "1" else "in blocks"
+        print(f"\n== {label}; median of {iters} iterations, {how} ==")
         print(
             f"{'K':>5} {'T':>3} {'clock':>5} {'zonda ms':>9} {'pytorch_mppi ms':>16} {'ratio':>6}"
         )

@@ -4,6 +4,8 @@ built from against references, and every error path."""
 from __future__ import annotations
 
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -574,3 +576,39 @@ def test_interpolate_predictions_rejects_bad_input(args, kwargs, match):
     options.update(kwargs)
     with pytest.raises(InvalidInputError, match=match):
         interpolate_predictions(*args, **options)
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "match"),
+    [
+        ("goal_tolerance_m", 0.0, r"goal_tolerance_m"),
+        ("w_heading", -1.0, r"w_heading"),
+        ("heading_activation_rad", -0.1, r"heading_activation_rad"),
+        ("path_spacing_m", 0.0, r"path_spacing_m"),
+        ("pedestrian_radius_m", -0.1, r"pedestrian_radius_m"),
+        ("gamma", -1.0, r"gamma"),
+        ("lookahead_m", -1.0, r"lookahead_m"),
+    ],
+)
+def test_config_rejects_bad_mppi_fields(field, value, match):
+    with pytest.raises(InvalidInputError, match=match):
+        MPPIConfig(**{field: value})
+
+
+def test_docs_example_runs():
+    page = Path(__file__).resolve().parents[2] / "docs" / "mppi.md"
+    if not page.exists():
+        pytest.skip("docs/mppi.md not found")
+    blocks = re.findall(r"```python\n(.*?)```", page.read_text(encoding="utf-8"), flags=re.S)
+    assert blocks
+    for block in blocks:
+        exec(compile(block, str(page), "exec"), {})
+
+
+def test_unwrapped_yaw_gives_the_same_plan():
+    path = [[0.0, 0.0], [2.0, 2.0]]
+    a = MPPIController(rng=9).command([0.0, 0.0, 0.3], path)
+    b = MPPIController(rng=9).command([0.0, 0.0, 0.3 + 40.0 * math.pi], path)
+    assert a.command.v_mps == pytest.approx(b.command.v_mps, abs=1e-5)
+    assert a.command.w_radps == pytest.approx(b.command.w_radps, abs=1e-5)
+    np.testing.assert_allclose(a.trajectory, b.trajectory, atol=1e-4)

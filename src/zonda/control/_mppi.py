@@ -74,8 +74,7 @@ def rollout_unicycle(state_xyyaw: ArrayLike, controls: ArrayLike, *, dt_s: float
     """Roll out unicycle dynamics for a batch of control sequences (explicit Euler).
 
     ``x_{t+1} = x_t + v_t cos(yaw_t) dt``, ``y_{t+1} = y_t + v_t sin(yaw_t) dt``,
-    ``yaw_{t+1} = yaw_t + w_t dt``; the cumulative sums over steps are one product with a
-    triangular matrix (no loop over steps).
+    ``yaw_{t+1} = yaw_t + w_t dt``, computed with cumulative sums (no loop over steps).
 
     Parameters
     ----------
@@ -138,8 +137,6 @@ class _Workspace:
 
     def __init__(self, k: int, t: int) -> None:
         self.shape = (k, t)
-        # upper-triangular ones: cumulative sums over steps as one matrix product (BLAS)
-        self.tri = np.triu(np.ones((t, t), dtype=_F32))
         self.noise = np.empty((2, k, t), dtype=_F32)
         self.x = np.empty((k, t + 1), dtype=_F32)
         self.y = np.empty((k, t + 1), dtype=_F32)
@@ -183,7 +180,7 @@ def _rollout(
     x, y, yaw = ws.x, ws.y, ws.yaw
     step, trig = ws.f[0], ws.f[1]
     yaw[:, 0] = yaw0
-    np.matmul(w, ws.tri, out=yaw[:, 1:])
+    np.cumsum(w, axis=1, out=yaw[:, 1:])
     yaw[:, 1:] *= dt
     yaw[:, 1:] += yaw0
     np.multiply(v, dt, out=step)
@@ -191,10 +188,10 @@ def _rollout(
     y[:, 0] = y0
     np.cos(yaw[:, :-1], out=trig)
     trig *= step
-    np.matmul(trig, ws.tri, out=x[:, 1:])
+    np.cumsum(trig, axis=1, out=x[:, 1:])
     np.sin(yaw[:, :-1], out=trig)
     trig *= step
-    np.matmul(trig, ws.tri, out=y[:, 1:])
+    np.cumsum(trig, axis=1, out=y[:, 1:])
     x[:, 1:] += x0
     y[:, 1:] += y0
     return x, y, yaw
@@ -965,7 +962,7 @@ class MPPIController:
                 shape_hint=f"(N, T, 2) = (N, {self.T}, 2)",
             )
         origin = state[:2].copy()
-        yaw0 = _F32(state[2])
+        yaw0 = _F32(math.remainder(float(state[2]), 2.0 * math.pi))  # float32 keeps its digits
         cfg = self.config
         lp = _local_path(
             path, origin, spacing=cfg.path_spacing_m, reach=self._reach, lookahead=cfg.lookahead_m
@@ -1005,8 +1002,9 @@ class MPPIController:
             return self._with_rollouts(result, return_rollouts, xs, ys, yaws, total, origin)
 
         weights = _weights(total, self._lam).astype(_F32)
-        best_v = weights @ v
-        best_w = weights @ w
+        # einsum, not BLAS: a threaded BLAS on these small products costs more than it saves
+        best_v = np.einsum("k,kt->t", weights, v)
+        best_w = np.einsum("k,kt->t", weights, w)
         bv, bw = best_v[None], best_w[None]
         bx, by, byaw = _rollout(bv, bw, _F32(0.0), _F32(0.0), yaw0, self._dt, self._ws1)
         best_terms, best_collided = self._costs(bx, by, byaw, bv, bw, scene, self._ws1)
@@ -1181,8 +1179,9 @@ class MPPIController:
         if cfg.gamma > 0.0:
             av = self._nom_v * self._inv_var[0]
             aw = self._nom_w * self._inv_var[1]
-            base = _F32(av @ self._nom_v + aw @ self._nom_w)
-            terms["control"] = (v @ av + w @ aw - base) * _F32(cfg.gamma * self._lam * inv_t)
+            base = _F32(np.dot(av, self._nom_v) + np.dot(aw, self._nom_w))
+            lin = np.einsum("kt,t->k", v, av) + np.einsum("kt,t->k", w, aw)
+            terms["control"] = (lin - base) * _F32(cfg.gamma * self._lam * inv_t)
         return terms, collided
 
     def _stop_result(self, state: FloatArray, lookahead: Float32Array | None) -> MPPIResult:
@@ -1197,7 +1196,8 @@ class MPPIController:
         v_seq = np.full((1, self.T), self._v_rest, dtype=_F32)
         w_seq = np.full((1, self.T), self._w_rest, dtype=_F32)
         w_seq[0, 0] = w
-        x, y, yaw = _rollout(v_seq, w_seq, _F32(state[0]), _F32(state[1]), _F32(state[2]), self._dt)
+        yaw0 = _F32(math.remainder(float(state[2]), 2.0 * math.pi))
+        x, y, yaw = _rollout(v_seq, w_seq, _F32(state[0]), _F32(state[1]), yaw0, self._dt)
         traj = np.stack([x[0], y[0], yaw[0]], axis=1)
         traj[:, 2] = (traj[:, 2] + _F32(math.pi)) % _F32(2.0 * math.pi) - _F32(math.pi)
         if not infeasible:
