@@ -37,15 +37,17 @@ def _filterpy(x0, p0, meas_std):
     seed=st.integers(0, 2**32 - 1),
     accel=st.floats(0.05, 3.0),
     meas=st.floats(0.01, 1.0),
+    shared=st.booleans(),
 )
-def test_agrees_with_filterpy_per_track(n, steps, seed, accel, meas):
+def test_agrees_with_filterpy_per_track(n, steps, seed, accel, meas, shared):
     rng = np.random.default_rng(seed)
     z0 = rng.uniform(-10, 10, (n, 2))
     x, p = kf_init(z0, measurement_std_m=meas, initial_velocity_std_mps=1.0)
     filters = [_filterpy(x[i], p[i], meas) for i in range(n)]
     for _ in range(steps):
-        dt = rng.uniform(0.01, 2.0, n)  # a different step per track and per time
-        x, p = kf_predict(x, p, dt, accel_std_mps2=accel)
+        # one step for all tracks, or a different step per track; always varying over time
+        dt = np.full(n, rng.uniform(0.01, 2.0)) if shared else rng.uniform(0.01, 2.0, n)
+        x, p = kf_predict(x, p, float(dt[0]) if shared else dt, accel_std_mps2=accel)
         seen = rng.random(n) < 0.7
         z = rng.uniform(-10, 10, (n, 2))
         if seen.any():

@@ -17,6 +17,7 @@ does, so the two agree to rounding (the tests check 1e-9).
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -37,6 +38,10 @@ __all__ = [
 
 def _check_dt(dt_s: ArrayLike, n: int) -> FloatArray:
     """``dt_s`` as an ``(n,)`` float64 array of finite values > 0."""
+    if isinstance(dt_s, float | int) and not isinstance(dt_s, bool):
+        if math.isfinite(dt_s) and dt_s > 0.0:
+            return np.full(n, float(dt_s))
+        raise InvalidInputError(f"dt_s must be finite and > 0, got {float(dt_s)}")
     dt = check_array(dt_s, "dt_s", ndim=(0, 1), kinds="biuf", shape_hint="() or (N,)")
     if dt.ndim == 1 and dt.shape[0] != n:
         raise InvalidInputError(
@@ -249,15 +254,28 @@ def kf_predict(
     x, p = _check_states(states, covariances)
     dt = _check_dt(dt_s, x.shape[0])
     sigma = check_positive(accel_std_mps2, "accel_std_mps2")
-    return _predict(x, p, dt, sigma * sigma)
+    shared = np.ndim(dt_s) == 0 and dt.size > 0
+    return _predict(x, p, float(dt[0]) if shared else dt, sigma * sigma)
 
 
 def _predict(
-    x: FloatArray, p: FloatArray, dt: FloatArray, var: float
+    x: FloatArray, p: FloatArray, dt: float | FloatArray, var: float
 ) -> tuple[FloatArray, FloatArray]:
-    f = _transition(dt)
-    x_new = np.einsum("nij,nj->ni", f, x)
-    p_new = f @ p @ np.swapaxes(f, 1, 2) + _process_noise(dt, var)
+    """``F x`` and ``F P F^T + Q``; one shared step (a float) or one per track ((N,) array)."""
+    if isinstance(dt, float):
+        # One (4, 4) pair broadcast over the tracks.
+        pp, pv, vv = var * dt**4 / 4.0, var * dt**3 / 2.0, var * dt**2
+        f = np.array([[1.0, 0.0, dt, 0.0], [0.0, 1.0, 0.0, dt], [0, 0, 1.0, 0], [0, 0, 0, 1.0]])
+        q = np.array(
+            [[pp, 0.0, pv, 0.0], [0.0, pp, 0.0, pv], [pv, 0.0, vv, 0.0], [0.0, pv, 0.0, vv]]
+        )
+        ft = f.T
+        x_new: FloatArray = x @ ft
+    else:
+        f, q = _transition(dt), _process_noise(dt, var)
+        ft = np.swapaxes(f, 1, 2)
+        x_new = (x[:, None, :] @ ft)[:, 0, :]
+    p_new: FloatArray = f @ p @ ft + q
     return x_new, p_new
 
 
@@ -307,22 +325,22 @@ def kf_update(
 
 
 def _update(x: FloatArray, p: FloatArray, z: FloatArray, r: float) -> tuple[FloatArray, FloatArray]:
-    n = x.shape[0]
-    pht = p[:, :, :2]  # P H^T, (N, 4, 2)
-    s = p[:, :2, :2] + r * np.eye(2)  # (N, 2, 2)
+    # H selects the position, so P H^T = P[:, :, :2], H P = P[:, :2, :], and S is 2x2 with an
+    # explicit inverse. For the optimal gain the Joseph form filterpy uses,
+    # (I - K H) P (I - K H)^T + K R K^T, equals P - K H P; it is symmetrised after.
+    s = p[:, :2, :2] + r * np.eye(2)
     det = s[:, 0, 0] * s[:, 1, 1] - s[:, 0, 1] * s[:, 1, 0]
     s_inv = np.empty_like(s)
-    s_inv[:, 0, 0] = s[:, 1, 1] / det
-    s_inv[:, 1, 1] = s[:, 0, 0] / det
-    s_inv[:, 0, 1] = -s[:, 0, 1] / det
-    s_inv[:, 1, 0] = -s[:, 1, 0] / det
-    k = pht @ s_inv  # (N, 4, 2)
-    innovation = z - x[:, :2]
-    x_new = x + np.einsum("nij,nj->ni", k, innovation)
-    i_kh = np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
-    i_kh[:, :, :2] -= k
-    p_new = i_kh @ p @ np.swapaxes(i_kh, 1, 2) + r * (k @ np.swapaxes(k, 1, 2))
-    return x_new, p_new
+    s_inv[:, 0, 0] = s[:, 1, 1]
+    s_inv[:, 1, 1] = s[:, 0, 0]
+    s_inv[:, 0, 1] = -s[:, 0, 1]
+    s_inv[:, 1, 0] = -s[:, 1, 0]
+    s_inv /= det[:, None, None]
+    k = p[:, :, :2] @ s_inv  # (N, 4, 2)
+    x_new: FloatArray = x + (k @ (z - x[:, :2])[:, :, None])[:, :, 0]
+    p_new = p - k @ p[:, :2, :]
+    p_sym: FloatArray = 0.5 * (p_new + np.swapaxes(p_new, 1, 2))
+    return x_new, p_sym
 
 
 def filter_sequences(
@@ -375,12 +393,12 @@ def filter_sequences(
     )
     if z.shape[1] == 0:
         raise InvalidInputError(f"positions_xy must have T >= 1 steps, got shape {z.shape}")
-    dt = _check_dt(dt_s, z.shape[0])
+    step = float(_check_dt(dt_s, 1)[0])
     s_z = check_positive(measurement_std_m, "measurement_std_m")
     s_a = check_positive(accel_std_mps2, "accel_std_mps2")
     s_v = check_positive(initial_velocity_std_mps, "initial_velocity_std_mps")
     x, p = _init(z[:, 0], s_z, s_v)
-    for step in range(1, z.shape[1]):
-        x, p = _predict(x, p, dt, s_a * s_a)
-        x, p = _update(x, p, z[:, step], s_z * s_z)
+    for k in range(1, z.shape[1]):
+        x, p = _predict(x, p, step, s_a * s_a)
+        x, p = _update(x, p, z[:, k], s_z * s_z)
     return x, p

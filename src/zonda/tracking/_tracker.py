@@ -114,7 +114,7 @@ def _associate(t: FloatArray, d: FloatArray, gate: float) -> Association:
             np.arange(n, dtype=np.int64),
             np.arange(m, dtype=np.int64),
         )
-    dist = np.sqrt(np.sum((t[:, None, :] - d[None, :, :]) ** 2, axis=2))
+    dist = np.hypot(t[:, 0, None] - d[None, :, 0], t[:, 1, None] - d[None, :, 1])
     ok = dist <= gate
     # Any assignment has at most min(n, m) pairs whose gated costs sum to <= min(n, m) * gate,
     # so one out-of-gate pair costs more than every all-in-gate alternative.
@@ -205,20 +205,18 @@ class Track:
         last_seen_s: float,
         detection_index: int,
     ) -> Track:
-        """Build from the tracker's own (already valid) arrays without re-validating."""
+        """Build from the tracker's own valid arrays (read-only rows) without re-validating."""
         self = object.__new__(cls)
-        values = {
-            "track_id": track_id,
-            "position": _readonly(state[:2]),
-            "velocity": _readonly(state[2:]),
-            "covariance": _readonly(covariance),
-            "confirmed": confirmed,
-            "hits": hits,
-            "last_seen_s": last_seen_s,
-            "detection_index": detection_index,
-        }
-        for key, value in values.items():
-            object.__setattr__(self, key, value)
+        self.__dict__.update(
+            track_id=track_id,
+            position=state[:2],
+            velocity=state[2:],
+            covariance=covariance,
+            confirmed=confirmed,
+            hits=hits,
+            last_seen_s=last_seen_s,
+            detection_index=detection_index,
+        )
         return self
 
     @property
@@ -413,8 +411,7 @@ class PedestrianTracker:
             return []
         cfg = self.config
         if self._time_s is not None and self._x.shape[0]:
-            dt = np.full(self._x.shape[0], t - self._time_s)
-            self._x, self._p = _predict(self._x, self._p, dt, self._var_a)
+            self._x, self._p = _predict(self._x, self._p, t - self._time_s, self._var_a)
         self._time_s = t
         assoc = _associate(self._x[:, :2], z, cfg.gate_m)
         ti, di = assoc.matches[:, 0], assoc.matches[:, 1]
@@ -437,18 +434,21 @@ class PedestrianTracker:
         self._hits = np.concatenate([self._hits[keep], np.ones(k, dtype=np.int64)])
         self._last_seen = np.concatenate([self._last_seen[keep], np.full(k, t)])
         self._det_index = np.concatenate([self._det_index[keep], new])
-        confirmed = self._hits >= cfg.confirm_hits
+        confirmed = (self._hits >= cfg.confirm_hits).tolist()
+        # One read-only copy per update; each Track holds views of its rows.
+        x_out, p_out = _readonly(self._x), _readonly(self._p)
         self._tracks = [
-            Track._trusted(
-                int(self._ids[i]),
-                self._x[i],
-                self._p[i],
-                bool(confirmed[i]),
-                int(self._hits[i]),
-                float(self._last_seen[i]),
-                int(self._det_index[i]),
+            Track._trusted(tid, x_out[i], p_out[i], conf, hits, seen, det)
+            for i, (tid, conf, hits, seen, det) in enumerate(
+                zip(
+                    self._ids.tolist(),
+                    confirmed,
+                    self._hits.tolist(),
+                    self._last_seen.tolist(),
+                    self._det_index.tolist(),
+                    strict=True,
+                )
             )
-            for i in range(self._x.shape[0])
         ]
         return list(self._tracks)
 

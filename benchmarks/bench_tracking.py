@@ -1,0 +1,156 @@
+"""Speed of the batched Kalman filter and the tracker against a loop of filterpy filters.
+
+For N = 1, 10, 100 tracks, one filter step (predict + update of every track):
+  batched : zonda.tracking.kf_predict + kf_update over (N, 4) states (inputs validated)
+  filterpy: N filterpy.kalman.KalmanFilter objects, predict() + update() each (F and Q set once,
+            the loop's most favourable case)
+and one full tracker frame (predict, gated Hungarian association, update, Track objects):
+  tracker : PedestrianTracker.update with N walking people
+  loop    : the same frame with N filterpy filters and zonda.tracking.associate
+Also the import time of zonda.tracking (fresh interpreter) against numpy + scipy.optimize.
+
+Run: ``python benchmarks/bench_tracking.py`` (medians of repeats; the machine is shared, so
+numbers are noisy).
+"""
+
+from __future__ import annotations
+
+import statistics
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+
+import numpy as np
+from filterpy.common import Q_discrete_white_noise
+from filterpy.kalman import KalmanFilter
+
+from zonda.config import TrackingConfig
+from zonda.tracking import PedestrianTracker, associate, kf_init, kf_predict, kf_update
+
+DT = 0.1
+CFG = TrackingConfig()
+
+
+def median_time(fn: Callable[[], object], *, repeats: int = 7, min_time_s: float = 0.05) -> float:
+    """Median over ``repeats`` of the mean time per call (s), each repeat at least min_time_s."""
+    fn()
+    calls = 1
+    while True:
+        t0 = time.perf_counter()
+        for _ in range(calls):
+            fn()
+        if time.perf_counter() - t0 >= min_time_s:
+            break
+        calls *= 2
+    samples = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(calls):
+            fn()
+        samples.append((time.perf_counter() - t0) / calls)
+    return statistics.median(samples)
+
+
+def make_filterpy(z0: np.ndarray) -> list[KalmanFilter]:
+    x, p = kf_init(z0, measurement_std_m=CFG.measurement_std_m)
+    out = []
+    for i in range(len(z0)):
+        kf = KalmanFilter(dim_x=4, dim_z=2)
+        kf.x = x[i].copy()
+        kf.P = p[i].copy()
+        kf.F = np.array([[1, 0, DT, 0], [0, 1, 0, DT], [0, 0, 1, 0], [0, 0, 0, 1]], float)
+        kf.Q = Q_discrete_white_noise(
+            dim=2, dt=DT, var=CFG.accel_std_mps2**2, block_size=2, order_by_dim=False
+        )
+        kf.H = np.array([[1.0, 0, 0, 0], [0, 1.0, 0, 0]])
+        kf.R = np.eye(2) * CFG.measurement_std_m**2
+        out.append(kf)
+    return out
+
+
+def bench_filter(n: int, rng: np.random.Generator) -> tuple[float, float]:
+    z0 = rng.uniform(-10, 10, (n, 2))
+    z = z0 + rng.normal(0, 0.1, (n, 2))
+    x, p = kf_init(z0)
+
+    def batched() -> None:
+        xp, pp = kf_predict(x, p, DT, accel_std_mps2=CFG.accel_std_mps2)
+        kf_update(xp, pp, z, measurement_std_m=CFG.measurement_std_m)
+
+    filters = make_filterpy(z0)
+
+    def loop() -> None:
+        for i, kf in enumerate(filters):
+            kf.predict()
+            kf.update(z[i])
+
+    return median_time(batched), median_time(loop)
+
+
+def walkers(n: int, rng: np.random.Generator) -> Callable[[int], np.ndarray]:
+    start = rng.uniform(0, 3.0 * np.sqrt(n) + 3.0, (n, 2))  # about one person per 9 m^2
+    vel = rng.normal(0, 0.8, (n, 2))
+    return lambda k: start + vel * k * DT + rng.normal(0, 0.05, (n, 2))
+
+
+def bench_tracker(n: int, rng: np.random.Generator) -> tuple[float, float]:
+    pos = walkers(n, rng)
+    tracker = PedestrianTracker(CFG)
+    frame = [0]
+    for _ in range(5):
+        tracker.update(pos(frame[0]), frame[0] * DT)
+        frame[0] += 1
+
+    def zonda_frame() -> None:
+        tracker.update(pos(frame[0]), frame[0] * DT)
+        frame[0] += 1
+
+    filters = make_filterpy(pos(0))
+    step = [1]
+
+    def loop_frame() -> None:
+        z = pos(step[0])
+        for kf in filters:
+            kf.predict()
+        a = associate(np.array([kf.x[:2] for kf in filters]), z, gate_m=CFG.gate_m)
+        for ti, di in a.matches:
+            filters[ti].update(z[di])
+        step[0] += 1
+
+    return median_time(zonda_frame), median_time(loop_frame)
+
+
+def import_time(stmt: str, repeats: int = 5) -> float:
+    samples = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", stmt], check=True)
+        samples.append(time.perf_counter() - t0)
+    return statistics.median(samples)
+
+
+def main() -> None:
+    rng = np.random.default_rng(0)
+    print(
+        "| N tracks | batched filter step (us) | filterpy loop (us) | speed-up |"
+        " tracker.update (us) | filterpy + associate loop (us) | speed-up |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for n in (1, 10, 100):
+        fb, fl = bench_filter(n, rng)
+        tb, tl = bench_tracker(n, rng)
+        print(
+            f"| {n} | {fb * 1e6:.1f} | {fl * 1e6:.1f} | {fl / fb:.1f}x | "
+            f"{tb * 1e6:.1f} | {tl * 1e6:.1f} | {tl / tb:.1f}x |"
+        )
+    base = import_time("import numpy, scipy.optimize")
+    ours = import_time("import zonda.tracking")
+    print(
+        f"\nimport zonda.tracking: {ours * 1e3:.0f} ms "
+        f"(interpreter + numpy + scipy.optimize: {base * 1e3:.0f} ms)"
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,262 @@
+"""Prediction and tracking quality on the real ETH/UCY pedestrian trajectories (univ, zara1).
+
+Per scene and averaged over scenes, ADE/FDE (m) at the paper's 3.0 s horizons (0.5 ... 3.0 s,
+ground truth interpolated between the 0.4 s annotation steps) and at the protocol's 4.8 s
+(12 steps), observing 8 steps (3.2 s):
+
+(a) CV baseline: the last observed displacement held constant, from exact positions.
+(b) Kalman: zonda's filter (TrackingConfig defaults) run over the 8 exact positions, then
+    p + v t.
+(c) Tracker: the full PedestrianTracker fed every frame of the scene as noisy detections
+    (0.1 m Gaussian noise per axis, 10 % missed, shuffled order, seeded); each window is predicted
+    from the track that last took that pedestrian's detection, at the window's last observed
+    frame. Windows whose pedestrian has no live track there are counted as not covered.
+Context rows: CV and Kalman fed the same noisy 8 observations (0.1 m noise, no misses).
+
+Tracking quality of (c): ID switches counted on the tracker's own assignment (a pedestrian's
+detection taken by another track than last time), and py-motmetrics' MOTA, IDF1 and switches
+with confirmed tracks as hypotheses, matched within 0.5 m. The motmetrics wiring is first
+checked against py-motmetrics' own expectation on MOTChallenge TUD-Campus (IoU matching,
+distance threshold 0.5: IDF1 0.5577, MOTA 0.5265).
+
+Run: ``python benchmarks/eval_eth_ucy.py`` (needs the ``bench`` extra for motmetrics; without
+it the MOT columns are skipped). Set ``ZONDA_SHARED_DATA`` if ../shared/data is elsewhere.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from collections.abc import Iterable
+from pathlib import Path
+
+import numpy as np
+
+from zonda.config import TrackingConfig
+from zonda.tracking import (
+    PedestrianTracker,
+    constant_velocity_forecast,
+    displacement_errors,
+    filter_sequences,
+    future_at,
+    load_eth_ucy,
+    trajectory_windows,
+)
+
+OBS, PRED, DT = 8, 12, 0.4
+HORIZONS = {"3.0s": np.array([0.5, 1.0, 1.5, 2.0, 2.5, 3.0]), "4.8s": DT * np.arange(1, 13)}
+NOISE_M, MISS_RATE, SEED = 0.1, 0.1, 0
+MOT_MATCH_M = 0.5
+
+
+def shared_data() -> Path:
+    env = os.environ.get("ZONDA_SHARED_DATA")
+    if env:
+        return Path(env)
+    here = Path(__file__).resolve()
+    for parent in here.parents:
+        for cand in (parent / "shared" / "data", parent.parent / "shared" / "data"):
+            if (cand / "README.md").exists():
+                return cand
+    sys.exit("../shared/data not found; set ZONDA_SHARED_DATA")
+
+
+def mot_summary(frames: Iterable[tuple[list[int], list[int], np.ndarray]]) -> dict[str, float]:
+    """MOTA, IDF1 and ID switches from per-frame (gt ids, hypothesis ids, distance matrix)."""
+    import motmetrics as mm
+
+    acc = mm.MOTAccumulator(auto_id=True)
+    for gt_ids, hyp_ids, dist in frames:
+        acc.update(gt_ids, hyp_ids, dist)
+    summary = mm.metrics.create().compute(acc, metrics=["mota", "idf1", "num_switches"], name="all")
+    return {k: float(summary[k].iloc[0]) for k in ("mota", "idf1", "num_switches")}
+
+
+def iou_distance(a_xywh: np.ndarray, b_xywh: np.ndarray, *, max_d: float = 0.5) -> np.ndarray:
+    """1 - IoU of (N, 4) and (M, 4) boxes (left, top, width, height); NaN beyond ``max_d``.
+
+    The same as ``motmetrics.distances.iou_matrix``, which calls ``np.asfarray`` (removed in
+    NumPy 2) in motmetrics 1.4.0.
+    """
+    a0, a1 = a_xywh[:, None, :2], a_xywh[:, None, :2] + a_xywh[:, None, 2:]
+    b0, b1 = b_xywh[None, :, :2], b_xywh[None, :, :2] + b_xywh[None, :, 2:]
+    inter = np.prod(np.clip(np.minimum(a1, b1) - np.maximum(a0, b0), 0.0, None), axis=2)
+    union = np.prod(a_xywh[:, None, 2:], axis=2) + np.prod(b_xywh[None, :, 2:], axis=2) - inter
+    dist = 1.0 - inter / union
+    return np.where(dist > max_d, np.nan, dist)
+
+
+def check_motmetrics_wiring(root: Path) -> tuple[float, float]:
+    folder = root / "mot_tracking_gt" / "TUD-Campus"
+    gt = np.loadtxt(folder / "gt.txt", delimiter=",")
+    hyp = np.loadtxt(folder / "test.txt", delimiter=",")
+    gt = gt[gt[:, 6] != 0]  # MOT15 ground truth: conf 0 rows are ignored (none here)
+
+    def frames() -> Iterable[tuple[list[int], list[int], np.ndarray]]:
+        for f in np.union1d(gt[:, 0], hyp[:, 0]):
+            g, h = gt[gt[:, 0] == f], hyp[hyp[:, 0] == f]
+            dist = iou_distance(g[:, 2:6], h[:, 2:6], max_d=0.5)
+            yield g[:, 1].astype(int).tolist(), h[:, 1].astype(int).tolist(), dist
+
+    s = mot_summary(frames())
+    return s["idf1"], s["mota"]
+
+
+def run_tracker(data, cfg: TrackingConfig, rng: np.random.Generator):
+    """Feed every frame as noisy detections; per (sequence, ped, frame) the track state used."""
+    states: dict[tuple[int, int, int], np.ndarray] = {}
+    own_switches = 0
+    mot_frames: list[tuple[list[int], list[int], np.ndarray]] = []
+    n_updates, t_update = 0, 0.0
+    for seq in np.unique(data.sequence):
+        rows = data.sequence == seq
+        frames, peds, xy = data.frames[rows], data.ped_ids[rows], data.xy[rows]
+        tracker = PedestrianTracker(cfg)
+        last_track: dict[int, int] = {}
+        for f in np.unique(frames):
+            at = frames == f
+            ped_f, xy_f = peds[at], xy[at]
+            seen = rng.random(ped_f.size) >= MISS_RATE
+            order = rng.permutation(np.flatnonzero(seen))
+            det = xy_f[order] + rng.normal(0.0, NOISE_M, (order.size, 2))
+            t0 = time.perf_counter()
+            tracks = tracker.update(det, float(f) / data.frame_step * DT)
+            t_update += time.perf_counter() - t0
+            n_updates += 1
+            for tr in tracks:
+                if tr.detection_index >= 0:
+                    ped = int(ped_f[order[tr.detection_index]])
+                    if ped in last_track and last_track[ped] != tr.track_id:
+                        own_switches += 1
+                    last_track[ped] = tr.track_id
+            by_id = {tr.track_id: tr for tr in tracks}
+            for ped in ped_f:
+                tr = by_id.get(last_track.get(int(ped), -1))
+                if tr is not None:
+                    states[(int(seq), int(ped), int(f))] = tr.state
+            conf = [tr for tr in tracks if tr.confirmed]
+            hyp_xy = np.array([tr.position for tr in conf]).reshape(-1, 2)
+            d2 = np.sum((xy_f[:, None] - hyp_xy[None]) ** 2, axis=2)
+            dist = np.where(d2 <= MOT_MATCH_M**2, d2, np.nan)
+            mot_frames.append(
+                (
+                    [int(seq) * 100000 + int(p) for p in ped_f],
+                    [int(seq) * 100000 + tr.track_id for tr in conf],
+                    dist,
+                )
+            )
+    return states, own_switches, mot_frames, t_update / max(n_updates, 1)
+
+
+def evaluate_scene(root: Path, name: str, cfg: TrackingConfig, have_mm: bool) -> dict:
+    data = load_eth_ucy(root / "pedestrians_eth_ucy" / name)
+    windows, keys = trajectory_windows(data, length=OBS + PRED)
+    obs, fut = windows[:, :OBS], windows[:, OBS:]
+    rng = np.random.default_rng(SEED)
+    noisy = obs + rng.normal(0.0, NOISE_M, obs.shape)
+    kw = {
+        "measurement_std_m": cfg.measurement_std_m,
+        "accel_std_mps2": cfg.accel_std_mps2,
+        "initial_velocity_std_mps": cfg.initial_velocity_std_mps,
+    }
+    x_exact, _ = filter_sequences(obs, DT, **kw)
+    x_noisy, _ = filter_sequences(noisy, DT, **kw)
+    states, own_sw, mot_frames, t_update = run_tracker(data, cfg, np.random.default_rng(SEED))
+    last_frame = keys[:, 2] + (OBS - 1) * data.frame_step
+    covered = np.array(
+        [(int(s), int(p), int(f)) in states for (s, p, _), f in zip(keys, last_frame, strict=True)]
+    )
+    x_track = np.array(
+        [
+            states[(int(s), int(p), int(f))]
+            for (s, p, _), f, c in zip(keys, last_frame, covered, strict=True)
+            if c
+        ]
+    ).reshape(-1, 4)
+    out: dict = {"windows": len(windows), "coverage": covered.mean(), "own_switches": own_sw}
+    out["update_ms"] = 1e3 * t_update
+    for hname, h in HORIZONS.items():
+        truth = future_at(fut, h, dt_s=DT)
+        cv = constant_velocity_forecast(obs, h)
+        out[("a", hname)] = displacement_errors(cv, truth)
+        out[("b", hname)] = displacement_errors(_cv_from(x_exact, h), truth)
+        out[("c", hname)] = displacement_errors(_cv_from(x_track, h), truth[covered])
+        out[("a_cov", hname)] = displacement_errors(cv[covered], truth[covered])
+        out[("cv_noisy", hname)] = displacement_errors(constant_velocity_forecast(noisy, h), truth)
+        out[("kf_noisy", hname)] = displacement_errors(_cv_from(x_noisy, h), truth)
+    if have_mm:
+        out.update(mot_summary(mot_frames))
+    return out
+
+
+def _cv_from(states: np.ndarray, h: np.ndarray) -> np.ndarray:
+    return states[:, None, :2] + states[:, None, 2:] * h[None, :, None]
+
+
+def main() -> None:
+    root = shared_data()
+    cfg = TrackingConfig()
+    try:
+        import motmetrics  # noqa: F401
+
+        have_mm = True
+    except ImportError:
+        have_mm = False
+        print("motmetrics not installed (pip install motmetrics): MOTA/IDF1 skipped")
+    if have_mm:
+        idf1, mota = check_motmetrics_wiring(root)
+        ok = abs(idf1 - 0.5577) < 5e-4 and abs(mota - 0.5265) < 5e-4
+        print(
+            f"motmetrics wiring on TUD-Campus: IDF1 {idf1:.4f} (expected 0.5577), "
+            f"MOTA {mota:.4f} (expected 0.5265): {'OK' if ok else 'MISMATCH'}"
+        )
+    print(
+        f"config: gate {cfg.gate_m} m, measurement std {cfg.measurement_std_m} m, "
+        f"accel std {cfg.accel_std_mps2} m/s^2, confirm {cfg.confirm_hits} hits, "
+        f"drop after {cfg.max_unseen_s} s; detections: {NOISE_M} m noise, "
+        f"{MISS_RATE:.0%} missed, seed {SEED}\n"
+    )
+    results = {name: evaluate_scene(root, name, cfg, have_mm) for name in ("univ", "zara1")}
+    rows = [
+        ("(a) CV baseline, exact positions", "a"),
+        ("(b) Kalman, exact positions", "b"),
+        ("(c) tracker, noisy detections", "c"),
+        ("    CV on (c)'s covered windows", "a_cov"),
+        ("    CV, noisy observations", "cv_noisy"),
+        ("    Kalman, noisy observations", "kf_noisy"),
+    ]
+    header = "| method | " + " | ".join(
+        f"{s} ADE/FDE {h}" for s in (*results, "mean") for h in HORIZONS
+    )
+    print(header + " |")
+    print("|" + "---|" * (1 + 3 * len(HORIZONS)))
+    for label, key in rows:
+        cells = []
+        for s in (*results, "mean"):
+            for h in HORIZONS:
+                if s == "mean":
+                    ade = np.mean([results[r][(key, h)][0] for r in results])
+                    fde = np.mean([results[r][(key, h)][1] for r in results])
+                else:
+                    ade, fde = results[s][(key, h)]
+                cells.append(f"{ade:.3f} / {fde:.3f}")
+        print(f"| {label.strip()} | " + " | ".join(cells) + " |")
+    print()
+    mot_head = "| scene | windows | (c) coverage | ID switches (own) | update ms |"
+    if have_mm:
+        mot_head += " MOTA | IDF1 | ID switches (motmetrics) |"
+    print(mot_head)
+    print("|" + "---|" * (mot_head.count("|") - 1))
+    for s, r in results.items():
+        line = (
+            f"| {s} | {r['windows']} | {r['coverage']:.3f} | {r['own_switches']} | "
+            f"{r['update_ms']:.3f} |"
+        )
+        if have_mm:
+            line += f" {r['mota']:.3f} | {r['idf1']:.3f} | {int(r['num_switches'])} |"
+        print(line)
+
+
+if __name__ == "__main__":
+    main()
