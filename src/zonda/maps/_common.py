@@ -81,6 +81,34 @@ def unique_inverse(values: Any) -> tuple[Any, Any]:
     return s[new], inverse
 
 
+class Workspace:
+    """Scratch arrays reused across frames, so the per-frame hot path does not allocate.
+
+    ``get(name, shape, dtype)`` returns a view of a persistent buffer that grows when needed;
+    its contents are undefined (callers overwrite it with ``out=``).
+    """
+
+    def __init__(self) -> None:
+        self._buffers: dict[str, NDArray[Any]] = {}
+
+    def get(self, name: str, shape: int | tuple[int, ...], dtype: Any) -> NDArray[Any]:
+        """A view of shape ``shape`` of the buffer ``name``."""
+        dims = (shape,) if isinstance(shape, int) else tuple(shape)
+        size = 1
+        for d in dims:
+            size *= int(d)
+        buf = self._buffers.get(name)
+        if buf is None or buf.size < size or buf.dtype != np.dtype(dtype):
+            buf = np.empty(max(size, 1), dtype=dtype)
+            self._buffers[name] = buf
+        return buf[:size].reshape(dims)
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by the scratch buffers."""
+        return int(sum(b.nbytes for b in self._buffers.values()))
+
+
 def readonly(array: NDArray[Any]) -> NDArray[Any]:
     """A read-only view of ``array`` (the maps hand out their state without copying)."""
     view = array.view()

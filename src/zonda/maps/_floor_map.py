@@ -25,7 +25,7 @@ from zonda._validation import check_array, check_finite_scalar, describe
 from zonda.config import ZondaConfig
 from zonda.errors import InvalidInputError
 from zonda.geometry import GridSpec
-from zonda.maps._common import IntegrationStats, check_height
+from zonda.maps._common import IntegrationStats, Workspace, check_height
 from zonda.maps._object_map import ObjectMap, detection_confidence, distance_factor, fov_factor
 from zonda.maps._semantic_map import SemanticMap
 from zonda.maps._traversable_map import TraversableMap
@@ -104,6 +104,7 @@ class FloorMap:
         self._max_depth = float(maps.max_depth_m)
         self._stride = int(maps.depth_stride)
         self._rays: dict[tuple[CameraIntrinsics, int], tuple[Any, Any]] = {}
+        self._ws = Workspace()
 
     @classmethod
     def create(
@@ -211,11 +212,18 @@ class FloorMap:
         )
         s = self._stride
         depth = observation.depth[::s, ::s]
+        shape = depth.shape
+        ws = self._ws
         low_d = self._min_depth if self._min_depth > 0.0 else float(np.finfo(np.float32).tiny)
-        valid = depth >= low_d
-        valid &= depth <= self._max_depth
+        valid = ws.get("valid", shape, bool)
+        tmp = ws.get("tmp_bool", shape, bool)
+        with np.errstate(invalid="ignore"):
+            np.greater_equal(depth, low_d, out=valid)
+            np.less_equal(depth, self._max_depth, out=tmp)
+        valid &= tmp
         if exclude is not None:
-            valid &= ~exclude[::s, ::s]
+            np.logical_not(exclude[::s, ::s], out=tmp)
+            valid &= tmp
         n_valid = int(np.count_nonzero(valid))
         if n_valid == 0:
             self.objects.integrate_local(*_EMPTY_POINTS, [], [], np.zeros(0))
@@ -226,10 +234,12 @@ class FloorMap:
         shift = observation.cam2world[:3, 3] - np.array([x0, y0, self.base_height_m])
         coords = []
         with np.errstate(invalid="ignore", over="ignore"):
-            for axis in range(3):
-                p = np.add.outer(
+            for axis, name in enumerate(("px", "py", "pz")):
+                p = ws.get(name, shape, np.float32)
+                np.add.outer(
                     (rot[axis, 1] * ry + rot[axis, 2]).astype(np.float32),
                     (rot[axis, 0] * rx).astype(np.float32),
+                    out=p,
                 )
                 p *= depth
                 p += np.float32(shift[axis])
@@ -246,33 +256,50 @@ class FloorMap:
                 and cam_y - reach > y_min + res
                 and cam_y + reach < y_max - res
             )
+            keep = ws.get("keep", shape, bool)
+            low, high = self.traversable.height_band_m
+            np.greater_equal(pz, np.float32(low), out=keep)
+            np.less_equal(pz, np.float32(high), out=tmp)
+            keep &= tmp
+            ok_xy = valid
             if inside_all:
-                in_grid = valid
                 n_grid = n_valid
             else:
-                in_grid = valid & (px >= 0) & (py >= 0)
-                in_grid &= px < np.float32(cols_n * res)
-                in_grid &= py < np.float32(rows_n * res)
+                in_grid = ws.get("in_grid", shape, bool)
+                np.greater_equal(px, 0, out=in_grid)
+                for arr, op, bound in (
+                    (py, np.greater_equal, 0.0),
+                    (px, np.less, cols_n * res),
+                    (py, np.less, rows_n * res),
+                ):
+                    op(arr, np.float32(bound), out=tmp)
+                    in_grid &= tmp
+                in_grid &= valid
                 n_grid = int(np.count_nonzero(in_grid))
-            low, high = self.traversable.height_band_m
-            keep = pz >= low
-            keep &= pz <= high
-            keep &= in_grid
+                ok_xy = in_grid
+            keep &= ok_xy
         n_used = int(np.count_nonzero(keep))
         inv = np.float32(1.0 / res)
-        zk = pz[keep]
-        yk = py[keep]
-        xk = px[keep]
-        rows = (yk * inv).astype(np.int64)
+        flat_keep = keep.reshape(-1)
+        zk = np.compress(flat_keep, pz.reshape(-1), out=ws.get("zk", n_used, np.float32))
+        yk = np.compress(flat_keep, py.reshape(-1), out=ws.get("yk", n_used, np.float32))
+        xk = np.compress(flat_keep, px.reshape(-1), out=ws.get("xk", n_used, np.float32))
+        scaled = ws.get("scaled", n_used, np.float32)
+        rows = ws.get("rows", n_used, np.int64)
+        cols = ws.get("cols", n_used, np.int64)
+        np.multiply(yk, inv, out=scaled)
+        np.copyto(rows, scaled, casting="unsafe")
         np.minimum(rows, rows_n - 1, out=rows)
-        cols = (xk * inv).astype(np.int64)
+        np.multiply(xk, inv, out=scaled)
+        np.copyto(cols, scaled, casting="unsafe")
         np.minimum(cols, cols_n - 1, out=cols)
         window = None
         local_cell = None
         touched = np.zeros(0, dtype=np.int64)
         if n_used:
             window = (int(rows.min()), int(rows.max()), int(cols.min()), int(cols.max()))
-            local_cell = rows - window[0]
+            local_cell = ws.get("local_cell", n_used, np.int64)
+            np.subtract(rows, window[0], out=local_cell)
             local_cell *= window[3] - window[2] + 1
             local_cell += cols
             local_cell -= window[2]
@@ -342,7 +369,9 @@ class FloorMap:
                 continue
             medians[i] = float(np.median(depth[seen]))
             if rank is None:
-                rank = np.cumsum(keep, axis=None) - 1
+                rank = self._ws.get("rank", keep.size, np.int64)
+                np.cumsum(keep.reshape(-1), out=rank)
+                rank -= 1
             seen &= keep
             det_points.append(rank[np.flatnonzero(seen)])
         f_fov = fov_factor(

@@ -26,7 +26,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy import ndimage
 
 from zonda._typing import ArrayLike, BoolArray, FloatArray, IntArray
 from zonda._validation import check_array, check_in_range, check_positive, describe
@@ -34,6 +33,7 @@ from zonda.errors import InvalidInputError
 from zonda.geometry import GridSpec
 from zonda.maps._common import (
     SortedStore,
+    Workspace,
     check_band,
     check_height,
     unique_counts,
@@ -293,6 +293,7 @@ class ObjectMap:
         self._next_id = 0
         self._log: list[tuple[int, int, IntArray]] = []
         self._inst_dirty = False
+        self._ws = Workspace()
 
     # ------------------------------------------------------------------ integration
     def integrate(
@@ -408,8 +409,13 @@ class ObjectMap:
         if z_rel.size == 0:
             return
         vs = self.voxel_size_m
-        iz = (z_rel.astype(np.float64) - self.height_band_m[0]) * (1.0 / vs)
-        izi = iz.astype(np.int64)
+        n = z_rel.size
+        ws = self._ws
+        iz = ws.get("iz", n, np.float64)
+        np.subtract(z_rel, self.height_band_m[0], out=iz)
+        iz *= 1.0 / vs
+        izi = ws.get("izi", n, np.int64)
+        np.copyto(izi, iz, casting="unsafe")
         np.minimum(izi, self._zv - 1, out=izi)
         if self._aligned:
             if window is None:
@@ -430,9 +436,11 @@ class ObjectMap:
         inverse: IntArray | None = None
         occupied: Any = None
         if size <= _MAX_LOCAL_BINS:
-            local = local_cell * zv
+            local = ws.get("local", n, np.int64)
+            np.multiply(local_cell, zv, out=local)
             local += izi
-            occupied = np.zeros(size, dtype=bool)
+            occupied = ws.get("occupied", size, bool)
+            occupied[:] = False
             occupied[local] = True
             u = np.flatnonzero(occupied)
             lz = u % zv
@@ -448,7 +456,7 @@ class ObjectMap:
             return
         lut: IntArray | None = None
         if occupied is not None and local is not None:
-            lut = np.empty(size, dtype=np.int64)
+            lut = ws.get("lut", size, np.int64)
             lut[u] = np.arange(u.size)
         per_class: dict[int, FloatArray] = {}
         for i in active:
@@ -660,6 +668,8 @@ class ObjectMap:
         return self._inst_grid.copy()
 
     def _refresh_instances(self) -> None:
+        from scipy import ndimage
+
         labels, conf = self._compute_bev()
         rows, cols = self.grid.shape
         mask = (labels >= 0) & (conf >= self.instance_min_confidence)
@@ -717,21 +727,25 @@ class ObjectMap:
                     continue
                 assigned[a] = b
                 used.add(b)
-        # then nearest unmatched centroid of the same label
-        radius = self.instance_match_radius_m
-        for a in range(n_comp):
-            if assigned[a] >= 0:
-                continue
-            best_id, best_d = -1, math.inf
-            for k, inst in self._instances.items():
-                if k in used or self._class_index[inst.label] != comp_label[a]:
+        # then nearest unmatched centroid of the same label (greedy on the distance matrix)
+        free_prev = [k for k in sorted(self._instances) if k not in used]
+        free_comp = np.flatnonzero(assigned < 0)
+        if free_prev and free_comp.size:
+            prev_cent = np.array([self._instances[k].centroid_world for k in free_prev])
+            prev_cls = np.array([self._class_index[self._instances[k].label] for k in free_prev])
+            dist = np.linalg.norm(cent[free_comp][:, None, :] - prev_cent[None, :, :], axis=2)
+            ok_pair = (comp_cls[free_comp][:, None] == prev_cls[None, :]) & (
+                dist <= self.instance_match_radius_m
+            )
+            ia, ib = np.nonzero(ok_pair)
+            taken_a: set[int] = set()
+            for k in np.lexsort((ib, ia, dist[ia, ib])).tolist():
+                a, b = int(free_comp[ia[k]]), free_prev[int(ib[k])]
+                if a in taken_a or b in used:
                     continue
-                dist = float(np.linalg.norm(inst.centroid_world - cent[a]))
-                if dist <= radius and (dist < best_d or (dist == best_d and k < best_id)):
-                    best_id, best_d = k, dist
-            if best_id >= 0:
-                assigned[a] = best_id
-                used.add(best_id)
+                assigned[a] = b
+                taken_a.add(a)
+                used.add(b)
         for a in range(n_comp):
             if assigned[a] < 0:
                 assigned[a] = self._next_id

@@ -25,13 +25,18 @@ import math
 from typing import Any
 
 import numpy as np
-from scipy import ndimage
 
 from zonda._typing import ArrayLike, BoolArray, FloatArray, IntArray
 from zonda._validation import check_array, check_positive
 from zonda.errors import InvalidInputError
 from zonda.geometry import GridSpec
-from zonda.maps._common import IntegrationStats, check_band, check_height, readonly
+from zonda.maps._common import (
+    IntegrationStats,
+    Workspace,
+    check_band,
+    check_height,
+    readonly,
+)
 
 __all__ = [
     "TraversableMap",
@@ -159,6 +164,8 @@ def planning_mask(
     if n == 0 or not obst.any():
         out: BoolArray = trav & ~obst
         return out
+    from scipy import ndimage
+
     footprint = np.zeros((2 * n + 1, 2 * n + 1), dtype=bool)
     footprint[offsets[:, 0] + n, offsets[:, 1] + n] = True
     rows = np.flatnonzero(trav.any(axis=1))
@@ -321,6 +328,7 @@ class TraversableMap:
         self._observed = np.zeros(grid.shape, dtype=bool)
         self._traversable = np.zeros(grid.shape, dtype=bool)
         self._obstacle = np.zeros(grid.shape, dtype=bool)
+        self._ws = Workspace()
 
     # ------------------------------------------------------------------ views
     @property
@@ -466,12 +474,19 @@ class TraversableMap:
         wc = c1 - c0 + 1
         n_win = (r1 - r0 + 1) * wc
         nb = self.n_bins
-        z64 = z_rel.astype(np.float64)
-        zb = z64 - self.height_band_m[0]
+        n = local_cell.size
+        ws = self._ws
+        z64 = ws.get("z64", n, np.float64)
+        np.copyto(z64, z_rel)
+        zb = ws.get("zb", n, np.float64)
+        np.subtract(z64, self.height_band_m[0], out=zb)
         zb *= 1.0 / self.overhead_gap_m
-        bins = zb.astype(np.int64)
+        bins = ws.get("bins", n, np.int64)
+        np.copyto(bins, zb, casting="unsafe")
         np.minimum(bins, nb - 1, out=bins)
-        bins += local_cell * nb
+        tmp = ws.get("tmp", n, np.int64)
+        np.multiply(local_cell, nb, out=tmp)
+        bins += tmp
         size = n_win * nb
         cnt = np.bincount(bins, minlength=size)
         zs = np.bincount(bins, weights=z64, minlength=size)
