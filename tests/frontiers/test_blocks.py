@@ -221,3 +221,35 @@ def test_blocks_rejects_bad_input() -> None:
         ),
         np.zeros((0, 0)),
     ).shape == (0,)
+
+
+@given(occupancy_grids(min_side=4, max_side=18), st.floats(0.1, 1.2), st.integers(0, 2**32 - 1))
+def test_neighbour_graph_bounds_distances_and_keeps_components(
+    grid: np.ndarray, limit: float, seed: int
+) -> None:
+    from scipy.sparse.csgraph import connected_components
+
+    from zonda.control import geodesic_neighbour_graph
+
+    cells = np.argwhere(grid)
+    if len(cells) == 0:
+        return
+    rng = np.random.default_rng(seed)
+    pick = cells[rng.choice(len(cells), size=min(12, len(cells)), replace=False)]
+    exact = geodesic_pairwise(grid, pick, resolution_m=0.1, limit_m=limit)
+    voronoi = geodesic_neighbour_graph(grid, pick, resolution_m=0.1, limit_m=limit)
+    ex = exact.toarray()
+    vo = voronoi.toarray()
+    assert np.array_equal(vo, vo.T)
+    stored = vo > 0
+    assert np.all(vo[stored] <= limit + 1e-9)
+    assert np.all(ex[stored] > 0) and np.all(vo[stored] >= ex[stored] - 1e-9)
+    _, lab_ex = connected_components(exact, directed=False)
+    _, lab_vo = connected_components(voronoi, directed=False)
+    # Same partition (labels may be numbered differently).
+    pairs = {(int(a), int(b)) for a, b in zip(lab_ex, lab_vo, strict=True)}
+    assert len(pairs) == len(set(lab_ex.tolist())) == len(set(lab_vo.tolist()))
+    assert np.array_equal(
+        cluster_blocks(len(pick), exact, eps_m=limit),
+        cluster_blocks(len(pick), voronoi, eps_m=limit),
+    )

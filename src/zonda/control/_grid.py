@@ -23,8 +23,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy import ndimage
 from scipy.sparse import csr_array
-from scipy.sparse.csgraph import connected_components, dijkstra
+from scipy.sparse.csgraph import dijkstra
 
 from zonda._typing import ArrayLike, BoolArray, FloatArray, IntArray
 from zonda._validation import check_array, check_positive, describe
@@ -36,6 +37,7 @@ __all__ = [
     "astar",
     "geodesic_distances",
     "geodesic_field",
+    "geodesic_neighbour_graph",
     "geodesic_pairwise",
     "octile_distance",
     "path_from_predecessors",
@@ -87,27 +89,59 @@ class _GridGraph:
     flat_of_node: IntArray  # (M,) flat index (row-major, unpadded) of each node
     node_of_flat: IntArray  # (R * C,) node index, -1 on blocked cells
     csr: csr_array  # (M, M) edge weights in cell units
-    edge_src: IntArray  # (E,) source node of each stored edge (CSR order)
+    edge_src: NDArray[np.int32]  # (E,) source node of each stored edge (CSR order)
+    free: BoolArray  # the grid inside the free cells' bounding box (a private copy)
+    node_rc: FloatArray  # (2, M) row and column of each node, as floats for the heuristic
+    offset: tuple[int, int]  # (row, col) of the bounding box's corner
     _labels: IntArray | None = field(default=None, repr=False)
+    _work: csr_array | None = field(default=None, repr=False)
+    lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 
     @property
     def labels(self) -> IntArray:
-        """Connected-component label of every node (computed once)."""
+        """Connected-component label of every node (computed once).
+
+        Without corner cutting, 8-connectivity joins exactly the 4-connected components (a
+        diagonal step needs an orthogonal detour through free cells), so a 4-connected image
+        labelling gives them.
+        """
         if self._labels is None:
-            _, labels = connected_components(self.csr, directed=False)
-            self._labels = labels.astype(np.int64)
+            image, _ = ndimage.label(self.free)
+            r = self.node_rc[0].astype(np.int64) - self.offset[0]
+            c = self.node_rc[1].astype(np.int64) - self.offset[1]
+            self._labels = image[r, c].astype(np.int64)
         return self._labels
+
+    @property
+    def work(self) -> csr_array:
+        """A CSR matrix sharing the structure, with its own data buffer (use under ``lock``)."""
+        if self._work is None:
+            self._work = csr_array(
+                (self.csr.data.copy(), self.csr.indices, self.csr.indptr), shape=self.csr.shape
+            )
+        return self._work
 
 
 _graph_cache: OrderedDict[tuple[tuple[int, int], bytes], _GridGraph] = OrderedDict()
 _graph_lock = threading.Lock()
 
 
+def _bbox(mask: BoolArray) -> tuple[int, int, int, int]:
+    """``(r0, r1, c0, c1)`` of the true cells (an empty box at the origin when there are none)."""
+    rows_any = np.flatnonzero(mask.any(axis=1))
+    if rows_any.size == 0:
+        return 0, 0, 0, 0
+    cols_any = np.flatnonzero(mask.any(axis=0))
+    return int(rows_any[0]), int(rows_any[-1]) + 1, int(cols_any[0]), int(cols_any[-1]) + 1
+
+
 def _build_graph(free: BoolArray) -> _GridGraph:
     rows, cols = free.shape
-    width = cols + 2
-    pad = np.zeros((rows + 2, width), dtype=bool)
-    pad[1:-1, 1:-1] = free
+    r0, r1, c0, c1 = _bbox(free)
+    sub = free[r0:r1, c0:c1]  # everything happens inside the free cells' bounding box
+    width = (c1 - c0) + 2
+    pad = np.zeros((r1 - r0 + 2, width), dtype=bool)
+    pad[1:-1, 1:-1] = sub
     pflat = pad.ravel()
     p = np.flatnonzero(pflat)  # padded flat index of every free cell, row-major
     m = p.size
@@ -131,10 +165,22 @@ def _build_graph(free: BoolArray) -> _GridGraph:
     np.cumsum(valid.sum(axis=1), out=indptr[1:])
     csr = csr_array((data, indices, indptr), shape=(m, m))
     pr, pc = np.divmod(p, width)
-    flat_of_node = (pr - 1) * cols + (pc - 1)
+    node_r = pr - 1 + r0
+    node_c = pc - 1 + c0
+    flat_of_node = node_r * cols + node_c
     node_of_flat = np.full(rows * cols, -1, dtype=np.int64)
     node_of_flat[flat_of_node] = np.arange(m, dtype=np.int64)
-    return _GridGraph((rows, cols), flat_of_node, node_of_flat, csr, rows_idx.astype(np.int64))
+    node_rc = np.stack([node_r, node_c]).astype(np.float64)
+    return _GridGraph(
+        (rows, cols),
+        flat_of_node,
+        node_of_flat,
+        csr,
+        rows_idx.astype(np.int32),
+        sub.copy(),
+        node_rc,
+        (r0, c0),
+    )
 
 
 def _graph(free: BoolArray) -> _GridGraph:
@@ -192,6 +238,14 @@ def _check_cells(value: ArrayLike, name: str, grid: BoolArray) -> IntArray:
 
 
 def _check_cell(value: ArrayLike, name: str, grid: BoolArray) -> tuple[int, int]:
+    if (
+        isinstance(value, tuple | list)
+        and len(value) == 2
+        and all(isinstance(v, int | np.integer) and not isinstance(v, bool) for v in value)
+    ):
+        r, c = int(value[0]), int(value[1])
+        if 0 <= r < grid.shape[0] and 0 <= c < grid.shape[1] and grid[r, c]:
+            return r, c
     if np.asarray(value).shape != (2,):
         raise InvalidInputError(
             f"{name} must be one (row, col) cell of shape (2,), got {describe(value)}"
@@ -277,8 +331,9 @@ def _walk_predecessors(pred: NDArray[np.int32], goal: int) -> IntArray:
     """Node chain from the search source to ``goal`` (the loop runs over path cells only)."""
     chain = [goal]
     node = goal
+    item = pred.item
     while True:
-        node = int(pred[node])
+        node = item(node)
         if node < 0:
             break
         chain.append(node)
@@ -287,8 +342,10 @@ def _walk_predecessors(pred: NDArray[np.int32], goal: int) -> IntArray:
 
 def _nodes_to_path(graph: _GridGraph, nodes: IntArray, resolution_m: float) -> GridPath:
     r, c = np.divmod(graph.flat_of_node[nodes], graph.shape[1])
-    cells = np.stack([r, c], axis=1).astype(np.int64)
-    return GridPath(cells, path_length_m(cells, resolution_m=resolution_m))
+    cells = np.stack([r, c], axis=1)
+    diag = int(np.count_nonzero((np.diff(r) != 0) & (np.diff(c) != 0)))
+    length = ((cells.shape[0] - 1 - diag) + SQRT2 * diag) * resolution_m
+    return GridPath(cells, float(length))
 
 
 def astar(
@@ -345,23 +402,25 @@ def astar(
     if labels[s] != labels[g]:
         raise NoPathError(f"no path from {start} to {goal}: they are not connected")
     # Reduced costs w - h(u) + h(v) >= 0 with the octile heuristic h (to the goal).
-    nr, nc = np.divmod(graph.flat_of_node, cols)
-    dr = np.abs(nr - goal[0])
-    dc = np.abs(nc - goal[1])
-    h = np.maximum(dr, dc) + (SQRT2 - 1.0) * np.minimum(dr, dc)
-    reduced = graph.csr.data + h[graph.csr.indices] - h[graph.edge_src]
-    np.maximum(reduced, 0.0, out=reduced)  # rounding only: h is consistent
-    csr = csr_array((reduced, graph.csr.indices, graph.csr.indptr), shape=graph.csr.shape)
-    # The reduced distance to the goal is the excess of the path over h(start); grow the cut-off
-    # until the goal is settled (the goal is connected, so this terminates).
-    limit = 0.1 * float(h[s]) + 8.0
-    n_nodes = graph.flat_of_node.size
-    while True:
-        lim = limit if limit < 4.0 * n_nodes else np.inf
-        dist, pred = dijkstra(csr, indices=s, limit=lim, return_predecessors=True)
-        if math.isfinite(dist[g]):
-            break
-        limit *= 1.6
+    dr = np.abs(graph.node_rc[0] - goal[0])
+    dc = np.abs(graph.node_rc[1] - goal[1])
+    h = np.maximum(dr, dc)
+    h += (SQRT2 - 1.0) * np.minimum(dr, dc)
+    with graph.lock:
+        work = graph.work
+        np.subtract(h[graph.csr.indices], h[graph.edge_src], out=work.data)
+        work.data += graph.csr.data
+        np.maximum(work.data, 0.0, out=work.data)  # rounding only: h is consistent
+        # The reduced distance to the goal is the path's excess over h(start); grow the cut-off
+        # until the goal is settled (the goal is connected, so this terminates).
+        limit = 0.15 * float(h[s]) + 8.0
+        n_nodes = graph.flat_of_node.size
+        while True:
+            lim = limit if limit < 4.0 * n_nodes else np.inf
+            dist, pred = dijkstra(work, indices=s, limit=lim, return_predecessors=True)
+            if math.isfinite(dist[g]):
+                break
+            limit *= 2.0
     nodes = _walk_predecessors(pred, g)
     return _nodes_to_path(graph, nodes, res)
 
@@ -666,4 +725,92 @@ def geodesic_pairwise(
     full = csr_array((d, (ii, jj)), shape=(k, k))
     sym = full.minimum(full.T)  # both directions are exact; the minimum removes rounding noise
     out: csr_array = csr_array(sym)
+    return out
+
+
+def geodesic_neighbour_graph(
+    traversable: ArrayLike,
+    cells_rc: ArrayLike,
+    *,
+    resolution_m: float,
+    limit_m: float,
+) -> csr_array:
+    """Geodesic Voronoi neighbours of cells: one multi-source search instead of K bounded ones.
+
+    One Dijkstra from all cells at once (up to ``limit_m``) splits the grid into geodesic Voronoi
+    regions; every grid edge ``(u, v)`` between the regions of cells ``i`` and ``j`` gives the
+    path length ``d_i(u) + w(u, v) + d_j(v)``, and the smallest one is stored for ``(i, j)``
+    when it is at most ``limit_m``. Each stored value is the length of a real path, so it bounds
+    the geodesic distance from above, and it is exact when a shortest ``i``-``j`` path stays in
+    the two regions. The graph has **the same connected components** as the exact radius graph
+    ``{(i, j): d(i, j) <= limit_m}`` (a shortest path within the limit crosses regions whose
+    consecutive pairs are all stored), which is all DBSCAN with ``min_samples=1`` needs; use
+    :func:`geodesic_pairwise` for exact distances.
+
+    Parameters
+    ----------
+    traversable : array-like of shape (R, C), bool
+        ``True`` where the robot may stand.
+    cells_rc : array-like of shape (K, 2), int
+        Distinct cells inside the grid and traversable.
+    resolution_m : float
+        Cell side (m).
+    limit_m : float
+        Largest path length stored (m), finite and >= 0.
+
+    Returns
+    -------
+    scipy.sparse.csr_array of shape (K, K), float64
+        Symmetric; the diagonal is not stored.
+
+    Raises
+    ------
+    InvalidInputError
+        As :func:`geodesic_pairwise`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> grid = np.ones((1, 7), dtype=bool)
+    >>> g = geodesic_neighbour_graph(grid, [[0, 0], [0, 3], [0, 6]], resolution_m=1.0,
+    ...                              limit_m=6.0)
+    >>> g.toarray().tolist()  # (0, 0)-(0, 6) runs through the middle cell's region
+    [[0.0, 3.0, 0.0], [3.0, 0.0, 3.0], [0.0, 3.0, 0.0]]
+    """
+    res = check_positive(resolution_m, "resolution_m")
+    lim = check_positive(limit_m, "limit_m", allow_zero=True)
+    grid = _check_grid(traversable)
+    raw = np.asarray(cells_rc)
+    if raw.ndim != 2:
+        raise InvalidInputError(f"cells_rc must have shape (K, 2), got {describe(raw)}")
+    cells = _check_cells(raw, "cells_rc", grid)
+    k = cells.shape[0]
+    graph = _graph(grid)
+    cols = grid.shape[1]
+    nodes = graph.node_of_flat[cells[:, 0] * cols + cells[:, 1]]
+    index_of_node = np.full(graph.flat_of_node.size, -1, dtype=np.int64)
+    index_of_node[nodes] = np.arange(k)
+    lim_cells = lim / res + 1e-9
+    dist, _, sources = dijkstra(
+        graph.csr, indices=nodes, min_only=True, limit=lim_cells, return_predecessors=True
+    )
+    u = graph.edge_src
+    v = graph.csr.indices
+    su = sources[u]
+    sv = sources[v]
+    cross = (su >= 0) & (sv >= 0) & (su != sv)
+    length = (dist[u[cross]] + dist[v[cross]]) + graph.csr.data[cross]  # symmetric in u, v
+    ok = length <= lim_cells
+    a = index_of_node[su[cross][ok]]
+    b = index_of_node[sv[cross][ok]]
+    length = length[ok] * res
+    if length.size == 0:
+        return csr_array((k, k), dtype=np.float64)
+    key = a * k + b
+    order = np.lexsort((length, key))
+    key, length = key[order], length[order]
+    first = np.ones(key.size, dtype=bool)
+    first[1:] = key[1:] != key[:-1]
+    best_key = key[first]
+    out: csr_array = csr_array((length[first], (best_key // k, best_key % k)), shape=(k, k))
     return out

@@ -239,24 +239,41 @@ def detect_frontiers(
     extent = check_positive(max_extent_m, "max_extent_m")
     if isinstance(min_cells, bool) or not isinstance(min_cells, int | np.integer) or min_cells < 1:
         raise InvalidInputError(f"min_cells must be an integer >= 1, got {describe(min_cells)}")
-    free = trav & obs
-    if radius > 0.0:
-        obstacle = obs & ~trav
-        if np.any(obstacle):
-            clearance = ndimage.distance_transform_edt(~obstacle, sampling=res)
-            free &= clearance > radius
+    robot: tuple[int, int] | None = None
     if robot_rc is not None:
         raw = np.asarray(robot_rc)
         if raw.shape != (2,) or raw.dtype.kind not in "iu":
             raise InvalidInputError(
                 f"robot_rc must be one integer (row, col) cell, got {describe(robot_rc)}"
             )
-        rr, rc = int(raw[0]), int(raw[1])
-        if not (0 <= rr < free.shape[0] and 0 <= rc < free.shape[1]):
+        robot = (int(raw[0]), int(raw[1]))
+        if not (0 <= robot[0] < trav.shape[0] and 0 <= robot[1] < trav.shape[1]):
             raise InvalidInputError(
-                f"robot_rc must lie inside the {free.shape} grid, got {[rr, rc]}"
+                f"robot_rc must lie inside the {trav.shape} grid, got {list(robot)}"
             )
-        if not free[rr, rc]:
+    full_free = trav & obs
+    # Work inside the free cells' bounding box, with a margin for the unknown neighbours and
+    # the obstacles within the clearance radius (maps are mostly unknown: this is most of it).
+    rows_any = np.flatnonzero(full_free.any(axis=1))
+    if rows_any.size == 0:
+        return Frontiers.empty()
+    cols_any = np.flatnonzero(full_free.any(axis=0))
+    margin = int(np.ceil(radius / res)) + 1
+    r0 = max(int(rows_any[0]) - margin, 0)
+    c0 = max(int(cols_any[0]) - margin, 0)
+    r1 = min(int(rows_any[-1]) + 1 + margin, trav.shape[0])
+    c1 = min(int(cols_any[-1]) + 1 + margin, trav.shape[1])
+    trav = trav[r0:r1, c0:c1]
+    obs = obs[r0:r1, c0:c1]
+    free = full_free[r0:r1, c0:c1].copy()
+    if radius > 0.0:
+        obstacle = obs & ~trav
+        if np.any(obstacle):
+            clearance = ndimage.distance_transform_edt(~obstacle, sampling=res)
+            free &= clearance > radius
+    if robot is not None:
+        rr, rc = robot[0] - r0, robot[1] - c0
+        if not (0 <= rr < free.shape[0] and 0 <= rc < free.shape[1]) or not free[rr, rc]:
             return Frontiers.empty()
         # No-corner-cutting 8-connectivity joins exactly the 4-connected components.
         comp, _ = ndimage.label(free, structure=_FOUR)
@@ -271,8 +288,9 @@ def detect_frontiers(
     if not np.any(mask):
         return Frontiers.empty()
     comp_img, n_comp = ndimage.label(mask, structure=_EIGHT)
-    cells = np.argwhere(mask).astype(np.int64)
-    labels = comp_img[cells[:, 0], cells[:, 1]].astype(np.int64) - 1
+    local = np.argwhere(mask)
+    labels = comp_img[local[:, 0], local[:, 1]].astype(np.int64) - 1
+    cells = (local + np.array([r0, c0])).astype(np.int64)
     if min_cells > 1:
         sizes = np.bincount(labels, minlength=n_comp)
         keep = sizes[labels] >= min_cells
@@ -281,7 +299,7 @@ def detect_frontiers(
         cells = cells[keep]
         _, labels = np.unique(labels[keep], return_inverse=True)
         labels = labels.astype(np.int64)
-    labels = _split_groups(cells, labels, extent / res)
+    labels = _split_groups(cells - np.array([r0, c0]), labels, extent / res)
     order = np.lexsort((cells[:, 1], cells[:, 0], labels))
     cells = cells[order]
     labels = labels[order]

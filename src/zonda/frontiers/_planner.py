@@ -25,7 +25,11 @@ from scipy.spatial import cKDTree
 from zonda._typing import ArrayLike, BoolArray, FloatArray, IntArray
 from zonda._validation import check_array, check_positive, describe
 from zonda.config import ExplorationConfig
-from zonda.control._grid import geodesic_distances, geodesic_pairwise
+from zonda.control._grid import (
+    geodesic_distances,
+    geodesic_neighbour_graph,
+    geodesic_pairwise,
+)
 from zonda.errors import InvalidInputError, NoFrontierError
 from zonda.frontiers._blocks import (
     BlockScores,
@@ -343,7 +347,10 @@ class ExplorationPlanner:
         self, frontiers: Frontiers, values: FloatArray, robot_dist: FloatArray, mask: BoolArray
     ) -> _Scored:
         cfg = self.config
-        pairwise = geodesic_pairwise(
+        # With min_samples = 1 DBSCAN's blocks are the components of the radius graph, which the
+        # one-search Voronoi neighbour graph reproduces exactly; otherwise exact bounded pairs.
+        pair_fn = geodesic_neighbour_graph if cfg.block_min_samples == 1 else geodesic_pairwise
+        pairwise = pair_fn(
             mask, frontiers.representatives, resolution_m=self.resolution_m, limit_m=cfg.block_eps_m
         )
         labels = cluster_blocks(

@@ -1,0 +1,198 @@
+"""Exact octile A* (``zonda.control.astar``) against pyastar2d and networkx, in the same run.
+
+Cases:
+- the Moving AI benchmark maps in ``../shared/data/movingai_grids`` (every scenario);
+- random grids with 20 % obstacles, 500 x 500 and 1000 x 1000, corner to corner.
+
+zonda's ``astar`` is exact for the octile metric with no corner cutting (straight step 1,
+diagonal sqrt(2), a diagonal needs both orthogonal neighbours free). **pyastar2d solves an easier
+problem**: with ``allow_diagonal=True`` it cuts corners and costs a diagonal step like a straight
+one, so its paths are not octile-optimal; its octile length is printed next to ours. networkx's
+``astar_path`` on the same octile graph is the like-for-like (pure Python) baseline; it runs on the
+Moving AI maps only (the random grids would take minutes).
+
+"cold" includes building the CSR graph of the grid; "warm" reuses the graph cached for the same
+grid content (as the agent does when it runs geodesics and A* on one map in one step).
+
+Run: ``python benchmarks/bench_astar.py [repeats]`` (needs the ``bench`` extra for pyastar2d).
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+SQRT2 = math.sqrt(2.0)
+
+
+def median_time(fn, repeats: int) -> float:  # type: ignore[no-untyped-def]
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def import_time() -> float:
+    code = (
+        "import time; t = time.perf_counter(); import zonda.control; print(time.perf_counter() - t)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return float(out.stdout.strip())
+
+
+def octile_graph(free: np.ndarray):  # type: ignore[no-untyped-def]
+    import networkx as nx
+
+    g = nx.Graph()
+    rows, cols = free.shape
+    for r, c in np.argwhere(free):
+        for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+            rr, cc = r + dr, c + dc
+            if 0 <= rr < rows and 0 <= cc < cols and free[rr, cc]:
+                if dr and dc and not (free[r + dr, c] and free[r, c + dc]):
+                    continue
+                g.add_edge((int(r), int(c)), (int(rr), int(cc)), weight=SQRT2 if dr and dc else 1.0)
+    return g
+
+
+def main() -> None:
+    repeats = int(sys.argv[1]) if len(sys.argv) > 1 else 5
+    from zonda.control import (
+        _grid,
+        astar,
+        load_movingai_map,
+        load_movingai_scenarios,
+        path_length_m,
+    )
+    from zonda.errors import NoPathError
+
+    try:
+        import pyastar2d
+    except ImportError:  # pragma: no cover - optional
+        pyastar2d = None
+        print("pyastar2d not installed (pip install pyastar2d): its columns are skipped")
+    import networkx as nx
+
+    print(f"import zonda.control: {import_time() * 1000:.0f} ms (fresh interpreter)")
+    print()
+
+    shared = Path(__file__).resolve().parents[2] / "shared" / "data" / "movingai_grids"
+    print("Moving AI maps: every scenario, total time over all of them (median of repeats)")
+    print(
+        f"{'map':10s} {'n':>5s} {'zonda ms':>9s} {'pyastar ms':>10s} {'ratio':>6s} "
+        f"{'nx ms':>8s} {'nx/zonda':>8s} {'max rel err':>11s} {'pya longer':>10s}"
+    )
+    for map_path in sorted(shared.glob("*.map")):
+        grid = load_movingai_map(map_path)
+        scen = [s for s in load_movingai_scenarios(map_path.with_suffix(".map.scen"))]
+        solvable = [s for s in scen if s.optimal_length > 0 or s.start_rc == s.goal_rc]
+
+        def run_zonda() -> list[float]:
+            out = []
+            for s in solvable:
+                try:
+                    out.append(astar(grid, s.start_rc, s.goal_rc).length_m)
+                except NoPathError:
+                    out.append(math.inf)
+            return out
+
+        lengths = run_zonda()
+        t_z = median_time(run_zonda, repeats)
+        rel = max(
+            abs(a - s.optimal_length) / max(s.optimal_length, 1e-9)
+            for a, s in zip(lengths, solvable, strict=True)
+        )
+        t_p = math.nan
+        longer = math.nan
+        if pyastar2d is not None:
+            weights = np.where(grid, 1.0, np.inf).astype(np.float32)
+
+            def run_pya() -> list[np.ndarray | None]:
+                return [
+                    pyastar2d.astar_path(weights, s.start_rc, s.goal_rc, allow_diagonal=True)
+                    for s in solvable
+                ]
+
+            paths = run_pya()
+            t_p = median_time(run_pya, repeats)
+            theirs = [path_length_m(p) if p is not None else math.inf for p in paths]
+            longer = statistics.mean(
+                t / a - 1.0
+                for t, a in zip(theirs, lengths, strict=True)
+                if a > 0 and math.isfinite(t)
+            )
+        g = octile_graph(grid)
+        sample = solvable[:: max(1, len(solvable) // 40)]
+
+        def run_nx() -> None:
+            for s in sample:
+                nx.astar_path_length(
+                    g,
+                    s.start_rc,
+                    s.goal_rc,
+                    heuristic=lambda a, b: (
+                        max(abs(a[0] - b[0]), abs(a[1] - b[1]))
+                        + (SQRT2 - 1) * min(abs(a[0] - b[0]), abs(a[1] - b[1]))
+                    ),
+                    weight="weight",
+                )
+
+        t_nx = median_time(run_nx, 1) * len(solvable) / len(sample)
+        print(
+            f"{map_path.stem:10s} {len(solvable):5d} {t_z * 1e3:9.1f} {t_p * 1e3:10.1f} "
+            f"{t_z / t_p:6.1f} {t_nx * 1e3:8.0f} {t_nx / t_z:8.1f} {rel:11.1e} {longer * 100:9.2f}%"
+        )
+    print("  (pyastar2d columns: corner-cutting, unit-cost diagonals; 'pya longer' = mean octile")
+    print("   length excess of its paths over the exact ones. nx = networkx astar, same metric,")
+    print("   timed on a sample of scenarios and scaled to all.)")
+    print()
+
+    print("Random 20 % obstacle grids, corner to corner (median of repeats)")
+    print(
+        f"{'size':>9s} {'cold ms':>8s} {'warm ms':>8s} {'pyastar ms':>10s} {'cold/pya':>8s} "
+        f"{'warm/pya':>8s} {'zonda len':>10s} {'pya len':>9s}"
+    )
+    for n in (500, 1000):
+        rng = np.random.default_rng(7)
+        free = rng.random((n, n)) >= 0.2
+        free[0, 0] = free[-1, -1] = True
+        start, goal = (0, 0), (n - 1, n - 1)
+
+        def cold() -> None:
+            _grid._graph_cache.clear()
+            astar(free, start, goal)
+
+        def warm() -> None:
+            astar(free, start, goal)
+
+        t_cold = median_time(cold, repeats)
+        astar(free, start, goal)
+        t_warm = median_time(warm, repeats)
+        ours = astar(free, start, goal).length_m
+        t_p = math.nan
+        theirs = math.nan
+        if pyastar2d is not None:
+            weights = np.where(free, 1.0, np.inf).astype(np.float32)
+            p = pyastar2d.astar_path(weights, start, goal, allow_diagonal=True)
+            theirs = path_length_m(p) if p is not None else math.inf
+            t_p = median_time(
+                lambda: pyastar2d.astar_path(weights, start, goal, allow_diagonal=True), repeats
+            )
+        print(
+            f"{n:4d}x{n:<4d} {t_cold * 1e3:8.1f} {t_warm * 1e3:8.1f} {t_p * 1e3:10.1f} "
+            f"{t_cold / t_p:8.1f} {t_warm / t_p:8.1f} {ours:10.2f} {theirs:9.2f}"
+        )
+    print("  (zonda len is the exact octile optimum; pya len is the octile length of pyastar2d's")
+    print("   path, which may cut corners: it is not a valid path under zonda's metric.)")
+
+
+if __name__ == "__main__":
+    main()
