@@ -7,11 +7,13 @@ scores every rollout and returns the exponentially weighted mean
 
 ``u*_t = sum_k w_k u_{k,t}``,  ``w_k = exp(-(S_k - min S) / lambda) / sum_j exp(...)``.
 
-The rollout cost ``S_k`` adds path tracking and progress along the global path, distance to the
-goal near the end of the path, static obstacles from a signed distance field of the map
-(entering one is a large finite penalty), predicted pedestrians compared **at the rollout's own
-time step** (a sample is penalised for being where a person *will be* at that time), control
-effort, smoothness and MPPI's control-cost term ``gamma * lambda * u^T Sigma^-1 eps``.
+The rollout cost ``S_k`` adds path tracking and progress along the global path, heading toward
+the path (only while the robot faces away from it), distance to the goal near the end of the
+path, static obstacles from a signed distance field of the map (entering one is a large finite
+penalty), predicted pedestrians compared **at the rollout's own time step** (a sample is
+penalised for being where a person *will be* at that time), control effort, smoothness and
+MPPI's control-cost term ``gamma * lambda * u^T Sigma^-1 eps``. The terms and their formulas
+are listed in ``docs/mppi.md``.
 
 Everything is vectorised over the ``K`` samples and computed in float32. Dimension names: ``K``
 samples, ``T`` steps, ``N`` pedestrians, ``P`` prediction horizons, ``M`` path points,
