@@ -2,15 +2,17 @@
 
 For N = 1, 10, 100 tracks, one filter step (predict + update of every track):
   batched : zonda.tracking.kf_predict + kf_update over (N, 4) states (inputs validated)
-  filterpy: N filterpy.kalman.KalmanFilter objects, predict() + update() each (F and Q set once,
-            the loop's most favourable case)
+  filterpy: N filterpy.kalman.KalmanFilter objects, predict() + update() each; "fixed dt" sets F
+            and Q once (the loop's most favourable case), "varying dt" builds F and Q once per
+            step and passes them to every filter (time stamps jitter in a real stack)
 and one full tracker frame (predict, gated Hungarian association, update, Track objects):
   tracker : PedestrianTracker.update with N walking people
   loop    : the same frame with N filterpy filters and zonda.tracking.associate
 Also the import time of zonda.tracking (fresh interpreter) against numpy + scipy.optimize.
 
-Run: ``python benchmarks/bench_tracking.py`` (medians of repeats; the machine is shared, so
-numbers are noisy).
+Run: ``python benchmarks/bench_tracking.py``. Each pair is timed alternately in 9 repeats, so
+both sides see the same load on a shared machine; times are medians and the speed-up is the
+median of the per-repeat ratios.
 """
 
 from __future__ import annotations
@@ -32,8 +34,7 @@ DT = 0.1
 CFG = TrackingConfig()
 
 
-def median_time(fn: Callable[[], object], *, repeats: int = 7, min_time_s: float = 0.05) -> float:
-    """Median over ``repeats`` of the mean time per call (s), each repeat at least min_time_s."""
+def _calls_for(fn: Callable[[], object], min_time_s: float) -> int:
     fn()
     calls = 1
     while True:
@@ -41,15 +42,36 @@ def median_time(fn: Callable[[], object], *, repeats: int = 7, min_time_s: float
         for _ in range(calls):
             fn()
         if time.perf_counter() - t0 >= min_time_s:
-            break
+            return calls
         calls *= 2
-    samples = []
+
+
+def _per_call(fn: Callable[[], object], calls: int) -> float:
+    t0 = time.perf_counter()
+    for _ in range(calls):
+        fn()
+    return (time.perf_counter() - t0) / calls
+
+
+def compare(
+    ours: Callable[[], object],
+    baseline: Callable[[], object],
+    *,
+    repeats: int = 9,
+    min_time_s: float = 0.03,
+) -> tuple[float, float, float]:
+    """Median time per call of ``ours`` and ``baseline`` (s) and the median of their ratios.
+
+    The two are timed alternately within each repeat, so both see the same load on a shared
+    machine; the speed-up is the median over repeats of ``baseline / ours``.
+    """
+    c_ours, c_base = _calls_for(ours, min_time_s), _calls_for(baseline, min_time_s)
+    t_ours, t_base = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(calls):
-            fn()
-        samples.append((time.perf_counter() - t0) / calls)
-    return statistics.median(samples)
+        t_ours.append(_per_call(ours, c_ours))
+        t_base.append(_per_call(baseline, c_base))
+    ratios = [b / o for o, b in zip(t_ours, t_base, strict=True)]
+    return statistics.median(t_ours), statistics.median(t_base), statistics.median(ratios)
 
 
 def make_filterpy(z0: np.ndarray) -> list[KalmanFilter]:
@@ -69,13 +91,21 @@ def make_filterpy(z0: np.ndarray) -> list[KalmanFilter]:
     return out
 
 
-def bench_filter(n: int, rng: np.random.Generator) -> tuple[float, float]:
+def bench_filter(n: int, rng: np.random.Generator) -> dict[str, tuple[float, float, float]]:
     z0 = rng.uniform(-10, 10, (n, 2))
     z = z0 + rng.normal(0, 0.1, (n, 2))
     x, p = kf_init(z0)
+    steps = rng.uniform(0.05, 0.15, 64).tolist()  # time stamps of a real camera jitter
+    tick = [0]
 
     def batched() -> None:
         xp, pp = kf_predict(x, p, DT, accel_std_mps2=CFG.accel_std_mps2)
+        kf_update(xp, pp, z, measurement_std_m=CFG.measurement_std_m)
+
+    def batched_varying() -> None:
+        dt = steps[tick[0] % 64]
+        tick[0] += 1
+        xp, pp = kf_predict(x, p, dt, accel_std_mps2=CFG.accel_std_mps2)
         kf_update(xp, pp, z, measurement_std_m=CFG.measurement_std_m)
 
     filters = make_filterpy(z0)
@@ -85,7 +115,19 @@ def bench_filter(n: int, rng: np.random.Generator) -> tuple[float, float]:
             kf.predict()
             kf.update(z[i])
 
-    return median_time(batched), median_time(loop)
+    def loop_varying() -> None:
+        # F and Q built once per step and shared by every filter (the cheapest honest way).
+        dt = steps[tick[0] % 64]
+        tick[0] += 1
+        f = np.array([[1, 0, dt, 0], [0, 1, 0, dt], [0, 0, 1, 0], [0, 0, 0, 1]], float)
+        q = Q_discrete_white_noise(
+            dim=2, dt=dt, var=CFG.accel_std_mps2**2, block_size=2, order_by_dim=False
+        )
+        for i, kf in enumerate(filters):
+            kf.predict(F=f, Q=q)
+            kf.update(z[i])
+
+    return {"fixed": compare(batched, loop), "varying": compare(batched_varying, loop_varying)}
 
 
 def walkers(n: int, rng: np.random.Generator) -> Callable[[int], np.ndarray]:
@@ -118,7 +160,7 @@ def bench_tracker(n: int, rng: np.random.Generator) -> tuple[float, float]:
             filters[ti].update(z[di])
         step[0] += 1
 
-    return median_time(zonda_frame), median_time(loop_frame)
+    return compare(zonda_frame, loop_frame)
 
 
 def import_time(stmt: str, repeats: int = 5) -> float:
@@ -133,17 +175,18 @@ def import_time(stmt: str, repeats: int = 5) -> float:
 def main() -> None:
     rng = np.random.default_rng(0)
     print(
-        "| N tracks | batched filter step (us) | filterpy loop (us) | speed-up |"
-        " tracker.update (us) | filterpy + associate loop (us) | speed-up |"
+        "| N tracks | batched step (us) | filterpy loop, fixed dt (us) | speed-up |"
+        " batched, varying dt (us) | filterpy loop, varying dt (us) | speed-up |"
+        " tracker.update (us) | filterpy loop + associate (us) | speed-up |"
     )
-    print("|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for n in (1, 10, 100):
-        fb, fl = bench_filter(n, rng)
-        tb, tl = bench_tracker(n, rng)
-        print(
-            f"| {n} | {fb * 1e6:.1f} | {fl * 1e6:.1f} | {fl / fb:.1f}x | "
-            f"{tb * 1e6:.1f} | {tl * 1e6:.1f} | {tl / tb:.1f}x |"
-        )
+        f = bench_filter(n, rng)
+        t = bench_tracker(n, rng)
+        cells = [f"{n}"]
+        for ours, base, ratio in (f["fixed"], f["varying"], t):
+            cells += [f"{ours * 1e6:.1f}", f"{base * 1e6:.1f}", f"{ratio:.1f}x"]
+        print("| " + " | ".join(cells) + " |")
     base = import_time("import numpy, scipy.optimize")
     ours = import_time("import zonda.tracking")
     print(

@@ -190,6 +190,39 @@ def evaluate_scene(root: Path, name: str, cfg: TrackingConfig, have_mm: bool) ->
     return out
 
 
+def exact_position_sweep(root: Path, cfg: TrackingConfig) -> None:
+    """(b) against (a) as the filter's measurement noise shrinks (exact positions, 4.8 s)."""
+    print("\n(b) on exact positions vs measurement std (accel std kept), ADE/FDE 4.8 s:")
+    print("| measurement std (m) | univ | zara1 |")
+    print("|---|---|---|")
+    data = {
+        name: trajectory_windows(
+            load_eth_ucy(root / "pedestrians_eth_ucy" / name), length=OBS + PRED
+        )[0]
+        for name in ("univ", "zara1")
+    }
+    h = HORIZONS["4.8s"]
+    cells = [
+        "{:.4f} / {:.4f}".format(
+            *displacement_errors(constant_velocity_forecast(w[:, :OBS], h), w[:, OBS:])
+        )
+        for w in data.values()
+    ]
+    print(f"| CV baseline | {' | '.join(cells)} |")
+    for s_z in (0.1, 0.05, 0.03, 0.02, 0.01, 0.001):
+        cells = []
+        for w in data.values():
+            x, _ = filter_sequences(
+                w[:, :OBS],
+                DT,
+                measurement_std_m=s_z,
+                accel_std_mps2=cfg.accel_std_mps2,
+                initial_velocity_std_mps=cfg.initial_velocity_std_mps,
+            )
+            cells.append("{:.4f} / {:.4f}".format(*displacement_errors(_cv_from(x, h), w[:, OBS:])))
+        print(f"| {s_z} | {' | '.join(cells)} |")
+
+
 def _cv_from(states: np.ndarray, h: np.ndarray) -> np.ndarray:
     return states[:, None, :2] + states[:, None, 2:] * h[None, :, None]
 
@@ -256,6 +289,7 @@ def main() -> None:
         if have_mm:
             line += f" {r['mota']:.3f} | {r['idf1']:.3f} | {int(r['num_switches'])} |"
         print(line)
+    exact_position_sweep(root, cfg)
 
 
 if __name__ == "__main__":

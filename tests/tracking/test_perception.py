@@ -153,3 +153,24 @@ def test_perception_errors():
         static_depth_mask(np.ones(8), det)
     with pytest.raises(InvalidInputError, match="person_label must be a str"):
         static_depth_mask(depth, det, person_label=3)  # type: ignore[arg-type]
+
+
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    shape=st.tuples(st.integers(1, 20), st.integers(1, 20)),
+    dilation=st.integers(0, 4),
+)
+def test_dilation_equals_scipy_binary_dilation(seed, shape, dilation):
+    from scipy import ndimage
+
+    rng = np.random.default_rng(seed)
+    masks = rng.random((2, *shape)) < 0.05
+    det = Detections(["person", "person"], [0.9, 0.9], np.zeros((2, 4)), masks)
+    people = masks.any(axis=0)
+    expected = (
+        ndimage.binary_dilation(people, structure=np.ones((3, 3), bool), iterations=dilation)
+        if dilation and people.any()
+        else people
+    )
+    got = static_depth_mask(np.ones(shape), det, dilation_px=dilation)
+    np.testing.assert_array_equal(got, ~expected)

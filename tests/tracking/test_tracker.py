@@ -52,8 +52,9 @@ def _brute_force(t, d, gate):
 )
 def test_associate_finds_the_most_pairs_then_the_least_distance(n, m, seed, gate):
     rng = np.random.default_rng(seed)
-    t = rng.uniform(0, 3, (n, 2))
-    d = rng.uniform(0, 3, (m, 2))
+    spread = rng.uniform(1.0, 6.0)  # from crowded (ambiguous) to sparse (isolated pairs)
+    t = rng.uniform(0, spread, (n, 2))
+    d = rng.uniform(0, spread, (m, 2))
     a = associate(t, d, gate_m=gate)
     k, cost = _brute_force(t, d, gate)
     assert a.matches.shape == (k, 2)

@@ -54,19 +54,27 @@ def _check_dt(dt_s: ArrayLike, n: int) -> FloatArray:
     return out
 
 
+def _checked(value: ArrayLike, name: str, shape: tuple[int | None, ...], hint: str) -> FloatArray:
+    """:func:`check_array` (finite, numeric) with a fast path for float64 arrays of the shape."""
+    if (
+        type(value) is np.ndarray
+        and value.dtype == np.float64
+        and value.ndim == len(shape)
+        and all(s is None or s == v for s, v in zip(shape, value.shape, strict=True))
+    ):
+        if not np.isfinite(value).all():
+            raise InvalidInputError(f"{name} must be finite, got NaN or infinite values")
+        return value
+    out: FloatArray = check_array(
+        value, name, shape=shape, kinds="biuf", finite=True, shape_hint=hint
+    )
+    return out
+
+
 def _check_states(states: ArrayLike, covariances: ArrayLike) -> tuple[FloatArray, FloatArray]:
-    x = check_array(
-        states, "states", shape=(None, 4), kinds="biuf", finite=True, shape_hint="(N, 4)"
-    )
+    x = _checked(states, "states", (None, 4), "(N, 4)")
     n = x.shape[0]
-    p = check_array(
-        covariances,
-        "covariances",
-        shape=(n, 4, 4),
-        kinds="biuf",
-        finite=True,
-        shape_hint=f"(N, 4, 4) = ({n}, 4, 4)",
-    )
+    p = _checked(covariances, "covariances", (n, 4, 4), f"(N, 4, 4) = ({n}, 4, 4)")
     return x, p
 
 
@@ -208,10 +216,7 @@ def _check_measurements(measurements_xy: ArrayLike, n: int | None) -> FloatArray
     if np.size(raw) == 0 and (n is None or n == 0):
         return np.zeros((0, 2))
     hint = "(M, 2)" if n is None else f"(N, 2) = ({n}, 2)"
-    z: FloatArray = check_array(
-        raw, "measurements_xy", shape=(n, 2), kinds="biuf", finite=True, shape_hint=hint
-    )
-    return z
+    return _checked(raw, "measurements_xy", (n, 2), hint)
 
 
 def kf_predict(
@@ -328,14 +333,12 @@ def _update(x: FloatArray, p: FloatArray, z: FloatArray, r: float) -> tuple[Floa
     # H selects the position, so P H^T = P[:, :, :2], H P = P[:, :2, :], and S is 2x2 with an
     # explicit inverse. For the optimal gain the Joseph form filterpy uses,
     # (I - K H) P (I - K H)^T + K R K^T, equals P - K H P; it is symmetrised after.
-    s = p[:, :2, :2] + r * np.eye(2)
-    det = s[:, 0, 0] * s[:, 1, 1] - s[:, 0, 1] * s[:, 1, 0]
-    s_inv = np.empty_like(s)
-    s_inv[:, 0, 0] = s[:, 1, 1]
-    s_inv[:, 1, 1] = s[:, 0, 0]
-    s_inv[:, 0, 1] = -s[:, 0, 1]
-    s_inv[:, 1, 0] = -s[:, 1, 0]
-    s_inv /= det[:, None, None]
+    s00 = p[:, 0, 0] + r
+    s11 = p[:, 1, 1] + r
+    s01 = p[:, 0, 1]
+    s10 = p[:, 1, 0]
+    s_inv = np.stack([s11, -s01, -s10, s00], axis=1).reshape(-1, 2, 2)
+    s_inv /= (s00 * s11 - s01 * s10)[:, None, None]
     k = p[:, :, :2] @ s_inv  # (N, 4, 2)
     x_new: FloatArray = x + (k @ (z - x[:, :2])[:, :, None])[:, :, 0]
     p_new = p - k @ p[:, :2, :]

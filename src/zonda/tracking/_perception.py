@@ -9,7 +9,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from zonda._typing import ArrayLike, BoolArray, FloatArray, IntArray
 from zonda._validation import check_array, check_pose, describe
@@ -173,6 +172,20 @@ def person_centroids(
     return PersonCentroids(points[kept], idx[kept], int(np.count_nonzero(~kept)))
 
 
+def _dilate_square(mask: BoolArray, radius: int) -> BoolArray:
+    """Dilation by a (2 r + 1)^2 square: ``r`` rounds of 8-connected growth, one pass per axis."""
+    h, w = mask.shape
+    r = min(radius, max(h, w))
+    padded = np.pad(mask, r)
+    rows = np.zeros((h + 2 * r, w), dtype=bool)
+    for k in range(2 * r + 1):  # OR of shifted columns: a loop over offsets, not pixels
+        rows |= padded[:, k : k + w]
+    out = np.zeros((h, w), dtype=bool)
+    for k in range(2 * r + 1):
+        out |= rows[k : k + h]
+    return out
+
+
 def static_depth_mask(
     depth: ArrayLike,
     detections: Detections,
@@ -228,8 +241,6 @@ def static_depth_mask(
     _, masks = _person_masks(detections, shape, person_label)
     people = np.any(masks, axis=0) if masks.shape[0] else np.zeros(shape, dtype=bool)
     if dilation_px > 0 and people.any():
-        people = ndimage.binary_dilation(
-            people, structure=np.ones((3, 3), dtype=bool), iterations=int(dilation_px)
-        )
+        people = _dilate_square(people, int(dilation_px))
     keep: BoolArray = ~people
     return keep

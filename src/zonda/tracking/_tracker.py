@@ -10,7 +10,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from zonda._typing import ArrayLike, BoolArray, FloatArray, IntArray
 from zonda._validation import check_array, check_finite_scalar, check_positive, describe
@@ -114,14 +113,31 @@ def _associate(t: FloatArray, d: FloatArray, gate: float) -> Association:
             np.arange(n, dtype=np.int64),
             np.arange(m, dtype=np.int64),
         )
-    dist = np.hypot(t[:, 0, None] - d[None, :, 0], t[:, 1, None] - d[None, :, 1])
-    ok = dist <= gate
-    # Any assignment has at most min(n, m) pairs whose gated costs sum to <= min(n, m) * gate,
-    # so one out-of-gate pair costs more than every all-in-gate alternative.
-    big = (min(n, m) + 1) * gate
-    rows, cols = linear_sum_assignment(np.where(ok, dist, big))
-    keep = ok[rows, cols]
-    matches = np.stack([rows[keep], cols[keep]], axis=1).astype(np.int64)
+    d2 = (t[:, 0, None] - d[None, :, 0]) ** 2 + (t[:, 1, None] - d[None, :, 1]) ** 2
+    ok = d2 <= gate * gate
+    row_deg, col_deg = ok.sum(axis=1), ok.sum(axis=0)
+    # A track and a detection that are each other's only in-gate partner are matched in every
+    # optimal assignment; the Hungarian algorithm solves only the rest.
+    ti, di = np.nonzero(ok & (row_deg[:, None] == 1) & (col_deg[None, :] == 1))
+    rows = np.flatnonzero(row_deg > 0)
+    cols = np.flatnonzero(col_deg > 0)
+    rows = rows[~np.isin(rows, ti)]
+    cols = cols[~np.isin(cols, di)]
+    pairs = [np.stack([ti, di], axis=1)]
+    if rows.size and cols.size:
+        from scipy.optimize import linear_sum_assignment  # imported on first use: heavy
+
+        sub_ok = ok[np.ix_(rows, cols)]
+        # Any assignment has at most k = min(rows, cols) pairs whose in-gate costs sum to at
+        # most k * gate, so one out-of-gate pair costs more than every all-in-gate alternative:
+        # the solver maximises the number of gated pairs, then minimises their total distance.
+        cost = np.full(sub_ok.shape, (min(sub_ok.shape) + 1) * gate)
+        cost[sub_ok] = np.sqrt(d2[np.ix_(rows, cols)][sub_ok])
+        r, c = linear_sum_assignment(cost)
+        keep = sub_ok[r, c]
+        pairs.append(np.stack([rows[r[keep]], cols[c[keep]]], axis=1))
+    matches = np.concatenate(pairs).astype(np.int64)
+    matches = matches[np.argsort(matches[:, 0], kind="stable")] if matches.size else matches
     matched_t = np.zeros(n, dtype=bool)
     matched_t[matches[:, 0]] = True
     matched_d = np.zeros(m, dtype=bool)
