@@ -473,6 +473,15 @@ def _import_torch() -> tuple[Any, Any]:
     return torch, transformers
 
 
+def _to_model(inputs: Any, model: Any, device: str) -> dict[str, Any]:
+    """Move processor outputs to the model's device; float tensors also to its dtype (fp16)."""
+    dtype = getattr(model, "dtype", None)
+    return {
+        key: value.to(device, dtype=dtype) if value.is_floating_point() else value.to(device)
+        for key, value in inputs.items()
+    }
+
+
 def _frame_rgb(frame: Observation) -> UInt8Array:
     if not isinstance(frame, Observation):
         raise InvalidInputError(f"frame must be an Observation, got {describe(frame)}")
@@ -573,7 +582,7 @@ class OwlV2Detector:
             return Detections.empty(frame.shape)
         queries = [self.prompt_template.format(name) for name in names]
         inputs = self.processor(text=[queries], images=rgb, truncation=True, return_tensors="pt")
-        inputs = {k: v.to(self.device) for k, v in inputs.items()}
+        inputs = _to_model(inputs, self.model, self.device)
         with self._torch.inference_mode():
             outputs = self.model(**inputs)
         detections = owl_detections(
@@ -662,7 +671,7 @@ class GroundingDinoDetector:
                 f"the processor tokenised the prompt into {n_tokens} tokens, "
                 f"the tokenizer into {token_labels.shape[0]}"
             )
-        inputs = {k: v.to(self.device) for k, v in inputs.items()}
+        inputs = _to_model(inputs, self.model, self.device)
         with self._torch.inference_mode():
             outputs = self.model(**inputs)
         detections = grounding_dino_detections(
@@ -766,7 +775,9 @@ class HFImageTextEmbedder:
         inputs = self.processor(images=img, return_tensors="pt")
         with self._torch.inference_mode():
             features = _features(
-                self.model.get_image_features(pixel_values=inputs["pixel_values"].to(self.device))
+                self.model.get_image_features(
+                    **_to_model({"pixel_values": inputs["pixel_values"]}, self.model, self.device)
+                )
             )
         vector: FloatArray = self._normalise(features)[0]
         return vector
