@@ -83,15 +83,19 @@ def make_world(n_floors: int = 2, *, landing: bool = False) -> World:
     return World(grid, heights, stairs, [f * FLOOR_HEIGHT for f in range(n_floors)], spans)
 
 
-def floor_map_of_world(world: World, base_height_m: float) -> FloorMap:
+def floor_map_of_world(
+    world: World, base_height_m: float, hidden: np.ndarray | None = None
+) -> FloorMap:
     """A real :class:`FloorMap` fed with one ground point per cell of ``world`` (those in the
-    floor's height band are kept) and the stair label (confidence 0.9) on stair cells."""
+    floor's height band are kept) and the stair label (confidence 0.9) on stair cells; cells of
+    ``hidden`` (R, C) are never seen."""
     fmap = FloorMap(world.grid, base_height_m)
-    xy = world.grid.cell_to_world(np.argwhere(np.ones(world.grid.shape, dtype=bool)))
-    points = np.column_stack([xy, world.heights.ravel()])
+    seen = np.ones(world.grid.shape, dtype=bool) if hidden is None else ~hidden
+    xy = world.grid.cell_to_world(np.argwhere(seen))
+    points = np.column_stack([xy, world.heights[seen]])
     fmap.traversable.integrate_points(points)
     fmap.objects.integrate(
-        points, labels=["stairs"], delta=[0.9], membership=world.stairs.ravel()[None, :]
+        points, labels=["stairs"], delta=[0.9], membership=world.stairs[seen][None, :]
     )
     return fmap
 

@@ -62,19 +62,27 @@ def _stair_mask(fmap):
 
 
 def _assert_traverse_on_stairs(issued):
-    """Every TRAVERSE waypoint is a traversable stair cell, except a final exit cell onto the
-    floor beyond, which is traversable."""
+    """Every TRAVERSE waypoint is a traversable stair cell, except for the tail: one exit cell
+    onto the traversable floor beyond, or a short straight probe into cells the map has not
+    observed yet (re-planned as the map grows)."""
     checked = 0
     for cmd in issued:
         if cmd.phase is not CrossFloorPhase.TRAVERSE or cmd.kind != "follow":
             continue
+        if cmd.path_rc is None:
+            continue  # right after a map switch: world waypoints of the previous map
         stairs = _stair_mask(cmd.floor_map)
         trav = np.asarray(cmd.floor_map.traversable.traversable)
+        seen = np.asarray(cmd.floor_map.traversable.observed)
         rc = cmd.path_rc
-        assert rc is not None and rc.shape[0] >= 1
-        assert trav[rc[:, 0], rc[:, 1]].all()
-        on_stairs = stairs[rc[:, 0], rc[:, 1]]
-        assert on_stairs[:-1].all()
+        on_stairs = stairs[rc[:, 0], rc[:, 1]] & trav[rc[:, 0], rc[:, 1]]
+        head = int(np.argmin(on_stairs)) if not on_stairs.all() else rc.shape[0]
+        tail = rc[head:]
+        assert head >= 1
+        if tail.shape[0]:
+            exit_step = tail.shape[0] == 1 and trav[tail[0, 0], tail[0, 1]]
+            probe = tail.shape[0] <= 5 and not seen[tail[:, 0], tail[:, 1]].any()
+            assert exit_step or probe, tail.tolist()
         checked += 1
     assert checked > 0
 
@@ -142,7 +150,9 @@ def test_going_back_to_floor_0_uses_the_edge_and_reactivates_the_archived_map(to
     assert len(planner.graph.edges) == 1
     follow = [c for c in issued if c.phase is CrossFloorPhase.FOLLOW_EDGE and c.kind == "follow"]
     assert np.allclose(follow[0].waypoints_world[-1], edge.egress)
-    assert robot.position[2] == pytest.approx(0.0, abs=topo.RISE + 1e-9)
+    # Back within reach of the egress, at floor 0's height (give or take the first steps).
+    assert np.linalg.norm(robot.position[:2] - edge.egress[:2]) <= planner.reach_m + 1e-9
+    assert planner.graph.find_floor(robot.position[2]) == 0
     # The archived floor-1 map is still the one the robot mapped.
     assert planner.graph.floor_map(1) is m1
 
@@ -210,7 +220,10 @@ def test_landing_forever_is_bounded(topo):
     assert CrossFloorPhase.RETREAT in {c.phase for c in issued}
     disabled = planner.disabled_mask(0)
     assert disabled is not None and (disabled & world.stairs).any()
-    assert robot.position[2] == pytest.approx(0.0, abs=topo.RISE + 1e-9)  # walked back down
+    retreat = [c for c in issued if c.phase is CrossFloorPhase.RETREAT and c.kind == "follow"]
+    egress = retreat[0].waypoints_world[-1]
+    assert np.linalg.norm(robot.position[:2] - egress[:2]) <= planner.reach_m + 1e-9
+    assert robot.position[2] < 1.0  # walked back down
 
 
 def test_landing_without_a_next_flight_trusts_a_full_floor_of_height(topo):
@@ -242,7 +255,10 @@ def test_blocked_stairs_are_disabled_and_the_robot_goes_back(topo):
     assert np.array_equal(disabled, _stair_mask(m0))
     assert CrossFloorPhase.RETREAT in {c.phase for c in issued}
     assert cmd.floor_map is m0
-    assert robot.position[2] <= topo.RISE + 1e-9
+    retreat = [c for c in issued if c.phase is CrossFloorPhase.RETREAT and c.kind == "follow"]
+    egress = retreat[0].waypoints_world[-1]
+    assert egress[2] == pytest.approx(0.0)  # the walk back ends where the robot left the floor
+    assert np.linalg.norm(robot.position[:2] - egress[:2]) <= planner.reach_m + 1e-9
     # The disabled stairs are not tried again.
     again = planner.begin(m0, robot.pose, {0})
     assert again.done and again.outcome is CrossFloorOutcome.NO_STAIRS
@@ -386,3 +402,42 @@ def test_starting_in_the_middle_every_floor_is_found(topo):
     # After the first floor it went back through the middle floor to the untried stairs.
     assert CrossFloorOutcome.KNOWN_FLOOR in outcomes
     assert outcomes.count(CrossFloorOutcome.NEW_FLOOR) == 2
+
+
+def test_unseen_cells_around_the_robot_do_not_strand_it(topo):
+    world = topo.make_world(2)
+    rr, cc = np.mgrid[: world.grid.shape[0], : world.grid.shape[1]]
+    start_rc = world.cell_of(np.array([1.0, 1.5]))
+    blind = (rr - start_rc[0]) ** 2 + (cc - start_rc[1]) ** 2 <= 12**2  # 1.2 m never seen
+    m0 = topo.floor_map(world, 0.0, hidden=blind)
+    planner = CrossFloorPlanner(new_map=lambda base, pose: topo.floor_map(world, base))
+    robot = topo.Robot(world, 1.0, 1.5)
+    cmd = planner.begin(m0, robot.pose, {0})
+    assert cmd.phase is CrossFloorPhase.GO_TO_STAIRS
+    cmd, _ = topo.drive(planner, cmd, robot)
+    assert cmd.outcome is CrossFloorOutcome.NEW_FLOOR
+
+
+def test_a_flight_that_seems_to_end_at_the_robots_feet_is_probed(topo):
+    world = topo.make_world(2)
+    start, _ = world.stair_spans[0]
+    hidden = np.zeros(world.grid.shape, dtype=bool)
+    hidden[:, start + 8 : start + 12] = True  # two steps the camera missed
+    m0 = topo.floor_map(world, 0.0, hidden=hidden)
+    lower, upper = stair_candidates(
+        m0.objects.label_mask("stairs"), m0.objects.bev_confidence(), m0.traversable
+    )
+    assert lower.height_range_m[1] < upper.height_range_m[0]  # the gap splits the flight
+    planner = CrossFloorPlanner(new_map=lambda base, pose: topo.floor_map(world, base))
+    robot = topo.Robot(world, 1.0, 1.5)
+    cmd, issued = topo.drive(planner, planner.begin(m0, robot.pose, {0}), robot)
+    probes = [
+        c
+        for c in issued
+        if c.phase is CrossFloorPhase.TRAVERSE
+        and c.path_rc is not None
+        and hidden[c.path_rc[-1, 0], c.path_rc[-1, 1]]
+    ]
+    assert probes  # it walked into the unseen cells beyond the visible end of the flight
+    assert cmd.outcome is CrossFloorOutcome.NEW_FLOOR
+    assert cmd.base_height_m == pytest.approx(topo.FLOOR_HEIGHT)

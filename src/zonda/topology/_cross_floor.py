@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal, get_args
 
 import numpy as np
+from scipy import ndimage
 
 from zonda._typing import ArrayLike, BoolArray, FloatArray, IntArray
 from zonda._validation import check_array, check_pose, check_positive, describe
@@ -49,6 +50,17 @@ __all__ = [
 _FLOOR_CLASSES: tuple[str, ...] = get_args(FloorClass)
 _BAND_MARGIN_M = 0.5
 """Switch maps this far before the robot reaches the edge of the active map's height band (m)."""
+_UNSEEN_FREE_M = 0.5
+"""Unobserved cells this close to the robot count as free for its paths (m): the robot stands
+there, and a forward camera never sees the floor right beside it."""
+_START_SNAP_M = 1.5
+"""A path may start at most this far from the robot (its first stretch crosses unseen cells):
+a forward camera 0.88 m up with a 60-degree vertical field of view first sees the floor about
+1.5 m ahead."""
+_REPLAN_EVERY = 5
+"""Paths to and over the stairs are re-planned on the growing map every this many steps."""
+_PROBE_M = 0.5
+"""How far a traversal walks into unobserved cells beyond a flight's visible end (m)."""
 _FORCE_SWITCH_M = 0.3
 """At a flight's end without an exit, switch maps when the robot is this far off the base (m)."""
 
@@ -412,6 +424,7 @@ class CrossFloorPlanner:
         self._landings = 0
         self._frames: list[Observation] = []
         self._exit_z: float | None = None
+        self._phase_steps = 0
         self._turns = 0
         self._waypoints = np.zeros((0, 3))
         self._path_rc: IntArray | None = None
@@ -514,6 +527,26 @@ class CrossFloorPlanner:
             return np.asarray(trav.planning_mask(self.robot_radius_m), dtype=bool)
         return np.asarray(trav.traversable, dtype=bool)
 
+    def _unseen_around(self, pos: FloatArray) -> BoolArray:
+        """Unobserved cells within ``_UNSEEN_FREE_M`` of the robot: it stands there, and a camera
+        does not see the floor right under and beside it, so they count as free."""
+        grid = _grid(self.active_map)
+        trav = self.active_map.traversable
+        observed = getattr(trav, "observed", None)
+        if observed is None:
+            return np.zeros(grid.shape, dtype=bool)
+        cell = self._cell_of(pos)
+        k = math.ceil(_UNSEEN_FREE_M / grid.resolution_m)
+        r0, r1 = max(0, cell[0] - k), min(grid.shape[0], cell[0] + k + 1)
+        c0, c1 = max(0, cell[1] - k), min(grid.shape[1], cell[1] + k + 1)
+        out = np.zeros(grid.shape, dtype=bool)
+        if r0 >= r1 or c0 >= c1:
+            return out
+        rr, cc = np.mgrid[r0:r1, c0:c1]
+        near = (rr - cell[0]) ** 2 + (cc - cell[1]) ** 2 <= k * k
+        out[r0:r1, c0:c1] = near & ~np.asarray(observed, dtype=bool)[r0:r1, c0:c1]
+        return out
+
     def _cell_of(self, pos: FloatArray) -> IntArray:
         cell: IntArray = _grid(self.active_map).world_to_cell(pos[None, :2])[0]
         return cell
@@ -530,10 +563,22 @@ class CrossFloorPlanner:
         free = self._planning_mask() if planning is None else planning
         if extra is not None:
             free = free | extra
-        start = _nearest_true(free, self._cell_of(pos))
+        free = free | self._unseen_around(pos)
         goal = _nearest_true(free, goal_rc)
-        if start is None or goal is None:
+        if goal is None:
             raise NoPathError("the active map has no free cells")
+        # Start from the free cell nearest the robot that is connected to the goal (the cells
+        # around a robot that has just arrived may be unobserved islands).
+        components, _ = ndimage.label(free, structure=np.ones((3, 3), dtype=bool))
+        cell = self._cell_of(pos)
+        start = _nearest_true(components == components[goal[0], goal[1]], cell)
+        assert start is not None
+        gap_m = float(np.hypot(*(start - cell))) * grid.resolution_m
+        if gap_m > _START_SNAP_M:
+            raise NoPathError(
+                f"the goal's free cells are {gap_m:.2f} m from the robot (more than "
+                f"{_START_SNAP_M} m)"
+            )
         return _shortest_path(free, start, goal, grid.resolution_m)[0]
 
     # ---------------------------------------------------------------- begin
@@ -706,14 +751,17 @@ class CrossFloorPlanner:
             )
             if best is None or gain > best[0]:
                 best = (gain, region)
-        if best is None or best[0] <= 0.02:
+        if best is None:
             return False
         region = best[1]
-        self._region = region
         mask = region.mask(shape)
+        far, exit_rc = self._exit_cell(region, mask)
+        probe = None if exit_rc is not None else self._probe_cells(region, far)
+        if best[0] <= 0.02 and probe is None:
+            return False
+        self._region = region
         if self._visited is not None and self._visited.shape == shape:
             self._visited |= mask
-        far, exit_rc = self._exit_cell(region, mask)
         try:
             cells = stair_traversal_path(
                 mask,
@@ -728,8 +776,47 @@ class CrossFloorPlanner:
         if exit_rc is not None:
             cells = np.vstack([cells, exit_rc[None, :]])
             self._exit_z = float(self.active_map.traversable.ground_height[exit_rc[0], exit_rc[1]])
+        elif probe is not None:
+            cells = np.vstack([cells, probe])
         self._set_path(cells, float(pos[2]))
         return True
+
+    def _probe_cells(self, region: StairRegion, far: IntArray) -> IntArray | None:
+        """Unobserved cells straight beyond the far end along the flight, up to ``_PROBE_M``.
+
+        A forward camera does not see the steps right in front of the robot's feet, so a flight
+        often seems to end just ahead of it. When the cells beyond the far end are unobserved
+        (not a wall, not a drop the map has seen), the traversal walks a little into them and
+        looks again. Returns None when the next cell is observed or the flight has no length.
+        """
+        grid = _grid(self.active_map)
+        near = region.low_cell if self._direction > 0 else region.high_cell
+        d = (far - near).astype(np.float64)
+        length = float(np.hypot(d[0], d[1]))
+        if length < 2.0:
+            return None
+        # Walk out of the region's own cells along the flight first, then probe beyond it.
+        n_probe = math.ceil(_PROBE_M / grid.resolution_m)
+        steps = np.arange(1, n_probe + int(length) + 2, dtype=np.float64)
+        cells = np.round(far[None, :] + steps[:, None] * (d / length)[None, :]).astype(np.int64)
+        inside = grid.contains(cells)
+        cells = cells[: int(np.argmin(inside)) if not inside.all() else cells.shape[0]]
+        own = region.mask(grid.shape)[cells[:, 0], cells[:, 1]]
+        beyond = int(np.argmin(own)) if not own.all() else cells.shape[0]
+        cells = cells[beyond : beyond + n_probe]
+        trav = self.active_map.traversable
+        observed = getattr(trav, "observed", None)
+        seen = (
+            np.asarray(observed, dtype=bool)
+            if observed is not None
+            else np.isfinite(np.asarray(trav.ground_height, dtype=np.float64))
+        )
+        unseen = ~seen[cells[:, 0], cells[:, 1]] if cells.shape[0] else np.zeros(0, bool)
+        if unseen.size == 0 or not unseen[0]:
+            return None
+        run = int(np.argmin(unseen)) if not unseen.all() else unseen.size
+        out: IntArray = cells[:run]
+        return out
 
     def _exit_cell(
         self, region: StairRegion, stair_mask: BoolArray
@@ -999,7 +1086,8 @@ class CrossFloorPlanner:
             return self._begin_traverse(pos)
         if self._watch.update(remaining):
             return self._fail_stairs(pos, "no progress toward the stairs")
-        if dist > self.replan_m:
+        self._phase_steps += 1
+        if dist > self.replan_m or self._phase_steps % _REPLAN_EVERY == 0:
             assert self._region is not None
             goal = (
                 self._path_rc[-1]
@@ -1017,8 +1105,13 @@ class CrossFloorPlanner:
         self, observation: Observation | None, pos: FloatArray, pose: FloatArray
     ) -> CrossFloorCommand:
         switched = self._switch_transit_map(pos, pose)
+        if switched:
+            # The waypoints stay valid in the world; they are re-planned on the new map once
+            # it shows the flight.
+            self._path_rc = None
         self._advance(pos)
-        if switched or self._remaining(pos) <= self.reach_m:
+        self._phase_steps += 1
+        if self._remaining(pos) <= self.reach_m:
             done = not self._plan_traverse(pos) or self._remaining(pos) <= self.reach_m
             if done and self._exit_z is None and self._switch_transit_map(pos, pose, force=True):
                 # The flight ran out at the edge of the map's height band: look again on a
@@ -1029,8 +1122,10 @@ class CrossFloorPlanner:
                 self._turns = 0
                 self._frames = []
                 return self._step_panorama(observation, pos, pose)
-        elif self._path_stale(pos) and not self._plan_traverse(pos):
-            return self._fail_stairs(pos, "lost the stair region")
+        elif switched or self._path_stale(pos) or self._phase_steps % _REPLAN_EVERY == 0:
+            stale = self._path_stale(pos)
+            if not self._plan_traverse(pos) and stale:
+                return self._fail_stairs(pos, "lost the stair region")
         if self._watch.update(self._remaining(pos), self._direction * float(pos[2])):
             return self._fail_stairs(pos, "no progress on the stairs")
         return self._command("follow", reason="traversing stairs")
