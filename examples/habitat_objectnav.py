@@ -39,7 +39,7 @@ import time
 
 import numpy as np
 
-from zonda import ZondaConfig
+from zonda import ZondaAgent, ZondaConfig
 from zonda.adapters.habitat import (
     HM3D_OBJECTNAV_CATEGORIES,
     HabitatSensorSpec,
@@ -50,7 +50,6 @@ from zonda.adapters.habitat import (
 )
 from zonda.adapters.hf import GroundingDinoDetector, HFImageTextEmbedder, OwlV2Detector
 from zonda.adapters.openai_compat import OpenAICompatibleVLM
-from zonda.agent import ZondaAgent
 
 STEP_S = 0.1
 """Nominal seconds per Habitat step (Habitat has no clock; the tracker needs time stamps)."""
