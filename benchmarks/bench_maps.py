@@ -93,7 +93,8 @@ def frame_pose(x: float, y: float, yaw: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def detections_for(inst: np.ndarray, n: int, rng: np.random.Generator) -> Detections:
-    ids = [i for i in np.unique(inst).tolist() if i >= 0][:n]
+    # np.unique is very slow on large int arrays with numpy 2.4 here; bincount is not
+    ids = np.flatnonzero(np.bincount(inst.ravel() + 1, minlength=len(BOXES) + 1)[1:]).tolist()[:n]
     masks, boxes, labels = [], [], []
     for i in ids:
         m = inst == i
@@ -185,6 +186,8 @@ def bench_walk(n_frames: int) -> None:
     fmap = FloorMap.create((0.0, 0.0), 0.0)
     render_s = integrate_s = 0.0
     for i, (x, y, yaw) in enumerate(walk_poses(n_frames)):
+        if i and i % 200 == 0:
+            print(f"  ... {i} frames", flush=True)
         t0 = time.perf_counter()
         cam2world, base = frame_pose(x, y, yaw)
         depth, inst = render(cam2world)

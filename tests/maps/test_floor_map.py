@@ -342,3 +342,26 @@ def test_errors(scenes):
         Observation(obs.depth, obs.intrinsics, bad_pose, obs.base2world, 0.0)
     with pytest.raises(InvalidInputError, match="depth must have shape"):
         Observation(obs.depth[:, :-1], obs.intrinsics, obs.cam2world, obs.base2world, 0.0)
+
+
+def test_fast_frame_path_agrees_with_the_reference_back_projection(scenes):
+    """FloorMap's float32 separable back-projection vs backproject_depth + transform_points.
+
+    Box faces are kept off cell borders: a face exactly on a border (x = 2.0) lands on either
+    side depending on the last bit of float32 vs float64.
+    """
+    boxes = [(2.03, -0.33, 0.0, 2.63, 0.27, 0.5), (1.53, 0.83, 0.7, 2.47, 1.57, 0.75)]
+    obs, _ = _obs(scenes, yaw=0.2, boxes=boxes, ceiling=2.5, pitch=0.1)
+    fmap = FloorMap.create((0.0, 0.0), 0.0, CFG)
+    stats = fmap.integrate(obs, Detections.empty(), None)
+    pts, _ = backproject_depth(obs.depth, obs.intrinsics, min_depth_m=0.5, max_depth_m=5.0)
+    ref = FloorMap.create((0.0, 0.0), 0.0, CFG).traversable
+    ref_stats = ref.integrate_points(transform_points(pts, obs.cam2world))
+    assert stats.points_valid == ref_stats.points_valid == pts.shape[0]
+    assert abs(stats.points_used - ref_stats.points_used) <= 0.001 * pts.shape[0]
+    got = fmap.traversable
+    both = got.observed & ref.observed
+    assert both.sum() >= 0.99 * max(got.observed.sum(), ref.observed.sum())
+    assert np.allclose(got.ground_height[both], ref.ground_height[both], atol=0.005)
+    agree = got.traversable[both] == ref.traversable[both]
+    assert agree.mean() >= 0.99

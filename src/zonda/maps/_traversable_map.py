@@ -478,15 +478,16 @@ class TraversableMap:
         ws = self._ws
         z64 = ws.get("z64", n, np.float64)
         np.copyto(z64, z_rel)
-        zb = ws.get("zb", n, np.float64)
-        np.subtract(z64, self.height_band_m[0], out=zb)
-        zb *= 1.0 / self.overhead_gap_m
         bins = ws.get("bins", n, np.int64)
-        np.copyto(bins, zb, casting="unsafe")
-        np.minimum(bins, nb - 1, out=bins)
-        tmp = ws.get("tmp", n, np.int64)
-        np.multiply(local_cell, nb, out=tmp)
-        bins += tmp
+        np.multiply(local_cell, nb, out=bins)
+        if nb > 1:
+            zb = ws.get("zb", n, np.float64)
+            np.subtract(z64, self.height_band_m[0], out=zb)
+            zb *= 1.0 / self.overhead_gap_m
+            tmp = ws.get("tmp", n, np.int64)
+            np.copyto(tmp, zb, casting="unsafe")
+            np.minimum(tmp, nb - 1, out=tmp)
+            bins += tmp
         size = n_win * nb
         cnt = np.bincount(bins, minlength=size)
         zs = np.bincount(bins, weights=z64, minlength=size)
