@@ -15,6 +15,7 @@ import math
 import subprocess
 import sys
 import time
+from functools import partial
 
 import numpy as np
 
@@ -93,8 +94,10 @@ def main() -> None:
         p=[0.6, 0.2, 0.2],
     )
     print()
-    print(f"{'resolution':>10} {'step median':>12} {'step p90':>9} {'cpu median':>11} "
-          f"{'ray cast':>9} {'baseline':>9} {'speedup':>8} {'target':>7}")
+    print(
+        f"{'resolution':>10} {'step median':>12} {'step p90':>9} {'cpu median':>11} "
+        f"{'ray cast':>9} {'baseline':>9} {'speedup':>8} {'target':>7}"
+    )
     for (w, h), target in (((320, 240), 10.0), ((640, 480), 40.0)):
         env = SimEnv(SimConfig(width=w, height=h))
         env.reset(ep)
@@ -109,13 +112,9 @@ def main() -> None:
         b = env.building
         cam = env.position + np.array([0.0, 0.0, 0.88])
         maps = env._view_maps(float(cam[2]))
-        ray_ms = median_ms(
-            lambda: cast_rays(maps[0], maps[1], b.grid, cam, env.yaw, env.intrinsics), reps // 3
-        )
-        base_ms = median_ms(
-            lambda: march_baseline(maps[0], maps[1], b.grid, cam, env.yaw, env.intrinsics),
-            max(3, reps // 30),
-        )
+        args = (maps[0], maps[1], b.grid, cam, env.yaw, env.intrinsics)
+        ray_ms = median_ms(partial(cast_rays, *args), reps // 3)
+        base_ms = median_ms(partial(march_baseline, *args), max(3, reps // 30))
         step_ms = 1000 * float(np.median(wall))
         print(
             f"{w:>5}x{h:<4} {step_ms:>10.2f}ms {1000 * np.percentile(wall, 90):>7.2f}ms "

@@ -244,3 +244,17 @@ def test_pedestrians_can_vanish_on_arrival():
         obs, _ = env.step(DiscreteAction.TURN_RIGHT)
         assert env.pedestrians[0].arrived
         assert bool((obs.extras["instance_id"] == 100_000).any()) == visible
+
+
+def test_blocked_steps_slide_along_walls_unless_disabled():
+    _b, _s, (x, y) = stair_bottom(SPEC)
+    # 45 degrees into the outer wall at -x: sliding keeps moving along y, no sliding stops
+    moved = {}
+    for sliding in (True, False):
+        env = SimEnv(SimConfig(allow_sliding=sliding))
+        env.reset(episode_at(SPEC, (x, y), math.pi * 0.75, 0))
+        infos = [env.step(DiscreteAction.MOVE_FORWARD)[1] for _ in range(6)]
+        assert any(i.collided for i in infos)
+        moved[sliding] = infos[-1].moved_m
+        assert load_scene(SPEC).graph.node_at(np.array(infos[-1].position_xyz)) >= 0
+    assert moved[True] > 0.0 and moved[False] == 0.0

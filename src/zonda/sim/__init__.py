@@ -34,6 +34,7 @@ from zonda.sim._harness import (
     run_episode,
 )
 from zonda.sim._metrics import FAILURE_KINDS, EpisodeResult, score_episode, spl_term, summarize
+from zonda.sim._oracle import ShortestPathFollower
 from zonda.sim._palette import PALETTE, colour_lut, decode_colours
 from zonda.sim._pedestrians import Pedestrian, advance_pedestrian, position_at, spawn_pedestrian
 from zonda.sim._perception import (
@@ -47,7 +48,14 @@ from zonda.sim._perception import (
 )
 from zonda.sim._render import render_top_down, save_top_down_png, top_down_image
 from zonda.sim._scene import BuildingSpec, Scene, load_scene
-from zonda.sim._world import RayHits, WalkGraph, build_walk_graph, cast_rays, walkable_mask
+from zonda.sim._world import (
+    RayHits,
+    WalkGraph,
+    build_walk_graph,
+    cast_rays,
+    select_layer,
+    walkable_mask,
+)
 
 __all__ = [
     "ABLATIONS",
@@ -72,6 +80,7 @@ __all__ = [
     "RayHits",
     "Room",
     "Scene",
+    "ShortestPathFollower",
     "SimConfig",
     "SimDetector",
     "SimEmbedder",
@@ -101,6 +110,7 @@ __all__ = [
     "run_episode",
     "save_top_down_png",
     "score_episode",
+    "select_layer",
     "sim_perception",
     "spawn_pedestrian",
     "spl_term",

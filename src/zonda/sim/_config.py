@@ -46,6 +46,10 @@ class SimConfig(_Section):
     max_yaw_rate_radps: float = Field(
         2.0, gt=0.0, description="VelocityCommand yaw-rate clip (rad/s)."
     )
+    allow_sliding: bool = Field(
+        True,
+        description="A blocked sub-step slides along the free axis (as Habitat's allow_sliding).",
+    )
     collision_substep_m: float = Field(
         0.05, gt=0.0, description="Motion is checked for collisions at this spacing (m)."
     )

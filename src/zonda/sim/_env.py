@@ -1,10 +1,11 @@
 """The simulation environment: a robot with an RGB-D camera in a building with pedestrians.
 
 The robot is a cylinder (radius 0.18 m) that stands on the walkable graph of the building. A
-``MOVE_FORWARD`` moves it 0.25 m along its heading, checked every 0.05 m: it stops before a
-cell it cannot stand on (walls, furniture, drops, steps higher than 0.2 m); stair steps
-(0.167 m) are climbed. Turns are 30 degrees. A :class:`~zonda.types.VelocityCommand` is
-integrated as a unicycle over one ``velocity_dt_s``. Pedestrians walk during every step; a
+``MOVE_FORWARD`` moves it 0.25 m along its heading, checked every 0.05 m: a sub-step into a
+cell it cannot stand on (walls, furniture, drops, steps higher than 0.2 m) is a collision;
+the robot then slides along the free axis (``allow_sliding``, on by default as in Habitat) or
+stops (``allow_sliding=False``). Stair steps (0.167 m) are climbed. Turns are 30 degrees. A
+:class:`~zonda.types.VelocityCommand` is integrated as a unicycle over one ``velocity_dt_s``. Pedestrians walk during every step; a
 pedestrian closer than the two radii ends the episode as a collision. At the end of its path a
 pedestrian stands still (or vanishes with ``pedestrian_on_arrival="vanish"``).
 
@@ -323,14 +324,22 @@ class SimEnv:
         collided = False
         moved = 0.0
         for _ in range(n_sub):
-            if v_mps != 0.0 and not collided:
+            if v_mps != 0.0 and (cfg.allow_sliding or not collided):
                 heading = st.yaw + 0.5 * w_radps * dt
                 d = v_mps * dt
-                target = st.xyz[:2] + d * np.array([math.cos(heading), math.sin(heading)])
-                if self._try_move(target):
+                delta = d * np.array([math.cos(heading), math.sin(heading)])
+                if self._try_move(st.xyz[:2] + delta):
                     moved += abs(d)
                 else:
                     collided = True
+                    if cfg.allow_sliding:
+                        # slide along the free axis, the larger component first
+                        for axis in np.argsort(-np.abs(delta)):
+                            part = np.zeros(2)
+                            part[axis] = delta[axis]
+                            if abs(part[axis]) > 1e-9 and self._try_move(st.xyz[:2] + part):
+                                moved += abs(float(part[axis]))
+                                break
             st.yaw = float(wrap_angle(st.yaw + w_radps * dt))
             for ped in self.pedestrians:
                 advance_pedestrian(ped, dt)

@@ -209,12 +209,14 @@ def cast_rays(
     safe = np.maximum(flat, 0)
     g = np.where(inside, np.take(g2, safe), _SOLID_Z)
     c = np.where(inside, np.take(c2, safe), _SOLID_Z)
-    s_in_safe = np.maximum(s_in, 1e-9)
-    s_out_safe = np.maximum(s_out, 1e-9)
     # slope thresholds: row v (slope b_v) is blocked in segment k by the ground when
     # b_v >= t_ground[k], by the ceiling when b_v <= t_ceil[k]
-    t_ground = np.where(g <= zc, (zc - g) / s_out_safe, (zc - g) / s_in_safe) * norm[:, None]
-    t_ceil = np.where(c >= zc, (zc - c) / s_out_safe, (zc - c) / s_in_safe) * norm[:, None]
+    inv_in = norm[:, None] / np.maximum(s_in, 1e-9)
+    inv_out = norm[:, None] / np.maximum(s_out, 1e-9)
+    dg = zc - g
+    dc = zc - c
+    t_ground = dg * np.where(dg >= 0, inv_out, inv_in)
+    t_ceil = dc * np.where(dc <= 0, inv_out, inv_in)
     t_ground = np.minimum.accumulate(t_ground, axis=1)
     t_ceil = np.maximum.accumulate(t_ceil, axis=1)
     # rows v >= r_k are blocked by the ground of segment k or earlier (r_k non-increasing in
