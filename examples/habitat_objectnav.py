@@ -113,7 +113,8 @@ def main() -> None:
         args.vlm_url,
         args.vlm_model,
         api_key=os.environ.get(args.api_key_env),
-        timeout_s=config.verify.time_budget_s,
+        timeout_s=10.0,
+        total_timeout_s=config.verify.time_budget_s,  # a late answer counts as a failure
     )
     agent = ZondaAgent(
         config,

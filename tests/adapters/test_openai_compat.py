@@ -535,6 +535,14 @@ def test_server_slower_than_the_time_out(server):
         vlm.likely_room("fridge")
 
 
+def test_total_time_out_stops_retrying(server):
+    server.script(Reply(body=completion('{"room": "kitchen"}'), delay_s=1.0))
+    vlm = make_vlm(server, timeout_s=0.25, max_retries=10, total_timeout_s=0.6)
+    with vlm, pytest.raises(ModelCallError, match=r"budget of 0.6 s is spent"):
+        vlm.likely_room("fridge")
+    assert 1 <= len(server.requests) < 11  # the budget, not max_retries, ended the call
+
+
 def test_time_out_then_success(server):
     server.script(
         Reply(body=completion('{"room": "kitchen"}'), delay_s=1.0),
@@ -584,6 +592,7 @@ def test_classify_without_rgb_raises_before_any_request(server):
         ({"max_tokens": 0}, "max_tokens must be an integer >= 1"),
         ({"backoff_s": -1.0}, "backoff_s must be >= 0"),
         ({"max_backoff_s": float("nan")}, "max_backoff_s must be a finite real number"),
+        ({"total_timeout_s": 0.0}, "total_timeout_s must be > 0"),
         ({"max_image_side": 0}, "max_image_side must be an integer >= 1 or None"),
         ({"max_panorama_images": 0}, "max_panorama_images must be an integer >= 1"),
     ],

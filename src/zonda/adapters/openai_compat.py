@@ -666,6 +666,10 @@ class OpenAICompatibleVLM:
         ``Retry-After`` header in seconds takes precedence (also capped).
     max_backoff_s : float, keyword-only
         Longest wait between attempts, seconds.
+    total_timeout_s : float, optional, keyword-only
+        Budget of one call over all attempts and waits: an attempt gets at most the time left,
+        and no retry starts once it is spent. Match it to the agent's ``verify.time_budget_s``
+        (the agent treats an answer that came too late as a failure).
     max_tokens : int, keyword-only
         Completion length limit sent with each request.
     max_image_side : int or None, keyword-only
@@ -703,6 +707,7 @@ class OpenAICompatibleVLM:
         max_retries: int = 2,
         backoff_s: float = 0.5,
         max_backoff_s: float = 8.0,
+        total_timeout_s: float | None = None,
         max_tokens: int = 256,
         max_image_side: int | None = 512,
         max_panorama_images: int = 12,
@@ -741,6 +746,9 @@ class OpenAICompatibleVLM:
         self.timeout_s = check_positive(timeout_s, "timeout_s")
         self.backoff_s = check_positive(backoff_s, "backoff_s", allow_zero=True)
         self.max_backoff_s = check_positive(max_backoff_s, "max_backoff_s", allow_zero=True)
+        self.total_timeout_s = (
+            None if total_timeout_s is None else check_positive(total_timeout_s, "total_timeout_s")
+        )
         self.base_url = base_url.rstrip("/")
         self.endpoint = self.base_url + "/chat/completions"
         self.model = model.strip()
@@ -836,12 +844,24 @@ class OpenAICompatibleVLM:
             body["response_format"] = {"type": "json_object"}
         httpx = self._httpx
         failure = "no attempt made"
+        started = time.monotonic()
+        attempts = 0
         for attempt in range(self.max_retries + 1):
+            timeout_s = self.timeout_s
+            if self.total_timeout_s is not None:
+                left = self.total_timeout_s - (time.monotonic() - started)
+                if left <= 0.0:
+                    failure += f"; the call's budget of {self.total_timeout_s} s is spent"
+                    break
+                timeout_s = min(timeout_s, left)
+            attempts += 1
             retry_after: float | None = None
             try:
-                response = self._client.post(self.endpoint, json=body)
+                response = self._client.post(
+                    self.endpoint, json=body, timeout=httpx.Timeout(timeout_s)
+                )
             except httpx.TimeoutException as exc:
-                failure = f"timed out after {self.timeout_s} s ({type(exc).__name__})"
+                failure = f"timed out after {timeout_s:.3g} s ({type(exc).__name__})"
             except httpx.TransportError as exc:
                 failure = f"connection failed ({type(exc).__name__}: {exc})"
             else:
@@ -864,10 +884,12 @@ class OpenAICompatibleVLM:
                 retry_after = _retry_after_s(response.headers.get("retry-after"))
             if attempt < self.max_retries:
                 wait = self.backoff_s * 2.0**attempt if retry_after is None else retry_after
-                time.sleep(min(wait, self.max_backoff_s))
+                wait = min(wait, self.max_backoff_s)
+                if self.total_timeout_s is not None:
+                    wait = min(wait, max(0.0, self.total_timeout_s - (time.monotonic() - started)))
+                time.sleep(wait)
         raise ModelCallError(
-            f"the model call to {self.endpoint} failed after {self.max_retries + 1} attempt(s): "
-            f"{failure}"
+            f"the model call to {self.endpoint} failed after {attempts} attempt(s): {failure}"
         )
 
     def close(self) -> None:
