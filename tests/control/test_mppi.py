@@ -612,3 +612,38 @@ def test_unwrapped_yaw_gives_the_same_plan():
     assert a.command.v_mps == pytest.approx(b.command.v_mps, abs=1e-5)
     assert a.command.w_radps == pytest.approx(b.command.w_radps, abs=1e-5)
     np.testing.assert_allclose(a.trajectory, b.trajectory, atol=1e-4)
+
+
+def test_a_field_cropped_to_the_window_plans_like_the_full_map():
+    grid = GridSpec((-10.0, -10.0), 0.1, (200, 200))
+    occ = disc_field([(2.5, 0.1), (1.0, -1.2), (8.0, 8.0)], [0.3, 0.4, 1.0], grid)
+    occ[:, :5] = True  # far-away walls outside the window
+    full = ObstacleField.from_obstacles(occ, grid)
+    path = np.array([[0.0, 0.0], [5.0, 0.0]])
+    ctrl_full, ctrl_crop = MPPIController(rng=4), MPPIController(rng=4)
+    state = np.zeros(3)
+    obstacle_cost = 0.0
+    for _ in range(20):
+        crop = ObstacleField.from_obstacles(
+            occ, grid, center_xy=state[:2], half_extent_m=ctrl_crop.obstacle_window_m
+        )
+        assert crop.distance_m.size < full.distance_m.size
+        a = ctrl_full.command(state, path, obstacle_field=full)
+        b = ctrl_crop.command(state, path, obstacle_field=crop)
+        # equal up to float32 rounding (the sub-grid has another origin)
+        assert b.command.v_mps == pytest.approx(a.command.v_mps, abs=1e-4)
+        assert b.command.w_radps == pytest.approx(a.command.w_radps, abs=1e-4)
+        assert b.cost_terms == pytest.approx(dict(a.cost_terms), rel=1e-3, abs=1e-4)
+        obstacle_cost += a.cost_terms["obstacle"]
+        state = unicycle_step(state, a.command.v_mps, a.command.w_radps)
+    assert obstacle_cost > 0.0  # the obstacles did shape the plans
+    trav = ObstacleField.from_traversable(~occ, grid, center_xy=[0.0, 0.0], half_extent_m=1.0)
+    assert trav.grid.shape == (22, 22) and trav.grid.origin_xy == pytest.approx((-1.1, -1.1))
+    edge = ObstacleField.from_obstacles(occ, grid, center_xy=[50.0, 50.0], half_extent_m=1.0)
+    assert edge.grid.shape == (1, 1)  # a centre off the grid keeps the nearest border cell
+    with pytest.raises(InvalidInputError, match="center_xy and half_extent_m must be given"):
+        ObstacleField.from_obstacles(occ, grid, center_xy=[0.0, 0.0])
+    with pytest.raises(InvalidInputError, match="half_extent_m must be > 0"):
+        ObstacleField.from_obstacles(occ, grid, center_xy=[0.0, 0.0], half_extent_m=0.0)
+    with pytest.raises(InvalidInputError, match="center_xy must be finite"):
+        ObstacleField.from_obstacles(occ, grid, center_xy=[np.nan, 0.0], half_extent_m=1.0)

@@ -412,51 +412,100 @@ class ObstacleField:
         object.__setattr__(self, "distance_m", dist)
 
     @classmethod
-    def from_obstacles(cls, obstacle: ArrayLike, grid: GridSpec) -> ObstacleField:
+    def from_obstacles(
+        cls,
+        obstacle: ArrayLike,
+        grid: GridSpec,
+        *,
+        center_xy: ArrayLike | None = None,
+        half_extent_m: float | None = None,
+    ) -> ObstacleField:
         """Build the field of an obstacle mask (R, C) on ``grid`` (True = obstacle).
 
+        Parameters
+        ----------
+        obstacle : array-like of shape (R, C), bool
+            True where a cell is an obstacle.
+        grid : GridSpec
+            The grid of ``obstacle``.
+        center_xy : array-like of shape (2,), optional
+            With ``half_extent_m``: build the field only on the cells within ``half_extent_m``
+            (plus one cell) of this point, a sub-grid aligned with ``grid``. With the robot's
+            position and :attr:`MPPIController.obstacle_window_m`, every rollout stays inside
+            and gets the costs of the full-map field (the distance transforms of a 64 m map at
+            0.1 m take ~60-90 ms, those of the default controller's window under 1 ms).
+        half_extent_m : float, optional
+            Half side (m) of the window, > 0.
+
         Raises
         ------
         InvalidInputError
-            When the mask is not boolean or its shape differs from ``grid.shape``.
+            When the mask is not boolean, its shape differs from ``grid.shape``, only one of
+            ``center_xy`` and ``half_extent_m`` is given, or they are not finite.
         """
-        if not isinstance(grid, GridSpec):
-            raise InvalidInputError(f"grid must be a GridSpec, got {describe(grid)}")
-        occ = check_array(
-            obstacle,
-            "obstacle",
-            shape=grid.shape,
-            dtype=bool,
-            kinds="b",
-            shape_hint=f"(R, C) = {grid.shape}",
-        )
-        return cls(signed_distance_field(occ, resolution_m=grid.resolution_m), grid)
+        occ = _check_mask(obstacle, "obstacle", grid)
+        return cls._build(occ, grid, center_xy, half_extent_m)
 
     @classmethod
-    def from_traversable(cls, traversable: ArrayLike, grid: GridSpec) -> ObstacleField:
+    def from_traversable(
+        cls,
+        traversable: ArrayLike,
+        grid: GridSpec,
+        *,
+        center_xy: ArrayLike | None = None,
+        half_extent_m: float | None = None,
+    ) -> ObstacleField:
         """Build the field of a traversable mask (R, C): every non-traversable cell (obstacle
-        or unknown) counts as an obstacle.
+        or unknown) counts as an obstacle. ``center_xy`` and ``half_extent_m`` crop as in
+        :meth:`from_obstacles`.
 
         Raises
         ------
         InvalidInputError
-            When the mask is not boolean or its shape differs from ``grid.shape``.
+            As :meth:`from_obstacles`.
         """
-        if not isinstance(grid, GridSpec):
-            raise InvalidInputError(f"grid must be a GridSpec, got {describe(grid)}")
-        trav = check_array(
-            traversable,
-            "traversable",
-            shape=grid.shape,
-            dtype=bool,
-            kinds="b",
-            shape_hint=f"(R, C) = {grid.shape}",
-        )
-        return cls(signed_distance_field(~trav, resolution_m=grid.resolution_m), grid)
+        trav = _check_mask(traversable, "traversable", grid)
+        return cls._build(~trav, grid, center_xy, half_extent_m)
+
+    @classmethod
+    def _build(
+        cls,
+        occ: BoolArray,
+        grid: GridSpec,
+        center_xy: ArrayLike | None,
+        half_extent_m: float | None,
+    ) -> ObstacleField:
+        if (center_xy is None) != (half_extent_m is None):
+            raise InvalidInputError(
+                "center_xy and half_extent_m must be given together, got "
+                f"center_xy={describe(center_xy)} and half_extent_m={describe(half_extent_m)}"
+            )
+        if center_xy is not None and half_extent_m is not None:
+            c = check_array(center_xy, "center_xy", shape=(2,), finite=True, kinds="biuf")
+            half = check_positive(half_extent_m, "half_extent_m")
+            res = grid.resolution_m
+            rows, cols = grid.shape
+            x0, y0 = grid.origin_xy
+            c0 = min(max(math.floor((c[0] - half - x0) / res) - 1, 0), cols - 1)
+            c1 = max(min(math.ceil((c[0] + half - x0) / res) + 1, cols), c0 + 1)
+            r0 = min(max(math.floor((c[1] - half - y0) / res) - 1, 0), rows - 1)
+            r1 = max(min(math.ceil((c[1] + half - y0) / res) + 1, rows), r0 + 1)
+            occ = occ[r0:r1, c0:c1]
+            grid = GridSpec((x0 + c0 * res, y0 + r0 * res), res, (r1 - r0, c1 - c0))
+        return cls(signed_distance_field(occ, resolution_m=grid.resolution_m), grid)
 
     def sample(self, points_xy: ArrayLike) -> Float32Array:
         """Signed distance (m) at world points (..., 2) -> (...), float32 (clamped at borders)."""
         return sample_grid_bilinear(self.distance_m, self.grid, points_xy)
+
+
+def _check_mask(value: ArrayLike, name: str, grid: GridSpec) -> BoolArray:
+    if not isinstance(grid, GridSpec):
+        raise InvalidInputError(f"grid must be a GridSpec, got {describe(grid)}")
+    mask: BoolArray = check_array(
+        value, name, shape=grid.shape, dtype=bool, kinds="b", shape_hint=f"(R, C) = {grid.shape}"
+    )
+    return mask
 
 
 def interpolate_predictions(
@@ -867,6 +916,20 @@ class MPPIController:
         self._nom_v = np.full(self.T, self._v_rest, dtype=_F32)
         self._nom_w = np.full(self.T, self._w_rest, dtype=_F32)
         self._last_u = (self._v_rest, self._w_rest)
+
+    @property
+    def obstacle_window_m(self) -> float:
+        """Half side (m) of the square around the robot an :class:`ObstacleField` must cover.
+
+        The rollouts' reach ``v_max * T * dt``, plus the obstacle margin and the robot radius
+        (the distances at which a cost starts), plus 1 m of slack for the bilinear corners:
+        for map resolutions up to 0.25 m, a field cropped to this window gives the costs of the
+        full-map field to every rollout that stays out of obstacles. Pass it to
+        :meth:`ObstacleField.from_obstacles`.
+        """
+        cfg = self.config
+        horizon_m = self._v_max * cfg.dt_s * self.T
+        return float(horizon_m + cfg.obstacle_margin_m + self.robot_radius_m + 1.0)
 
     @property
     def nominal_controls(self) -> Float32Array:
