@@ -7,7 +7,8 @@ the robot then slides along the free axis (``allow_sliding``, on by default as i
 stops (``allow_sliding=False``). Stair steps (0.167 m) are climbed. Turns are 30 degrees. A
 :class:`~zonda.types.VelocityCommand` is integrated as a unicycle over one ``velocity_dt_s``.
 Pedestrians walk during every step; a pedestrian closer than the two radii ends the episode as
-a collision. At the end of its path a pedestrian stands still (or vanishes with ``pedestrian_on_arrival="vanish"``).
+a collision. At the end of its path a pedestrian stands still (or vanishes with
+``pedestrian_on_arrival="vanish"``).
 
 Observations are real :class:`~zonda.types.Observation` frames rendered by exact ray casting
 (:func:`~zonda.sim.cast_rays`): depth in metres (0 outside 0.5-5.0 m), the colour-coded RGB image
