@@ -47,6 +47,13 @@ def test_blocks_are_the_components_of_the_eps_graph(points: np.ndarray, eps: flo
     assert len(np.unique(labels)) == len(expected)
     for comp in expected:
         assert len({int(labels[i]) for i in comp}) == 1
+    # The same partition as scikit-learn's DBSCAN on the same sparse radius graph.
+    from sklearn.cluster import DBSCAN
+
+    stored = (d <= eps) & ~np.eye(len(points), dtype=bool)
+    graph = csr_array((np.maximum(d[stored], 1e-12), np.nonzero(stored)), shape=d.shape)
+    ref = DBSCAN(eps=eps, min_samples=1, metric="precomputed").fit(graph).labels_
+    assert len({(int(a), int(b)) for a, b in zip(labels, ref, strict=True)}) == len(expected)
     # Ids are 0..B-1 numbered by first appearance.
     _, first = np.unique(labels, return_index=True)
     assert np.array_equal(labels[np.sort(first)], np.arange(len(expected)))

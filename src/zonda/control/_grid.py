@@ -23,7 +23,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage
 from scipy.sparse import csr_array
 from scipy.sparse.csgraph import dijkstra
 
@@ -36,6 +35,7 @@ __all__ = [
     "GridPath",
     "astar",
     "geodesic_distances",
+    "geodesic_distances_to",
     "geodesic_field",
     "geodesic_neighbour_graph",
     "geodesic_pairwise",
@@ -106,6 +106,8 @@ class _GridGraph:
         labelling gives them.
         """
         if self._labels is None:
+            from scipy import ndimage  # lazily: it is heavy to import and only needed here
+
             image, _ = ndimage.label(self.free)
             r = self.node_rc[0].astype(np.int64) - self.offset[0]
             c = self.node_rc[1].astype(np.int64) - self.offset[1]
@@ -813,4 +815,70 @@ def geodesic_neighbour_graph(
     first[1:] = key[1:] != key[:-1]
     best_key = key[first]
     out: csr_array = csr_array((length[first], (best_key // k, best_key % k)), shape=(k, k))
+    return out
+
+
+def geodesic_distances_to(
+    traversable: ArrayLike,
+    sources_rc: ArrayLike,
+    targets_rc: ArrayLike,
+    *,
+    resolution_m: float,
+    limit_m: float = math.inf,
+) -> FloatArray:
+    """Geodesic distance from the nearest source to each target cell (no (R, C) map is built).
+
+    Parameters
+    ----------
+    traversable : array-like of shape (R, C), bool
+        ``True`` where the robot may stand.
+    sources_rc : array-like of shape (2,) or (K, 2), int
+        Source cells, inside the grid and traversable.
+    targets_rc : array-like of shape (N, 2), int
+        Cells inside the grid (blocked ones get ``inf``).
+    resolution_m : float
+        Cell side (m).
+    limit_m : float
+        Targets farther than this get ``inf``.
+
+    Returns
+    -------
+    numpy.ndarray of shape (N,), float64
+
+    Raises
+    ------
+    InvalidInputError
+        As :func:`geodesic_distances`, or targets outside the grid.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> grid = np.ones((3, 3), dtype=bool); grid[1, 1] = False
+    >>> geodesic_distances_to(grid, (0, 0), [[2, 2], [1, 1]], resolution_m=0.5).tolist()
+    [2.0, inf]
+    """
+    res = check_positive(resolution_m, "resolution_m")
+    if not isinstance(limit_m, int | float | np.integer | np.floating) or isinstance(limit_m, bool):
+        raise InvalidInputError(f"limit_m must be a real number >= 0, got {describe(limit_m)}")
+    lim = float(limit_m)
+    if math.isnan(lim) or lim < 0.0:
+        raise InvalidInputError(f"limit_m must be >= 0 (inf for no limit), got {lim}")
+    grid = _check_grid(traversable)
+    cells = _check_cells(sources_rc, "sources_rc", grid)
+    targets = check_array(targets_rc, "targets_rc", shape=(None, 2), dtype=np.int64, kinds="iu")
+    rows, cols = grid.shape
+    inside = (
+        (targets[:, 0] >= 0)
+        & (targets[:, 0] < rows)
+        & (targets[:, 1] >= 0)
+        & (targets[:, 1] < cols)
+    )
+    if not np.all(inside):
+        bad = targets[~inside][0].tolist()
+        raise InvalidInputError(f"targets_rc must lie inside the ({rows}, {cols}) grid, got {bad}")
+    graph = _graph(grid)
+    src = np.unique(graph.node_of_flat[cells[:, 0] * cols + cells[:, 1]])
+    dist_nodes = dijkstra(graph.csr, indices=src, min_only=True, limit=lim / res)
+    tnodes = graph.node_of_flat[targets[:, 0] * cols + targets[:, 1]]
+    out: FloatArray = np.where(tnodes >= 0, dist_nodes[np.maximum(tnodes, 0)] * res, np.inf)
     return out

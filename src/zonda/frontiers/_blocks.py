@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 from scipy.sparse import csr_array, issparse
-from scipy.sparse.csgraph import dijkstra
+from scipy.sparse.csgraph import connected_components, dijkstra
 
 from zonda._typing import ArrayLike, FloatArray, IntArray
 from zonda._validation import check_array, check_finite_scalar, check_positive, describe
@@ -62,6 +62,11 @@ def cluster_blocks(
 ) -> IntArray:
     """Group frontiers into blocks: DBSCAN on a sparse precomputed geodesic radius graph.
 
+    With ``min_samples=1`` (the default) every frontier is a DBSCAN core point and the blocks
+    are exactly the connected components of the radius graph; they are computed as such (the
+    same labels as scikit-learn's DBSCAN, which the tests check, without its overhead).
+    Otherwise scikit-learn's ``DBSCAN(metric="precomputed")`` runs on the sparse graph.
+
     Parameters
     ----------
     frontiers : Frontiers or int
@@ -94,8 +99,6 @@ def cluster_blocks(
     >>> cluster_blocks(3, d, eps_m=2.0).tolist()
     [0, 0, 1]
     """
-    from sklearn.cluster import DBSCAN
-
     k = len(frontiers) if isinstance(frontiers, Frontiers) else frontiers
     if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 0:
         raise InvalidInputError(f"frontiers must be Frontiers or a count >= 0, got {describe(k)}")
@@ -115,10 +118,18 @@ def cluster_blocks(
     # implicit zero, so coincident frontiers are stored as a tiny positive distance.
     data = np.maximum(coo.data[keep], 1e-12)
     graph = csr_array((data, (coo.row[keep], coo.col[keep])), shape=(k, k))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # sparse-efficiency warnings inside scikit-learn
-        raw = DBSCAN(eps=eps, min_samples=int(min_samples), metric="precomputed").fit(graph).labels_
-    raw = np.asarray(raw, dtype=np.int64)
+    if min_samples == 1:
+        # Every point is a core point: DBSCAN's clusters are exactly the connected components
+        # of the radius graph (tested against scikit-learn), found without its overhead.
+        _, comp = connected_components(graph, directed=False)
+        raw = np.asarray(comp, dtype=np.int64)
+    else:
+        from sklearn.cluster import DBSCAN
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # sparse-efficiency warnings inside scikit-learn
+            model = DBSCAN(eps=eps, min_samples=int(min_samples), metric="precomputed")
+            raw = np.asarray(model.fit(graph).labels_, dtype=np.int64)
     noise = raw < 0
     raw[noise] = raw.max(initial=-1) + 1 + np.arange(int(noise.sum()))
     _, first_index, inverse = np.unique(raw, return_index=True, return_inverse=True)

@@ -148,33 +148,43 @@ def _group_stats(cells: IntArray, labels: IntArray, k: int) -> tuple[FloatArray,
     return cent, max_d2
 
 
-def _split_groups(cells: IntArray, labels: IntArray, max_extent_cells: float) -> IntArray:
-    """Split groups until every cell is within ``max_extent_cells`` of its group's centroid."""
-    shape = (int(cells[:, 0].max()) + 1, int(cells[:, 1].max()) + 1)
-    limit2 = max_extent_cells**2
+def _bisect_until_small(cells: IntArray, labels: IntArray, limit2: float) -> IntArray:
+    """Halve violating groups along their wider axis at the mean until none violates."""
     for _ in range(64):  # each pass at least halves the extent of every violating group
+        _, labels = np.unique(labels, return_inverse=True)
         k = int(labels.max()) + 1
         cent, max_d2 = _group_stats(cells, labels, k)
         bad = max_d2 > limit2 + 1e-9
         if not np.any(bad):
             break
         counts = np.bincount(labels, minlength=k).astype(np.float64)
-        var = (
-            np.stack(
-                [
-                    np.bincount(labels, weights=(cells[:, 0] - cent[labels, 0]) ** 2, minlength=k),
-                    np.bincount(labels, weights=(cells[:, 1] - cent[labels, 1]) ** 2, minlength=k),
-                ],
-                axis=1,
-            )
-            / counts[:, None]
+        spread = cells - cent[labels]
+        var = np.stack(
+            [
+                np.bincount(labels, weights=spread[:, 0] ** 2, minlength=k),
+                np.bincount(labels, weights=spread[:, 1] ** 2, minlength=k),
+            ],
+            axis=1,
         )
-        axis = np.argmax(var, axis=1)
+        axis = np.argmax(var / counts[:, None], axis=1)
         cell_axis = axis[labels]
-        coord = cells[np.arange(cells.shape[0]), cell_axis]
-        upper = bad[labels] & (coord > cent[labels, cell_axis])
+        upper = bad[labels] & (spread[np.arange(cells.shape[0]), cell_axis] > 0.0)
         labels = np.where(upper, labels + k, labels)
+    out: IntArray = labels.astype(np.int64)
+    return out
+
+
+def _split_groups(cells: IntArray, labels: IntArray, max_extent_cells: float) -> IntArray:
+    """Split groups until every cell is within ``max_extent_cells`` of its group's centroid and
+    every group is 8-connected (a halved U-shape can fall apart; its pieces are checked again)."""
+    shape = (int(cells[:, 0].max()) + 1, int(cells[:, 1].max()) + 1)
+    limit2 = max_extent_cells**2
+    for _ in range(64):
+        labels = _bisect_until_small(cells, labels, limit2)
+        n_groups = int(labels.max()) + 1
         labels = _components(cells, labels, shape)
+        if int(labels.max()) + 1 == n_groups:
+            break
     _, dense = np.unique(labels, return_inverse=True)
     out: IntArray = dense.astype(np.int64)
     return out
@@ -369,8 +379,16 @@ def frontier_values(
     disk = (dr**2 + dc**2) * res * res <= radius * radius + 1e-12
     off_r = dr[disk]
     off_c = dc[disk]
-    padded = np.pad(vals, half, mode="constant", constant_values=-np.inf)
-    window = padded[cells[:, 0, None] + half + off_r, cells[:, 1, None] + half + off_c]
+    # Pad only the part of the map around the frontier cells.
+    r0 = max(int(cells[:, 0].min()) - half, 0)
+    c0 = max(int(cells[:, 1].min()) - half, 0)
+    r1 = min(int(cells[:, 0].max()) + half + 1, rows)
+    c1 = min(int(cells[:, 1].max()) + half + 1, cols)
+    padded = np.full((r1 - r0 + 2 * half, c1 - c0 + 2 * half), -np.inf)
+    padded[half : half + r1 - r0, half : half + c1 - c0] = vals[r0:r1, c0:c1]
+    local_r = cells[:, 0, None] - r0 + half + off_r
+    local_c = cells[:, 1, None] - c0 + half + off_c
+    window = padded[local_r, local_c]
     per_cell = window.max(axis=1)
     out = np.full(k, -np.inf)
     np.maximum.at(out, frontiers.labels, per_cell)

@@ -26,7 +26,7 @@ from zonda._typing import ArrayLike, BoolArray, FloatArray, IntArray
 from zonda._validation import check_array, check_positive, describe
 from zonda.config import ExplorationConfig
 from zonda.control._grid import (
-    geodesic_distances,
+    geodesic_distances_to,
     geodesic_neighbour_graph,
     geodesic_pairwise,
 )
@@ -296,9 +296,8 @@ class ExplorationPlanner:
         if len(frontiers) == 0:
             self._state.goal_rc = None
             return self._exhausted(robot, "no reachable frontier on this floor")
-        dist_map = geodesic_distances(plan_mask, robot, resolution_m=res)
         reps = frontiers.representatives
-        robot_dist = dist_map[reps[:, 0], reps[:, 1]]
+        robot_dist = geodesic_distances_to(plan_mask, robot, reps, resolution_m=res)
         values = frontier_values(
             frontiers, sem, radius_m=cfg.frontier_value_radius_m, resolution_m=res
         )
