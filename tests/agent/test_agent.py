@@ -1,0 +1,563 @@
+"""ZondaAgent: construction and input checks, state contents, determinism, continuous actions and
+fault injection (the agent never raises and keeps acting when its models misbehave).
+
+Episodes run in the built-in simulator at 160x120 for a few dozen steps, so these tests check
+contracts and robustness, not trajectories.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable, Sequence
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+import pytest
+
+from zonda.agent import AgentEvent, AgentState, Mode, ZondaAgent
+from zonda.config import ZondaConfig
+from zonda.errors import InvalidInputError
+from zonda.sim import Episode, SimConfig, SimEnv, make_episodes, sim_perception
+from zonda.testing import FakeDetector, FakeEmbedder, FakeRoomPrior, FakeVerifier
+from zonda.types import Detections, DiscreteAction, Observation, VelocityCommand, Verdict, View
+
+SIM = SimConfig(width=160, height=120, max_steps=200)
+NO_VERIFY = ZondaConfig().with_updates({"verify": {"mode": "none"}})
+TIMING_KEYS = {
+    "perception_ms",
+    "tracking_ms",
+    "embedding_ms",
+    "mapping_ms",
+    "planning_ms",
+    "total_ms",
+}
+
+
+@lru_cache(maxsize=4)
+def episode(seed: int = 2) -> Episode:
+    """A single-floor static episode (seed 2: a candidate is verified within ~20 steps)."""
+    return make_episodes("static", 1, seed=seed, floors=(1,))[0]
+
+
+def sim_agent(
+    env: SimEnv, ep: Episode, config: ZondaConfig | None = None, **models: Any
+) -> ZondaAgent:
+    """An agent on the simulated perception, with some models replaced by ``models``."""
+    sim = sim_perception(env, None, seed=ep.seed)
+    kw: dict[str, Any] = {
+        "detector": sim.detector,
+        "embedder": sim.embedder,
+        "room_prior": sim.room_prior,
+        "verifier": sim.verifier,
+        "floor_reasoner": sim.floor_reasoner,
+    }
+    kw.update(models)
+    return ZondaAgent(config, rng=ep.seed, **kw)
+
+
+def assert_valid_action(action: object) -> None:
+    if isinstance(action, VelocityCommand):
+        assert math.isfinite(action.v_mps) and math.isfinite(action.w_radps)
+    else:
+        assert isinstance(action, DiscreteAction), f"not an action: {action!r}"
+
+
+def drive(
+    env: SimEnv,
+    agent: ZondaAgent,
+    ep: Episode,
+    steps: int,
+    *,
+    edit: Callable[[int, Observation], Observation] | None = None,
+    until: Callable[[ZondaAgent], bool] | None = None,
+) -> list[object]:
+    """Run up to ``steps`` agent steps (``edit(i, obs)`` may replace the observation) and check
+    every action; stops early at STOP, the end of the episode or when ``until(agent)``."""
+    obs = env.reset(ep)
+    agent.reset(ep.target)
+    actions: list[object] = []
+    for i in range(steps):
+        seen = edit(i, obs) if edit is not None else obs
+        action = agent.step(seen)
+        assert_valid_action(action)
+        actions.append(action)
+        if action is DiscreteAction.STOP or (until is not None and until(agent)):
+            break
+        obs, info = env.step(action)
+        if info.done:
+            break
+    return actions
+
+
+def failure_events(state: AgentState, model: str) -> list[AgentEvent]:
+    return [e for e in state.events if e.kind == "model_failure" and e.data.get("model") == model]
+
+
+# ======================================================================= construction
+
+
+def test_default_construction_and_reset_state() -> None:
+    agent = ZondaAgent(detector=FakeDetector(), verifier=FakeVerifier())
+    agent.reset("tv")
+    st = agent.state()
+    assert st.mode is Mode.INITIAL_SPIN and agent.mode is Mode.INITIAL_SPIN
+    assert st.step == 0 and st.target == "tv" and st.stop_reason is None
+    assert st.floor_id is None and st.floor_map is None
+    assert dict(st.model_failures) == {}
+    assert st.events and st.events[0].kind == "mode"
+
+
+def test_missing_verifier_with_multi_view_mode() -> None:
+    with pytest.raises(
+        InvalidInputError, match=r"verifier is required with verify.mode = 'multi_view'"
+    ):
+        ZondaAgent(detector=FakeDetector())
+    cfg = ZondaConfig().with_updates({"verify": {"mode": "single_view"}})
+    with pytest.raises(InvalidInputError, match="verifier is required"):
+        ZondaAgent(cfg, detector=FakeDetector())
+    ZondaAgent(NO_VERIFY, detector=FakeDetector())  # mode "none" needs no verifier
+
+
+def test_config_must_be_a_zonda_config() -> None:
+    with pytest.raises(InvalidInputError, match="config must be a ZondaConfig"):
+        ZondaAgent({"verify": {"mode": "none"}}, detector=FakeDetector())  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("detector", [None, object(), "owlv2", FakeEmbedder()])
+def test_detector_must_implement_the_protocol(detector: object) -> None:
+    with pytest.raises(InvalidInputError, match="detector must implement ObjectDetector"):
+        ZondaAgent(NO_VERIFY, detector=detector)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("name", "proto"),
+    [
+        ("embedder", "ImageTextEmbedder"),
+        ("room_prior", "RoomPrior"),
+        ("verifier", "TargetVerifier"),
+        ("floor_reasoner", "FloorReasoner"),
+    ],
+)
+def test_optional_models_must_implement_their_protocol(name: str, proto: str) -> None:
+    with pytest.raises(InvalidInputError, match=rf"{name} must implement {proto} or be None"):
+        ZondaAgent(NO_VERIFY, detector=FakeDetector(), **{name: FakeDetector()})
+
+
+def test_step_before_reset() -> None:
+    agent = ZondaAgent(NO_VERIFY, detector=FakeDetector())
+    env = SimEnv(SIM)
+    obs = env.reset(episode())
+    with pytest.raises(InvalidInputError, match=r"call reset\(target\) before step\(\)"):
+        agent.step(obs)
+
+
+@pytest.mark.parametrize("bad", [None, np.zeros((120, 160), dtype=np.float32), {"depth": 0}])
+def test_step_needs_an_observation(bad: object) -> None:
+    agent = ZondaAgent(NO_VERIFY, detector=FakeDetector())
+    agent.reset("tv")
+    with pytest.raises(InvalidInputError, match="observation must be an Observation"):
+        agent.step(bad)  # type: ignore[arg-type]
+    assert agent.state().step == 0
+
+
+@pytest.mark.parametrize("target", ["", "   ", None, 3, ["tv"]])
+def test_reset_needs_a_non_empty_str(target: object) -> None:
+    agent = ZondaAgent(NO_VERIFY, detector=FakeDetector())
+    with pytest.raises(InvalidInputError, match="target must be a non-empty str"):
+        agent.reset(target)  # type: ignore[arg-type]
+
+
+def test_room_prior_answer_is_kept_and_a_bad_answer_is_counted() -> None:
+    agent = ZondaAgent(NO_VERIFY, detector=FakeDetector(), room_prior=FakeRoomPrior())
+    agent.reset("bed")
+    assert isinstance(agent.state().room, str)
+
+    class NotAStr:
+        def likely_room(self, target: str) -> object:
+            return 42
+
+    agent = ZondaAgent(NO_VERIFY, detector=FakeDetector(), room_prior=NotAStr())  # type: ignore[arg-type]
+    agent.reset("bed")
+    st = agent.state()
+    assert st.room is None
+    assert st.model_failures["room_prior"] == 1
+    assert len(failure_events(st, "room_prior")) == 1
+
+
+# ======================================================================= state, modes
+
+
+def test_initial_spin_then_explore_with_state_contents() -> None:
+    ep = episode()
+    env = SimEnv(SIM)
+    agent = sim_agent(env, ep)
+    turns = agent.config.agent.initial_spin_turns
+    actions = drive(env, agent, ep, turns + 3)
+    assert actions[:turns] == [DiscreteAction.TURN_LEFT] * turns
+    st = agent.state()
+    assert st.step == len(actions)
+    assert st.mode is not Mode.INITIAL_SPIN
+    modes = [e.data["new"] for e in st.events if e.kind == "mode" and "new" in e.data]
+    assert modes and modes[0] in (Mode.EXPLORE.value, Mode.APPROACH.value)
+    assert all(e.kind != "mode" or "new" not in e.data or e.step > turns for e in st.events)
+    assert set(st.timing_ms) >= TIMING_KEYS
+    assert all(v >= 0.0 for v in st.timing_ms.values())
+    assert st.floor_id is not None and st.floor_map is not None
+    assert any(e.kind == "floor" for e in st.events)
+    if st.path_rc is not None:
+        assert st.path_rc.ndim == 2 and st.path_rc.shape[1] == 2
+    assert isinstance(st.tracks, tuple)
+    assert st.room is not None  # the simulated room prior answered
+    assert dict(st.model_failures) == {}
+
+
+def test_state_is_a_snapshot() -> None:
+    ep = episode()
+    env = SimEnv(SIM)
+    agent = sim_agent(env, ep)
+    actions = drive(env, agent, ep, 2)
+    before = agent.state()
+    obs, _ = env.step(actions[-1])  # type: ignore[arg-type]
+    agent.step(obs)
+    assert before.step == 2 and agent.state().step == 3
+    assert len(before.events) <= len(agent.state().events)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="a repeated or earlier time stamp (a duplicated frame, a clock reset) makes step() "
+    "raise the tracker's InvalidInputError 'timestamp_s must be later than the previous "
+    "update's' instead of skipping the tracking update",
+)
+@pytest.mark.parametrize("dt", [0.0, -0.5])
+def test_repeated_or_earlier_time_stamp_does_not_raise(dt: float) -> None:
+    ep = episode()
+    env = SimEnv(SIM)
+    agent = sim_agent(env, ep)
+    actions = drive(env, agent, ep, 3)
+    obs, _ = env.step(actions[-1])  # type: ignore[arg-type]
+    agent.step(obs)
+    assert_valid_action(agent.step(dataclasses.replace(obs, timestamp_s=obs.timestamp_s + dt)))
+
+
+def test_reset_starts_a_fresh_episode() -> None:
+    ep = episode()
+    env = SimEnv(SIM)
+    agent = sim_agent(env, ep)
+    drive(env, agent, ep, 14)
+    agent.reset(ep.target)
+    st = agent.state()
+    assert st.step == 0 and st.mode is Mode.INITIAL_SPIN and st.floor_map is None
+    assert [e.kind for e in st.events] == ["mode"]
+
+
+def test_continuous_action_space_returns_velocity_commands() -> None:
+    ep = episode()
+    env = SimEnv(SIM)
+    cfg = ZondaConfig().with_updates({"control": {"action_space": "continuous"}})
+    agent = sim_agent(env, ep, cfg)
+    # the spin turns at the yaw-rate limit for 2 pi / (1.5 rad/s * 0.1 s) ~ 42 steps, then MPPI
+    actions = drive(env, agent, ep, 70)
+    assert len(actions) == 70 or actions[-1] is DiscreteAction.STOP
+    moving = [a for a in actions if a is not DiscreteAction.STOP]
+    assert moving and all(isinstance(a, VelocityCommand) for a in moving)
+    lo, hi = cfg.control.mppi.w_limits_radps
+    assert actions[0] == VelocityCommand(0.0, hi)
+    assert agent.state().mode is not Mode.INITIAL_SPIN
+    assert all(lo - 1e-9 <= a.w_radps <= hi + 1e-9 for a in moving)  # type: ignore[union-attr]
+    assert any(a.v_mps != 0.0 for a in moving)  # type: ignore[union-attr]
+
+
+def test_blind_robot_gives_up_cleanly_and_keeps_stopping() -> None:
+    ep = episode()
+    env = SimEnv(SIM)
+    cfg = NO_VERIFY.with_updates({"floors": {"enable_cross_floor": False}})
+    # a blind robot (no valid depth) finds no frontier: it gives up with a reason
+    agent = sim_agent(env, ep, cfg, verifier=None)
+    nan = lambda i, o: dataclasses.replace(o, depth=np.full_like(o.depth, np.nan))  # noqa: E731
+    actions = drive(env, agent, ep, 60, edit=nan)
+    st = agent.state()
+    assert actions[-1] is DiscreteAction.STOP
+    assert st.mode is Mode.STOP and st.stop_reason is not None
+    assert st.stop_reason.startswith("gave up")
+    assert [e.message for e in st.events if e.kind == "stop"] == [st.stop_reason]
+    assert agent.step(env.reset(ep)) is DiscreteAction.STOP
+    assert agent.state().stop_reason == st.stop_reason
+
+
+# ======================================================================= determinism
+
+
+def test_same_seed_same_actions() -> None:
+    ep = episode()
+    runs = []
+    for _ in range(2):
+        env = SimEnv(SIM)
+        agent = sim_agent(env, ep)
+        runs.append(
+            (drive(env, agent, ep, 30), [(e.step, e.kind, e.message) for e in agent.state().events])
+        )
+    assert runs[0][0] == runs[1][0]
+    assert runs[0][1] == runs[1][1]
+
+
+# ======================================================================= fault injection
+
+
+STEPS = 40
+
+
+class RaisingDetector:
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def detect(self, frame: Observation, labels: Sequence[str]) -> Detections:
+        self.calls += 1
+        raise RuntimeError("detector crashed")
+
+
+def test_detector_that_always_raises() -> None:
+    ep = episode()
+    env = SimEnv(SIM)
+    det = RaisingDetector()
+    agent = sim_agent(env, ep, detector=det)
+    actions = drive(env, agent, ep, STEPS)
+    st = agent.state()
+    assert det.calls == len(actions)
+    assert st.model_failures["detector"] == len(actions)
+    assert len(failure_events(st, "detector")) == len(actions)
+    assert any(isinstance(a, DiscreteAction) and a is DiscreteAction.MOVE_FORWARD for a in actions)
+
+
+class GarbageDetector:
+    """Wraps the simulated detector; answers garbage on most calls."""
+
+    def __init__(self, inner: Any) -> None:
+        self.inner = inner
+        self.calls = 0
+        self.bad = 0
+
+    def detect(self, frame: Observation, labels: Sequence[str]) -> Any:
+        self.calls += 1
+        h, w = frame.shape
+        kind = self.calls % 5
+        if kind == 0:
+            self.bad += 1
+            return {"labels": list(labels)}
+        if kind == 1:
+            self.bad += 1
+            n = 2
+            return Detections(
+                [labels[0]] * n,
+                np.full(n, 0.9),
+                np.array([[0.0, 0.0, w / 2, h / 2]] * n),
+                np.ones((n, h // 2, w), dtype=bool),  # wrong image size
+            )
+        if kind == 2:  # valid, but boxes far outside the image, no masks, unasked labels too
+            return Detections(
+                [labels[0], "unicorn"],
+                [0.99, 0.99],
+                [[-500.0, -500.0, 5000.0, 5000.0], [0, 0, 1, 1]],
+            )
+        return self.inner.detect(frame, labels)
+
+
+def test_detector_that_returns_garbage() -> None:
+    ep = episode()
+    env = SimEnv(SIM)
+    det = GarbageDetector(sim_perception(env, None, seed=ep.seed).detector)
+    agent = sim_agent(env, ep, detector=det)
+    drive(env, agent, ep, STEPS)
+    st = agent.state()
+    assert det.bad > 0
+    assert st.model_failures["detector"] == det.bad
+    assert len(failure_events(st, "detector")) == det.bad
+
+
+def verifier_called(v: Any) -> Callable[[ZondaAgent], bool]:
+    return lambda agent: v.calls > 0 and agent.state().step >= v.first_call_step + 5
+
+
+class BadVerifier:
+    """Raises, or sleeps past the time budget, on every call."""
+
+    def __init__(self, how: str, sleep_s: float = 0.0) -> None:
+        self.how, self.sleep_s = how, sleep_s
+        self.calls = 0
+        self.first_call_step = 0
+        self.agent: ZondaAgent | None = None
+
+    def verify(self, target: str, views: Sequence[View]) -> Verdict:
+        self.calls += 1
+        if self.calls == 1 and self.agent is not None:
+            self.first_call_step = self.agent.state().step
+        if self.how == "raise":
+            raise ConnectionError("VLM endpoint unreachable")
+        if self.how == "garbage":
+            return "yes, a plant"  # type: ignore[return-value]
+        time.sleep(self.sleep_s)
+        return Verdict(True, 0.9, "too late")
+
+
+@pytest.mark.parametrize(("how", "sleep_s"), [("raise", 0.0), ("sleep", 0.5), ("garbage", 0.0)])
+def test_verifier_failures_fall_back_to_reject(how: str, sleep_s: float) -> None:
+    ep = episode()
+    env = SimEnv(SIM)
+    cfg = ZondaConfig().with_updates({"verify": {"time_budget_s": 0.05, "fallback": "reject"}})
+    ver = BadVerifier(how, sleep_s)
+    agent = sim_agent(env, ep, cfg, verifier=ver)
+    ver.agent = agent
+    actions = drive(env, agent, ep, 60, until=verifier_called(ver))
+    assert ver.calls >= 1, "the episode reached no verification: choose another seed"
+    st = agent.state()
+    verdicts = [e for e in st.events if e.kind == "verdict"]
+    assert verdicts and not any(e.data["accepted"] for e in verdicts)
+    assert all("fallback" in e.message for e in verdicts)
+    assert st.mode is not Mode.STOP and actions[-1] is not DiscreteAction.STOP
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="verifier failures are counted only inside MultiViewVerifier (n_failures); "
+    "ZondaAgent.state().model_failures has no 'verifier' entry and no model_failure event",
+)
+def test_verifier_failures_are_counted_in_state() -> None:
+    ep = episode()
+    env = SimEnv(SIM)
+    cfg = ZondaConfig().with_updates({"verify": {"time_budget_s": 0.05}})
+    ver = BadVerifier("raise")
+    agent = sim_agent(env, ep, cfg, verifier=ver)
+    ver.agent = agent
+    drive(env, agent, ep, 60, until=verifier_called(ver))
+    assert ver.calls >= 1, "the episode reached no verification: choose another seed"
+    st = agent.state()
+    assert st.model_failures.get("verifier", 0) == ver.calls
+    assert len(failure_events(st, "verifier")) == ver.calls
+
+
+class BadEmbedder:
+    """Good text vectors; image vectors of the wrong size or NaN."""
+
+    def __init__(self, how: str) -> None:
+        self.how = how
+        self.inner = FakeEmbedder(dim=16)
+        self.image_calls = 0
+
+    def embed_texts(self, texts: Sequence[str]) -> Any:
+        return self.inner.embed_texts(texts)
+
+    def embed_image(self, rgb: Any) -> Any:
+        self.image_calls += 1
+        if self.how == "size":
+            return np.ones(7)
+        return np.full(16, np.nan)
+
+
+@pytest.mark.parametrize("how", ["size", "nan"])
+def test_embedder_bad_image_vectors(how: str) -> None:
+    ep = episode()
+    env = SimEnv(SIM)
+    emb = BadEmbedder(how)
+    agent = sim_agent(env, ep, embedder=emb)
+    actions = drive(env, agent, ep, STEPS)
+    st = agent.state()
+    assert emb.image_calls == len(actions)
+    assert st.model_failures["embedder"] == len(actions)
+    assert len(failure_events(st, "embedder")) == len(actions)
+    assert np.all(np.isfinite(st.floor_map.semantic.normalized()))
+
+
+def test_embedder_bad_text_vectors_disable_the_semantic_map() -> None:
+    class BadTexts(BadEmbedder):
+        def embed_texts(self, texts: Sequence[str]) -> Any:
+            return np.full((len(texts), 16), np.nan)
+
+        def embed_image(self, rgb: Any) -> Any:
+            self.image_calls += 1
+            return np.ones(16)
+
+    ep = episode()
+    env = SimEnv(SIM)
+    agent = sim_agent(env, ep, embedder=BadTexts("texts"))
+    actions = drive(env, agent, ep, 16)
+    assert len(actions) == 16
+    assert agent.state().model_failures["embedder"] == 1
+
+
+class RaisingRoomPrior:
+    def likely_room(self, target: str) -> str:
+        raise TimeoutError("LLM timed out")
+
+
+def test_room_prior_that_raises() -> None:
+    ep = episode()
+    env = SimEnv(SIM)
+    agent = sim_agent(env, ep, room_prior=RaisingRoomPrior())
+    actions = drive(env, agent, ep, 20)
+    st = agent.state()
+    assert len(actions) == 20
+    assert st.room is None
+    assert st.model_failures["room_prior"] == 1
+    assert len(failure_events(st, "room_prior")) == 1
+
+
+def test_all_nan_depth_frames() -> None:
+    ep = episode()
+    env = SimEnv(SIM)
+    agent = sim_agent(env, ep)
+
+    def nan_every_other(i: int, obs: Observation) -> Observation:
+        if i % 2 == 0:
+            return obs
+        return dataclasses.replace(obs, depth=np.full_like(obs.depth, np.nan))
+
+    actions = drive(env, agent, ep, STEPS, edit=nan_every_other)
+    assert len(actions) >= 2
+    assert np.all(np.isfinite(agent.state().floor_map.semantic.normalized()))
+
+
+def test_pose_jump() -> None:
+    ep = episode()
+    env = SimEnv(SIM)
+    agent = sim_agent(env, ep)
+    shift = np.eye(4)
+    shift[0, 3] = 10.0
+    jumped = range(20, 24)
+
+    def jump(i: int, obs: Observation) -> Observation:
+        if i not in jumped:
+            return obs
+        return dataclasses.replace(
+            obs, base2world=shift @ obs.base2world, cam2world=shift @ obs.cam2world
+        )
+
+    actions = drive(env, agent, ep, STEPS, edit=jump)
+    st = agent.state()
+    assert len(actions) > max(jumped) or actions[-1] is DiscreteAction.STOP
+    jumps = [e for e in st.events if e.kind == "pose_jump"]
+    assert [e.step for e in jumps][:2] == [21, 25]  # out at step 21, back at step 25
+    assert all(e.data["moved_m"] > 9.0 for e in jumps)
+
+
+class RaisingFloorReasoner:
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def classify(self, panorama: Sequence[Observation]) -> Any:
+        self.calls += 1
+        raise RuntimeError("floor VLM crashed")
+
+
+def test_floor_reasoner_that_raises_is_accepted_and_harmless_on_one_floor() -> None:
+    # Reaching a stair climb takes hundreds of steps; here the raising reasoner is wired in and
+    # the agent runs normally (the cross-floor planner's fallback is tested in tests/topology).
+    ep = episode()
+    env = SimEnv(SIM)
+    fr = RaisingFloorReasoner()
+    agent = sim_agent(env, ep, floor_reasoner=fr)
+    actions = drive(env, agent, ep, 20)
+    assert len(actions) == 20
+    assert "floor_reasoner" not in agent.state().model_failures or fr.calls > 0
