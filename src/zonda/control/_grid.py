@@ -46,6 +46,8 @@ __all__ = [
 
 SQRT2 = math.sqrt(2.0)
 _CACHE_SIZE = 4
+_STEPS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
+_STEP_WEIGHTS = np.array([SQRT2 if dr and dc else 1.0 for dr, dc in _STEPS])
 
 
 @dataclass(frozen=True, eq=False)
@@ -150,21 +152,23 @@ def _build_graph(free: BoolArray) -> _GridGraph:
     node_pad = np.full(pflat.size, -1, dtype=np.int64)
     node_pad[p] = np.arange(m, dtype=np.int64)
     # Neighbour offsets in increasing flat order, so CSR column indices come out sorted.
-    steps = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
-    valid = np.empty((m, 8), dtype=bool)
-    for k, (dr, dc) in enumerate(steps):
-        ok = pflat[p + (dr * width + dc)]
-        if dr and dc:  # no corner cutting: both orthogonal neighbours must be free
-            ok &= pflat[p + dr * width]
-            ok &= pflat[p + dc]
-        valid[:, k] = ok
-    offsets = np.array([dr * width + dc for dr, dc in steps], dtype=np.int64)
-    weights = np.array([SQRT2 if dr and dc else 1.0 for dr, dc in steps])
-    rows_idx, k_idx = np.nonzero(valid)
+    # valid[k, i]: the step in direction k from node i is allowed (rows are contiguous).
+    valid = np.empty((8, m), dtype=bool)
+    for k, (dr, dc) in enumerate(_STEPS):
+        np.take(pflat, p + (dr * width + dc), out=valid[k])
+    valid[0] &= valid[1] & valid[3]  # no corner cutting: both orthogonal neighbours free
+    valid[2] &= valid[1] & valid[4]
+    valid[5] &= valid[6] & valid[3]
+    valid[7] &= valid[6] & valid[4]
+    counts = valid.view(np.uint8).sum(axis=0, dtype=np.int32)
+    flat_edges = np.flatnonzero(np.ascontiguousarray(valid.T))  # node-major, direction-minor
+    k_idx = (flat_edges & 7).astype(np.intp)
+    rows_idx = (flat_edges >> 3).astype(np.int32)
+    offsets = np.array([dr * width + dc for dr, dc in _STEPS], dtype=np.int64)
     indices = node_pad[p[rows_idx] + offsets[k_idx]].astype(np.int32)
-    data = weights[k_idx]
+    data = _STEP_WEIGHTS[k_idx]
     indptr = np.zeros(m + 1, dtype=np.int32)
-    np.cumsum(valid.sum(axis=1), out=indptr[1:])
+    np.cumsum(counts, out=indptr[1:])
     csr = csr_array((data, indices, indptr), shape=(m, m))
     pr, pc = np.divmod(p, width)
     node_r = pr - 1 + r0
@@ -178,7 +182,7 @@ def _build_graph(free: BoolArray) -> _GridGraph:
         flat_of_node,
         node_of_flat,
         csr,
-        rows_idx.astype(np.int32),
+        rows_idx,
         sub.copy(),
         node_rc,
         (r0, c0),
