@@ -213,7 +213,8 @@ def _init(z: FloatArray, s_z: float, s_v: float) -> tuple[FloatArray, FloatArray
 
 def _check_measurements(measurements_xy: ArrayLike, n: int | None) -> FloatArray:
     raw: Any = measurements_xy
-    if np.size(raw) == 0 and (n is None or n == 0):
+    size = raw.size if isinstance(raw, np.ndarray) else np.size(raw)
+    if size == 0 and (n is None or n == 0):
         return np.zeros((0, 2))
     hint = "(M, 2)" if n is None else f"(N, 2) = ({n}, 2)"
     return _checked(raw, "measurements_xy", (n, 2), hint)
@@ -337,8 +338,12 @@ def _update(x: FloatArray, p: FloatArray, z: FloatArray, r: float) -> tuple[Floa
     s11 = p[:, 1, 1] + r
     s01 = p[:, 0, 1]
     s10 = p[:, 1, 0]
-    s_inv = np.stack([s11, -s01, -s10, s00], axis=1).reshape(-1, 2, 2)
-    s_inv /= (s00 * s11 - s01 * s10)[:, None, None]
+    det = s00 * s11 - s01 * s10
+    s_inv = np.empty((x.shape[0], 2, 2))
+    s_inv[:, 0, 0] = s11 / det
+    s_inv[:, 0, 1] = -s01 / det
+    s_inv[:, 1, 0] = -s10 / det
+    s_inv[:, 1, 1] = s00 / det
     k = p[:, :, :2] @ s_inv  # (N, 4, 2)
     x_new: FloatArray = x + (k @ (z - x[:, :2])[:, :, None])[:, :, 0]
     p_new = p - k @ p[:, :2, :]
