@@ -31,7 +31,7 @@ import numpy as np
 SQRT2 = math.sqrt(2.0)
 
 
-def median_time(fn, repeats: int) -> float:  # type: ignore[no-untyped-def]
+def median_time(fn, repeats: int) -> float:
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -48,7 +48,7 @@ def import_time() -> float:
     return float(out.stdout.strip())
 
 
-def octile_graph(free: np.ndarray):  # type: ignore[no-untyped-def]
+def octile_graph(free: np.ndarray):
     import networkx as nx
 
     g = nx.Graph()
@@ -95,7 +95,7 @@ def main() -> None:
         scen = [s for s in load_movingai_scenarios(map_path.with_suffix(".map.scen"))]
         solvable = [s for s in scen if s.optimal_length > 0 or s.start_rc == s.goal_rc]
 
-        def run_zonda() -> list[float]:
+        def run_zonda(grid: np.ndarray = grid, solvable: list = solvable) -> list[float]:
             out = []
             for s in solvable:
                 try:
@@ -115,7 +115,10 @@ def main() -> None:
         if pyastar2d is not None:
             weights = np.where(grid, 1.0, np.inf).astype(np.float32)
 
-            def run_pya() -> list[np.ndarray | None]:
+            def run_pya(
+                weights: np.ndarray = weights,
+                solvable: list = solvable,
+            ) -> list[np.ndarray | None]:
                 return [
                     pyastar2d.astar_path(weights, s.start_rc, s.goal_rc, allow_diagonal=True)
                     for s in solvable
@@ -132,16 +135,17 @@ def main() -> None:
         g = octile_graph(grid)
         sample = solvable[:: max(1, len(solvable) // 40)]
 
-        def run_nx() -> None:
+        def octile(a: tuple[int, int], b: tuple[int, int]) -> float:
+            dr, dc = abs(a[0] - b[0]), abs(a[1] - b[1])
+            return max(dr, dc) + (SQRT2 - 1) * min(dr, dc)
+
+        def run_nx(g: object = g, sample: list = sample) -> None:
             for s in sample:
                 nx.astar_path_length(
                     g,
                     s.start_rc,
                     s.goal_rc,
-                    heuristic=lambda a, b: (
-                        max(abs(a[0] - b[0]), abs(a[1] - b[1]))
-                        + (SQRT2 - 1) * min(abs(a[0] - b[0]), abs(a[1] - b[1]))
-                    ),
+                    heuristic=octile,
                     weight="weight",
                 )
 
@@ -166,12 +170,12 @@ def main() -> None:
         free[0, 0] = free[-1, -1] = True
         start, goal = (0, 0), (n - 1, n - 1)
 
-        def cold() -> None:
+        def cold(free: np.ndarray = free) -> None:
             _grid._graph_cache.clear()
-            astar(free, start, goal)
+            astar(free, (0, 0), (free.shape[0] - 1, free.shape[1] - 1))
 
-        def warm() -> None:
-            astar(free, start, goal)
+        def warm(free: np.ndarray = free) -> None:
+            astar(free, (0, 0), (free.shape[0] - 1, free.shape[1] - 1))
 
         t_cold = median_time(cold, repeats)
         astar(free, start, goal)
@@ -184,7 +188,10 @@ def main() -> None:
             p = pyastar2d.astar_path(weights, start, goal, allow_diagonal=True)
             theirs = path_length_m(p) if p is not None else math.inf
             t_p = median_time(
-                lambda: pyastar2d.astar_path(weights, start, goal, allow_diagonal=True), repeats
+                lambda w=weights, a=start, b=goal: pyastar2d.astar_path(
+                    w, a, b, allow_diagonal=True
+                ),
+                repeats,
             )
         print(
             f"{n:4d}x{n:<4d} {t_cold * 1e3:8.1f} {t_warm * 1e3:8.1f} {t_p * 1e3:10.1f} "

@@ -84,7 +84,7 @@ def partial_map(target_frontiers: int = 100, seed: int = 0) -> tuple[np.ndarray,
     return free & observed, observed, semantic, np.array(robot), np.array(n)
 
 
-def median_ms(fn, repeats: int) -> float:  # type: ignore[no-untyped-def]
+def median_ms(fn, repeats: int) -> float:
     from zonda.control import _grid
 
     times = []
