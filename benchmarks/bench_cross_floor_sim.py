@@ -2,15 +2,17 @@
 
 For each seeded two-floor building (straight flights and flights with a half landing) the robot
 walks on floor 0 from 3-6 m away to 1.5-3 m in front of the foot of the stairs while mapping
-and turns once around (what exploration would have done), then hands control to ``CrossFloorPlanner``. Every frame is integrated into the map the planner names
+and turns once around (what exploration would have done), then hands control to
+``CrossFloorPlanner``. Every frame is integrated into the map the planner names
 (``command.floor_map``) with ground-truth stair masks from the simulator's instance channel (a
 perfect stair detector), and a simple discrete controller follows the planner's waypoints. A
 crossing succeeds when the planner reports NEW_FLOOR with a base height within the floor match
-tolerance of the true floor 1 (the robot may still stand on the last steps; that is reported). The reasoner answers from the simulator's ground truth (new floor when the
-robot is on floor 1, else landing), so the numbers measure the geometry, not a VLM.
+tolerance of the true floor 1 (the robot may still stand on the last steps; that is reported).
+The reasoner answers from the simulator's ground truth (new floor when the robot is on floor 1,
+else landing), so the numbers measure the geometry, not a VLM.
 
-Baseline in the same run: the ground-truth shortest walk from the start to floor 1 in steps
-(the simulator's walk graph), against the planner's steps.
+Baseline in the same run: the ground-truth shortest walk from where the planner starts to
+floor 1 (the simulator's walk graph), in 0.25 m forward steps, against the planner's steps.
 
 Run: ``python benchmarks/bench_cross_floor_sim.py [n_seeds]``.
 """
@@ -130,6 +132,15 @@ def approach(env: SimEnv, ep, rng: np.random.Generator):
     return ep, nodes[path], foot
 
 
+def shortest_steps(env: SimEnv, xyz: np.ndarray, target_floor: int) -> float:
+    """Ground-truth walk from ``xyz`` to the nearest node of ``target_floor``, in 0.25 m steps."""
+    scene = env.scene
+    start = scene.graph.node_at(xyz)
+    dist = scene.graph.distances_from([start])
+    on = (scene.node_floor == target_floor) & np.isfinite(dist)
+    return float(dist[on].min() / 0.25) if on.any() else float("nan")
+
+
 def run_episode(seed: int, kind: str) -> dict:
     env = SimEnv()
     ep = make_episodes("static", 1, seed=seed, floors=(2,), stair_kind=kind)[0]
@@ -166,6 +177,7 @@ def run_episode(seed: int, kind: str) -> dict:
         obs, _ = env.step(DiscreteAction.TURN_LEFT)
         integrate(fmap, obs)
     planner = CrossFloorPlanner(reasoner=TruthReasoner(), new_map=new_map)
+    best_steps = shortest_steps(env, obs.base2world[:3, 3], 1)
     t0 = time.perf_counter()
     cmd = planner.begin(fmap, obs.base2world, {0})
     t_plan += time.perf_counter() - t0
@@ -201,6 +213,7 @@ def run_episode(seed: int, kind: str) -> dict:
         "base_err": abs((cmd.base_height_m or 0.0) - z_true) if ok else None,
         "on_floor": true_floor == 1,
         "edges": len(planner.graph.edges),
+        "shortest_steps": best_steps,
         "plan_ms": 1e3 * t_plan / max(steps, 1),
         "map_ms": 1e3 * t_map / max(steps, 1),
     }
@@ -222,16 +235,19 @@ def main() -> None:
         sel = [r for r in rows if r["kind"] == kind]
         wins = [r for r in sel if r["success"]]
         errs = [r["base_err"] for r in wins]
+        ratio = [r["steps"] / r["shortest_steps"] for r in wins if r["shortest_steps"] > 0]
         on = sum(r["on_floor"] for r in wins)
         print(
             f"{kind}: success {len(wins)}/{len(sel)} ({on} standing on floor 1, the rest on "
             f"its top steps), median steps "
             f"{statistics.median([r['steps'] for r in wins]) if wins else float('nan')}, "
             f"median |base height error| "
-            f"{statistics.median(errs) if errs else float('nan'):.3f} m"
+            f"{statistics.median(errs) if errs else float('nan'):.3f} m, median steps / "
+            f"shortest walk {statistics.median(ratio) if ratio else float('nan'):.2f}x"
         )
-    plan = statistics.median(r["plan_ms"] for r in rows)
-    mapping = statistics.median(r["map_ms"] for r in rows)
+    moved = [r for r in rows if r["steps"] > 0] or rows
+    plan = statistics.median(r["plan_ms"] for r in moved)
+    mapping = statistics.median(r["map_ms"] for r in moved)
     print(
         f"planner {plan:.1f} ms/step vs FloorMap.integrate {mapping:.1f} ms/frame "
         f"(ratio {plan / mapping:.2f}x)"

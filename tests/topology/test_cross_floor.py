@@ -441,3 +441,11 @@ def test_a_flight_that_seems_to_end_at_the_robots_feet_is_probed(topo):
     assert probes  # it walked into the unseen cells beyond the visible end of the flight
     assert cmd.outcome is CrossFloorOutcome.NEW_FLOOR
     assert cmd.base_height_m == pytest.approx(topo.FLOOR_HEIGHT)
+
+
+def test_a_target_floor_without_stored_stairs_fails_cleanly(topo):
+    _world, m0, planner, robot = _setup(topo)
+    high = planner.graph.add_floor(6.0, None)
+    cmd = planner.begin(m0, robot.pose, target_floor=high)
+    assert cmd.done and cmd.outcome is CrossFloorOutcome.FAILED
+    assert f"no stored stairs lead to floor {high}" in cmd.reason

@@ -10,9 +10,11 @@ never touches a simulator. Phases::
 
 Every command names the map the agent integrates observations into and plans on
 (:attr:`CrossFloorCommand.floor_map`). While the robot is on the stairs and its base height has
-moved ``floor_change_m`` away from that map's base height, the planner switches to a transit map
-centred on the robot's height (or to the archived map of a known floor at that height), so the
-rest of the flight stays inside a map's height band.
+moved ``floor_change_m`` away from that map's base height (or nears the edge of its height band),
+the planner switches to a transit map started at the robot's height (or to the archived map of a
+known floor at that height), so the rest of the flight stays inside a map's height band; the
+world waypoints are kept until the new map shows the flight. Paths tolerate what a forward camera
+cannot see: unobserved cells right around the robot, and the steps just ahead of its feet.
 """
 
 from __future__ import annotations
@@ -671,7 +673,8 @@ class CrossFloorPlanner:
                 )
             except NoPathError:
                 continue
-            length = float(np.linalg.norm(np.diff(cells, axis=0), axis=1).sum())
+            gap = np.linalg.norm(cells[0] - self._cell_of(pos))
+            length = float(np.linalg.norm(np.diff(cells, axis=0), axis=1).sum() + gap)
             if best is None or length < best[0]:
                 best = (length, region, cells)
         if best is not None:
@@ -1007,7 +1010,10 @@ class CrossFloorPlanner:
     def _start_route(self, pos: FloatArray, target: int) -> CrossFloorCommand:
         assert self.current_floor is not None
         self._target_floor = target
-        self._route = self.graph.route(self.current_floor, target)
+        try:
+            self._route = self.graph.route(self.current_floor, target)
+        except NoPathError:
+            return self._done(CrossFloorOutcome.FAILED, f"no stored stairs lead to floor {target}")
         return self._next_edge(pos)
 
     def _next_edge(self, pos: FloatArray) -> CrossFloorCommand:
