@@ -184,7 +184,12 @@ class ExplorationConfig(_Section):
     frontier_max_extent_m: float = Field(
         1.0, gt=0.0, description="No frontier cell is farther than this from its centroid (m)."
     )
-    frontier_min_cells: int = Field(1, ge=1, description="Smaller frontier groups are ignored.")
+    frontier_min_cells: int = Field(
+        3,
+        ge=1,
+        description="Smaller frontier groups are ignored: one- or two-cell slivers behind "
+        "furniture never shrink, and chasing them keeps a floor from ever counting as explored.",
+    )
     block_eps_m: float = Field(2.0, gt=0.0, description="DBSCAN radius on geodesic distance (m).")
     block_min_samples: int = Field(1, ge=1, description="DBSCAN min_samples.")
     frontier_value_radius_m: float = Field(
@@ -398,7 +403,7 @@ class AgentConfig(_Section):
     max_steps: int = Field(500, ge=1, description="Step budget of an episode.")
     max_wait_steps: int = Field(10, ge=0, description="Steps to wait when people block every path.")
     max_stuck_replans: int = Field(
-        20, ge=0, description="Stuck recoveries before the agent gives up."
+        40, ge=0, description="Stuck recoveries before the agent gives up."
     )
     explore_replan_steps: int = Field(
         5,

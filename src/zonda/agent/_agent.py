@@ -19,6 +19,7 @@ from zonda.control import (
     ObstacleField,
     astar,
     cell_ahead,
+    geodesic_distances,
     interpolate_predictions,
     is_stuck,
     next_discrete_action,
@@ -44,7 +45,7 @@ from zonda.tracking import (
     static_depth_mask,
 )
 from zonda.types import Detections, DiscreteAction, Observation, VelocityCommand, Verdict
-from zonda.verify import MultiViewVerifier, approach_cell, make_view
+from zonda.verify import ApproachGoal, MultiViewVerifier, approach_cell, make_view
 
 __all__ = ["ZondaAgent"]
 
@@ -173,6 +174,7 @@ class ZondaAgent:
             MultiViewVerifier(self.verifier, cfg.verify) if self.verifier is not None else None
         )
         self._candidate: int | None = None
+        self._approach_goal: ApproachGoal | None = None
         self._given_up_candidates: set[int] = set()
         self._blocked: dict[int, BoolArray] = {}
         self._near: dict[int, BoolArray] = {}
@@ -651,6 +653,7 @@ class ZondaAgent:
         return None if best is None else best[1]
 
     def _drop_candidate(self, why: str) -> None:
+        self._approach_goal = None
         if self._candidate is not None:
             self._given_up_candidates.add(self._candidate)
             if self._mv is not None and not self._mv.is_rejected(self._candidate):
@@ -667,14 +670,19 @@ class ZondaAgent:
             return None
         pose = obs.base2world
         robot_rc = self._robot_cell(fmap, pose)
-        mask = self._plan_mask(fmap, dynamic=False)
-        goal = approach_cell(
-            inst.cells,
-            mask,
-            robot_rc,
-            resolution_m=self._res,
-            distance_m=self.config.verify.approach_distance_m,
-        )
+        goal = self._approach_goal
+        if goal is None or self._path is None or self._path_age >= 10:
+            mask = self._free_start(self._plan_mask(fmap, dynamic=False), fmap, robot_rc)
+            dist = geodesic_distances(mask, [robot_rc], resolution_m=self._res)
+            goal = approach_cell(
+                inst.cells,
+                np.isfinite(dist),
+                robot_rc,
+                resolution_m=self._res,
+                distance_m=self.config.verify.approach_distance_m,
+                distance_from_robot_m=dist,
+            )
+            self._approach_goal = goal
         if goal is None:
             self._drop_candidate(f"no reachable cell near candidate #{inst.id}")
             return None
@@ -825,14 +833,25 @@ class ZondaAgent:
         return mask
 
     def _free_start(self, mask: BoolArray, fmap: FloorMap, robot_rc: tuple[int, int]) -> BoolArray:
-        """Open the robot's own cell (and traversable cells within its radius) for planning."""
+        """Open the robot's surroundings for planning: free (or assumed-free) cells that are not
+        obstacles, within the inflation radius plus a cell. A robot pushed close to a wall
+        (or boxed in by cells marked after stuck steps) then still connects to the plannable
+        space around it."""
         out = mask.copy()
-        r = max(1, math.ceil(self._radius / self._res))
+        reach = self._inflation + self._res
+        n = math.ceil(reach / self._res)
         rows, cols = mask.shape
-        r0, r1 = max(0, robot_rc[0] - r), min(rows, robot_rc[0] + r + 1)
-        c0, c1 = max(0, robot_rc[1] - r), min(cols, robot_rc[1] + r + 1)
-        trav = fmap.traversable.traversable[r0:r1, c0:c1]
-        out[r0:r1, c0:c1] |= trav
+        r0, r1 = max(0, robot_rc[0] - n), min(rows, robot_rc[0] + n + 1)
+        c0, c1 = max(0, robot_rc[1] - n), min(cols, robot_rc[1] + n + 1)
+        rr, cc = np.mgrid[r0:r1, c0:c1]
+        disc = (rr - robot_rc[0]) ** 2 + (cc - robot_rc[1]) ** 2 <= (reach / self._res) ** 2
+        trav = fmap.traversable
+        free = (
+            (trav.traversable[r0:r1, c0:c1] | self._layer(self._near, fmap)[r0:r1, c0:c1])
+            & ~trav.obstacle[r0:r1, c0:c1]
+            & ~self._blocked_mask(fmap)[r0:r1, c0:c1]
+        )
+        out[r0:r1, c0:c1] |= disc & free
         out[robot_rc] = True
         return out
 
