@@ -392,13 +392,12 @@ class ExplorationPlanner:
         head = self._block_order(scored, first_block, robot_dist)
         if first is not None:
             head = np.concatenate([[first], head[head != first]]).astype(np.int64)
-        scores = scored.scores.scores
-        others = [b for b in np.argsort(-scores, kind="stable") if b != first_block]
-        parts = [head]
-        for b in others:
-            members = np.flatnonzero(scored.labels == b)
-            parts.append(members[np.argsort(robot_dist[members], kind="stable")])
-        out: IntArray = np.concatenate(parts).astype(np.int64)
+        # The other blocks by score (ties: lower id), each block's frontiers by distance.
+        rank = np.empty(len(scored.scores), dtype=np.int64)
+        rank[np.argsort(-scored.scores.scores, kind="stable")] = np.arange(len(scored.scores))
+        rest = np.flatnonzero(scored.labels != first_block)
+        rest = rest[np.lexsort((rest, robot_dist[rest], rank[scored.labels[rest]]))]
+        out: IntArray = np.concatenate([head, rest]).astype(np.int64)
         return out
 
     def _previous_block(self, frontiers: Frontiers, scored: _Scored) -> int | None:
