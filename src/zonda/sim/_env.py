@@ -36,7 +36,7 @@ from zonda.sim._config import SimConfig
 from zonda.sim._palette import colour_lut
 from zonda.sim._pedestrians import Pedestrian, advance_pedestrian, spawn_pedestrian
 from zonda.sim._scene import Scene, load_scene
-from zonda.sim._world import KIND_CEILING, KIND_NONE, KIND_SIDE, cast_rays, select_layer
+from zonda.sim._world import KIND_CEILING, KIND_SIDE, _cast_core, select_layer
 from zonda.types import CameraIntrinsics, DiscreteAction, Observation, VelocityCommand
 
 __all__ = ["PEDESTRIAN_ID_BASE", "SimEnv", "StepInfo"]
@@ -147,11 +147,14 @@ class SimEnv:
             cfg.width, cfg.height, math.radians(cfg.hfov_deg)
         )
         self._cam2base = cam2base_forward(cfg.camera_height_m)
-        self._lut = colour_lut().reshape(-1, 3)
         self._n_room1 = len(ROOM_TYPES) + 1
-        codes = np.arange(len(CLASSES) * self._n_room1)
-        self._sem_of_code = (codes // self._n_room1).astype(np.int16)
-        self._room_of_code = (codes % self._n_room1 - 1).astype(np.int16)
+        n_codes = len(CLASSES) * self._n_room1
+        codes = np.arange(n_codes)
+        # one extra code (n_codes) for "nothing within range": black, class -1, room -1
+        self._none_code = n_codes
+        self._lut = np.concatenate([colour_lut().reshape(-1, 3), np.zeros((2, 3), np.uint8)])
+        self._sem_of_code = np.append(codes // self._n_room1, -1).astype(np.int16)
+        self._room_of_code = np.append(codes % self._n_room1 - 1, -1).astype(np.int16)
         self._scene: Scene | None = None
         self._episode: Any = None
         self._state: _State | None = None
@@ -418,10 +421,12 @@ class SimEnv:
 
     # ------------------------------------------------------------------ rendering
     def _view_maps(self, camera_z: float) -> tuple[Any, ...]:
-        """Per-cell maps of the layer seen from ``camera_z`` (cached per height).
+        """Flat per-cell maps of the layer seen from ``camera_z`` (cached per height).
 
-        Returns ``(ground, ceil, instance, code, ceiling_code, layer)`` of shape (R, C), where
-        a code is ``class * (n_rooms + 1) + room + 1`` (the colour table's first two axes).
+        Returns ``(ground, ceil, instance, code)``. ``ground`` and ``ceil`` have length
+        ``n + 1`` (``n = R * C``; the last entry is the solid outside). ``instance`` and
+        ``code`` are indexed by a hit key: ``cell`` for ground surfaces, ``n + 1 + cell`` for
+        ceilings, ``2 (n + 1)`` for no hit; a code is ``class * (n_rooms + 1) + room + 1``.
         """
         key = round(camera_z, 4)
         hit = self._views.get(key)
@@ -430,15 +435,22 @@ class SimEnv:
         b = self.building
         layer = select_layer(b.ground_z, b.ceil_z, camera_z)
         rr, cc = np.indices(b.grid.shape)
-        room1 = b.room_index[layer, rr, cc].astype(np.int32) + 1
-        maps = (
-            b.ground_z[layer, rr, cc],
-            b.ceil_z[layer, rr, cc],
-            b.ground_id[layer, rr, cc].astype(np.int32),
-            b.ground_class[layer, rr, cc].astype(np.int32) * self._n_room1 + room1,
-            _CEILING * self._n_room1 + room1,
-            layer,
-        )
+        room1 = b.room_index[layer, rr, cc].astype(np.int32).ravel() + 1
+        wall = np.int32(_WALL * self._n_room1)
+        ground_code = b.ground_class[layer, rr, cc].astype(np.int32).ravel() * self._n_room1
+        ceil_code = _CEILING * self._n_room1 + room1
+        ground = np.append(b.ground_z[layer, rr, cc].ravel(), 1.0e4)
+        ceil = np.append(b.ceil_z[layer, rr, cc].ravel(), 1.0e4)
+        n = rr.size
+        inst = np.full(2 * (n + 1) + 1, -1, dtype=np.int32)
+        inst[:n] = b.ground_id[layer, rr, cc].ravel()
+        code = np.empty(2 * (n + 1) + 1, dtype=np.int32)
+        code[:n] = ground_code + room1
+        code[n] = wall
+        code[n + 1 : 2 * n + 1] = ceil_code
+        code[2 * n + 1] = wall
+        code[2 * n + 2] = self._none_code
+        maps = (ground, ceil, inst, code)
         if len(self._views) >= 32:
             self._views.pop(next(iter(self._views)))
         self._views[key] = maps
@@ -446,12 +458,13 @@ class SimEnv:
 
     def _stamp_pedestrians(self, maps: tuple[Any, ...]) -> tuple[Any, Any, Any]:
         """Copies of the ground, instance and code maps with the people drawn in."""
-        ground, ceil, inst, code = maps[0], maps[1], maps[2], maps[3]
+        ground, ceil, inst, code = maps
         people = self._active()
         if not people:
             return ground, inst, code
         ground, inst, code = ground.copy(), inst.copy(), code.copy()
         grid = self.building.grid
+        nc = grid.shape[1]
         res = grid.resolution_m
         person_code = _PERSON * self._n_room1
         for ped in people:
@@ -462,12 +475,11 @@ class SimEnv:
             rc = np.stack([rr.ravel(), cc.ravel()], axis=1)
             inside = grid.contains(rc)
             disc = (np.hypot(*(grid.cell_to_world(rc) - p[:2]).T) <= ped.radius_m) & inside
-            rows, cols = rc[disc, 0], rc[disc, 1]
-            stand = np.abs(ground[rows, cols] - p[2]) < 0.3
-            rows, cols = rows[stand], cols[stand]
-            ground[rows, cols] = np.minimum(p[2] + ped.height_m, ceil[rows, cols])
-            inst[rows, cols] = ped.instance_id
-            code[rows, cols] = person_code
+            flat = rc[disc, 0] * nc + rc[disc, 1]
+            flat = flat[np.abs(ground[flat] - p[2]) < 0.3]
+            ground[flat] = np.minimum(p[2] + ped.height_m, ceil[flat])
+            inst[flat] = ped.instance_id
+            code[flat] = person_code
         return ground, inst, code
 
     def observe(self) -> Observation:
@@ -478,30 +490,18 @@ class SimEnv:
         cam_xyz = st.xyz + np.array([0.0, 0.0, cfg.camera_height_m])
         maps = self._view_maps(float(cam_xyz[2]))
         ground, inst_map, code_map = self._stamp_pedestrians(maps)
-        hits = cast_rays(
-            ground, maps[1], b.grid, cam_xyz, st.yaw, self.intrinsics, max_range_m=cfg.max_depth_m
+        depth, cell, kind, none = _cast_core(
+            ground, maps[1], b.grid, cam_xyz, st.yaw, self.intrinsics, cfg.max_depth_m
         )
-        cell = hits.cell_index
-        none = cell < 0
-        outside = none & (hits.kind != KIND_NONE)
-        safe = np.maximum(cell, 0)
-        ceiling = hits.kind == KIND_CEILING
-        n_cells = code_map.size
-        code = np.take(
-            np.concatenate([code_map.ravel(), maps[4].ravel()]), safe + ceiling * n_cells
-        )
-        code = np.where(outside, _WALL * self._n_room1, code)
+        n1 = ground.size
+        key = cell + np.int32(n1) * (kind == KIND_CEILING)
+        key[none] = 2 * n1
+        code = np.take(code_map, key)
+        instance = np.take(inst_map, key)
         semantic = np.take(self._sem_of_code, code)
-        semantic[hits.kind == KIND_NONE] = -1
         room = np.take(self._room_of_code, code)
-        room[none] = -1
-        instance = np.where(none | ceiling, -1, np.take(inst_map, safe)).astype(np.int32)
-        rgb = np.take(self._lut, code * 2 + (hits.kind == KIND_SIDE), axis=0)
-        rgb[hits.kind == KIND_NONE] = 0
-        depth = hits.depth
-        depth = np.where(
-            (depth >= cfg.min_depth_m) & (depth <= cfg.max_depth_m), depth, np.float32(0.0)
-        )
+        rgb = np.take(self._lut, code * 2 + (kind == KIND_SIDE), axis=0)
+        depth[(depth < cfg.min_depth_m) | (depth > cfg.max_depth_m)] = 0.0
         base2world = pose_from_xyz_yaw(st.xyz[0], st.xyz[1], st.xyz[2], st.yaw)
         floor, _on_stairs = self._floor_info(st.node)
         cells = self.scene.graph.node_cells[st.node]

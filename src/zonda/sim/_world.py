@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -174,11 +175,59 @@ def cast_rays(
     else:
         g2, c2 = gz, cz
         cell_of = None
+    n = nr * nc
+    g_ext = np.append(np.asarray(g2, dtype=np.float64).ravel(), _SOLID_Z)
+    c_ext = np.append(np.asarray(c2, dtype=np.float64).ravel(), _SOLID_Z)
+    depth, cell_ext, kind, none = _cast_core(
+        g_ext, c_ext, grid, cam, yaw, intrinsics, rng_m
+    )
+    cell = cell_ext.astype(np.int64)
+    cell[(cell_ext >= n) | none] = -1
+    if cell_of is not None:
+        cell = np.where(cell >= 0, cell_of[np.maximum(cell, 0)], -1)
+    return RayHits(depth, cell, kind)
+
+
+@lru_cache(maxsize=8)
+def _camera_constants(intrinsics: CameraIntrinsics) -> dict[str, Any]:
+    """Per-camera arrays reused by every frame."""
     h, w = intrinsics.shape
-    res = grid.resolution_m
     a = (np.arange(w) - intrinsics.cx) / intrinsics.fx
     b = (np.arange(h) - intrinsics.cy) / intrinsics.fy
     norm = np.sqrt(1.0 + a * a)
+    with np.errstate(divide="ignore"):
+        inv_b = np.where(b != 0.0, 1.0 / np.where(b != 0.0, b, 1.0), 0.0)
+    return {
+        "a": a,
+        "b": b,
+        "norm": norm,
+        "inv_norm": (1.0 / norm)[:, None],
+        "inv_b": inv_b.astype(np.float32)[:, None],
+        "b_pos": (b > 0.0)[:, None],
+        "b_neg": (b < 0.0)[:, None],
+        "cols_w": np.arange(w)[:, None],
+    }
+
+
+def _cast_core(
+    g_ext: FloatArray,
+    c_ext: FloatArray,
+    grid: GridSpec,
+    cam: FloatArray,
+    yaw: float,
+    intrinsics: CameraIntrinsics,
+    rng_m: float,
+) -> tuple[Float32Array, Any, Any, BoolArray]:
+    """Ray casting on one layer given as flat (R * C + 1,) arrays whose last entry is the
+    solid outside. Returns depth (H, W) float32 (0 for no hit), the hit cell (H, W) int32
+    (R * C for outside), the hit kind (H, W) int8 and the no-hit mask (H, W)."""
+    nr, nc = grid.shape
+    n = nr * nc
+    h, w = intrinsics.shape
+    res = grid.resolution_m
+    k = _camera_constants(intrinsics)
+    a, b, norm = k["a"], k["b"], k["norm"]
+    zc = float(cam[2])
     cyaw, syaw = math.cos(yaw), math.sin(yaw)
     ex = (cyaw + syaw * a) / norm
     ey = (syaw - cyaw * a) / norm
@@ -187,8 +236,8 @@ def cast_rays(
     py = (cam[1] - grid.origin_xy[1]) / res
 
     def crossings(p: float, e: FloatArray) -> FloatArray:
-        k = math.ceil(float(s_max.max()) * float(np.abs(e).max()) / res) + 2
-        j = np.arange(k)[None, :]
+        kx = math.ceil(float(s_max.max()) * float(np.abs(e).max()) / res) + 2
+        j = np.arange(kx)[None, :]
         line = np.where(e[:, None] > 0, math.floor(p) + 1 + j, math.ceil(p) - 1 - j)
         with np.errstate(divide="ignore", invalid="ignore"):
             s = (line - p) * res / e[:, None]
@@ -197,61 +246,56 @@ def cast_rays(
     # cell-boundary crossings of every column's ray, sorted: segment k is [s_k, s_k+1]
     s_all = np.concatenate([np.zeros((w, 1)), crossings(px, ex), crossings(py, ey)], axis=1)
     s_all.sort(axis=1)
-    s_all = np.minimum(s_all, s_max[:, None])
+    np.minimum(s_all, s_max[:, None], out=s_all)
     s_in = s_all[:, :-1]
     s_out = s_all[:, 1:]
     kk = s_in.shape[1]
     mid = 0.5 * (s_in + s_out)
-    col = np.floor(px + mid * (ex[:, None] / res)).astype(np.int64)
-    row = np.floor(py + mid * (ey[:, None] / res)).astype(np.int64)
+    col = np.floor(px + mid * (ex[:, None] / res)).astype(np.int32)
+    row = np.floor(py + mid * (ey[:, None] / res)).astype(np.int32)
     inside = (row >= 0) & (row < nr) & (col >= 0) & (col < nc)
-    flat = np.where(inside, row * nc + col, -1)
-    safe = np.maximum(flat, 0)
-    g = np.where(inside, np.take(g2, safe), _SOLID_Z)
-    c = np.where(inside, np.take(c2, safe), _SOLID_Z)
+    flat = np.where(inside, row * nc + col, n).astype(np.int32)
+    g = np.take(g_ext, flat)
+    c = np.take(c_ext, flat)
     # slope thresholds: row v (slope b_v) is blocked in segment k by the ground when
     # b_v >= t_ground[k], by the ceiling when b_v <= t_ceil[k]
     inv_in = norm[:, None] / np.maximum(s_in, 1e-9)
     inv_out = norm[:, None] / np.maximum(s_out, 1e-9)
     dg = zc - g
     dc = zc - c
-    t_ground = dg * np.where(dg >= 0, inv_out, inv_in)
-    t_ceil = dc * np.where(dc <= 0, inv_out, inv_in)
-    t_ground = np.minimum.accumulate(t_ground, axis=1)
-    t_ceil = np.maximum.accumulate(t_ceil, axis=1)
+    t_ground = np.minimum.accumulate(dg * np.where(dg >= 0, inv_out, inv_in), axis=1)
+    t_ceil = np.maximum.accumulate(dc * np.where(dc <= 0, inv_out, inv_in), axis=1)
     # rows v >= r_k are blocked by the ground of segment k or earlier (r_k non-increasing in
     # k), rows v < q_k by the ceiling (q_k non-decreasing); a per-column histogram of r and q
     # gives the first blocking segment of every row without a per-pixel search
     r_k = np.searchsorted(b, t_ground.ravel(), side="left").reshape(w, kk)
     q_k = np.searchsorted(b, t_ceil.ravel(), side="right").reshape(w, kk)
-    # per-column histograms laid out (H + 1, W), so the cumulative sums are (H, W) images
-    cols_w = np.arange(w)[:, None]
+    cols_w = k["cols_w"]
     cnt_r = np.bincount((r_k * w + cols_w).ravel(), minlength=(h + 1) * w).reshape(h + 1, w)
     cnt_q = np.bincount((q_k * w + cols_w).ravel(), minlength=(h + 1) * w).reshape(h + 1, w)
+    # from here on images are (H, W)
     k_ground = kk - np.cumsum(cnt_r[:h], axis=0, dtype=np.int32)
     k_ceil = np.cumsum(cnt_q[:h], axis=0, dtype=np.int32)
     hit_ground = k_ground <= k_ceil
     k_hit = np.minimum(k_ground, k_ceil)
     none = k_hit >= kk
-    idx = (np.arange(w, dtype=np.int32) * kk)[None, :] + np.minimum(k_hit, kk - 1)
-    s0 = np.take(s_in.astype(np.float32), idx)
-    z_both = np.concatenate([g.astype(np.float32).ravel(), c.astype(np.float32).ravel()])
-    z_hit = np.take(z_both, idx + np.int32(w * kk) * ~hit_ground)
-    slope = (b[:, None] / norm[None, :]).astype(np.float32)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s_plane = (np.float32(zc) - z_hit) / slope
-    s_plane[hit_ground != (slope > 0)] = -np.inf
-    s_hit = np.maximum(s0, s_plane)
-    side = hit_ground & (s_plane <= s0)
-    kind = (np.int8(KIND_CEILING) * ~hit_ground + side).astype(np.int8)
+    np.minimum(k_hit, kk - 1, out=k_hit)
+    k_hit += (np.arange(w, dtype=np.int32) * kk)[None, :]
+    # a vertical face is hit at the segment entry, a horizontal surface at height z where
+    # depth = (z_cam - z) / b_v; the hit is the farther of the two candidates
+    d_face = np.take((s_in * k["inv_norm"]).astype(np.float32), k_hit)
+    dz = np.concatenate([dg.astype(np.float32).ravel(), dc.astype(np.float32).ravel()])
+    d_plane = np.take(dz, np.where(hit_ground, k_hit, k_hit + np.int32(w * kk)))
+    d_plane *= k["inv_b"]
+    d_plane[~np.where(hit_ground, k["b_pos"], k["b_neg"])] = -np.inf
+    depth = np.maximum(d_face, d_plane)
+    kind = (~hit_ground).astype(np.int8)
+    kind *= np.int8(KIND_CEILING)
+    kind += hit_ground & (d_plane <= d_face)
     kind[none] = KIND_NONE
-    depth = s_hit * (1.0 / norm[None, :]).astype(np.float32)
     depth[none] = 0.0
-    cell = np.take(flat.astype(np.int32), idx).astype(np.int64)
-    cell[none] = -1
-    if cell_of is not None:
-        cell = np.where(cell >= 0, cell_of[np.maximum(cell, 0)], -1)
-    return RayHits(depth.astype(np.float32, copy=False), cell, kind)
+    cell = np.take(flat, k_hit)
+    return depth, cell, kind, none
 
 
 def _footprint_offsets(radius_m: float, res: float) -> IntArray:
