@@ -8,6 +8,7 @@ import pytest
 from zonda.config import TrackingConfig
 from zonda.errors import InvalidInputError
 from zonda.tracking import (
+    PedestrianTracker,
     PedestrianTrajectories,
     constant_velocity_forecast,
     displacement_errors,
@@ -78,6 +79,44 @@ def test_filtered_prediction_is_no_worse_than_constant_velocity(scene, horizons)
     ade_cv, fde_cv = displacement_errors(constant_velocity_forecast(observed, horizons), truth)
     assert ade_kf <= ade_cv
     assert fde_kf <= fde_cv
+
+
+def test_tracker_predictions_are_no_worse_than_constant_velocity(scene):
+    # The whole tracker (association included) fed every frame of the scene as detections with
+    # 0.1 m noise in shuffled order; each window is predicted from the track that took its
+    # pedestrian's detection at the last observed frame. The baseline holds the last displacement
+    # of the same noisy detections.
+    _, data, windows, keys = scene
+    rng = np.random.default_rng(1)
+    noisy = data.xy + rng.normal(0.0, 0.1, data.xy.shape)
+    noisy_windows, _ = trajectory_windows(
+        PedestrianTrajectories(data.frames, data.ped_ids, noisy, data.sequence, data.names),
+        length=OBS + PRED,
+    )
+    states: dict[tuple[int, int, int], np.ndarray] = {}
+    for seq in np.unique(data.sequence):
+        tracker = PedestrianTracker()
+        rows_seq = np.flatnonzero(data.sequence == seq)
+        frames = data.frames[rows_seq]
+        for f in np.unique(frames):
+            rows = rng.permutation(rows_seq[frames == f])
+            for tr in tracker.update(noisy[rows], f / data.frame_step * data.dt_s):
+                if tr.detection_index >= 0:
+                    states[(int(seq), int(data.ped_ids[rows[tr.detection_index]]), int(f))] = (
+                        tr.state
+                    )
+    last = keys[:, 2] + (OBS - 1) * data.frame_step
+    x = np.array(
+        [states[(s, p, f)] for (s, p, _), f in zip(keys.tolist(), last.tolist(), strict=True)]
+    )
+    for horizons in (H_48, H_30):
+        truth = future_at(windows[:, OBS:], horizons, dt_s=DT)
+        tracked = x[:, None, :2] + x[:, None, 2:] * horizons[None, :, None]
+        cv = constant_velocity_forecast(noisy_windows[:, :OBS], horizons)
+        ade_tr, fde_tr = displacement_errors(tracked, truth)
+        ade_cv, fde_cv = displacement_errors(cv, truth)
+        assert ade_tr <= ade_cv
+        assert fde_tr <= fde_cv
 
 
 def test_future_at_interpolates_between_steps():
