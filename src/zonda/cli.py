@@ -48,7 +48,82 @@ def _run_config(args: argparse.Namespace) -> int:
     return 0
 
 
+def _configure_bench(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--suite", choices=("static", "dyna"), default="static")
+    parser.add_argument("--episodes", type=int, default=20, help="episodes per variant")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the episode set")
+    parser.add_argument(
+        "--ablation",
+        default="full",
+        choices=(
+            "full",
+            "no-blocks",
+            "no-cross-floor",
+            "single-view",
+            "no-verify",
+            "no-tracking",
+            "all",
+        ),
+        help="variant to run, or 'all' (default: full)",
+    )
+    parser.add_argument(
+        "--map",
+        dest="map_yaml",
+        default=None,
+        help="ROS map_server YAML: build every episode's building from it",
+    )
+    parser.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    parser.add_argument("--json", dest="json_path", default=None, help="write the report here")
+    parser.add_argument("--no-progress", action="store_true", help="no progress line")
+
+
+def _run_bench(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from zonda.sim import run_benchmark
+
+    report = run_benchmark(
+        args.suite,
+        episodes=args.episodes,
+        seed=args.seed,
+        ablations=args.ablation,
+        workers=args.workers,
+        map_yaml=args.map_yaml,
+        progress=not args.no_progress,
+    )
+    print(report.table())
+    print(f"wall time {report.wall_time_s:.1f} s with {report.workers} worker(s)")
+    if args.json_path:
+        path = Path(args.json_path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(report.to_dict(), indent=2) + "\n", encoding="utf-8")
+        print(f"report written to {path}")
+    return 0
+
+
+def _configure_demo(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--seed", type=int, default=0, help="seed of the buildings and episodes")
+    parser.add_argument("--out", default="zonda-demo", help="folder for the PNGs and summary")
+    parser.add_argument("--quiet", action="store_true", help="print the summary only")
+
+
+def _run_demo(args: argparse.Namespace) -> int:
+    from zonda.demo import run_demo
+
+    return run_demo(seed=args.seed, out_dir=args.out, verbose=not args.quiet)
+
+
 COMMANDS: dict[str, Command] = {
+    "demo": Command(
+        "run the agent in a two-floor building: one static and one dyna episode",
+        _configure_demo,
+        _run_demo,
+    ),
+    "bench": Command(
+        "run a benchmark suite with ablations and print the paper-style table",
+        _configure_bench,
+        _run_bench,
+    ),
     "config": Command(
         "print the default (or a validated) configuration", _configure_config, _run_config
     ),
