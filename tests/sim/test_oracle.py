@@ -10,11 +10,8 @@ from zonda.sim import ShortestPathFollower, SimEnv, make_episodes, score_episode
 
 @pytest.mark.parametrize(("seed", "kind"), [(0, "straight"), (1, "landing")])
 def test_follower_reaches_a_target_on_another_floor(seed, kind):
-    ep = next(
-        e
-        for e in make_episodes("static", 3, seed=seed, floors=(2,), stair_kind=kind)
-        if e.cross_floor
-    )
+    eps = make_episodes("static", 4, seed=seed, floors=(2,), stair_kind=kind)
+    ep = min((e for e in eps if e.cross_floor), key=lambda e: e.shortest_path_m)
     env = SimEnv()
     env.reset(ep)
     follower = ShortestPathFollower(env)

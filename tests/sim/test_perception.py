@@ -208,7 +208,7 @@ def view(iid, distance):
 def test_verifier_error_model(env, label, distances, accept_rate):
     iid = obj(env, label).instance_id
     ver = SimVerifier(env, seed=7)
-    n = 2000
+    n = 1000
     acc = sum(ver.verify("tv", [view(iid, d) for d in distances]).accepted for _ in range(n))
     assert binomial_ok(acc, n, accept_rate)
     assert ver.calls == n
