@@ -158,6 +158,12 @@ def test_loader_and_protocol_errors(tmp_path):
         load_eth_ucy(bad)
     with pytest.raises(InvalidInputError, match="frame_step must be a positive integer"):
         load_eth_ucy(bad, frame_step=0)
+    with pytest.raises(InvalidInputError, match=r"dt_s must be > 0, got -0\.4"):
+        load_eth_ucy(bad, dt_s=-0.4)
+    with pytest.raises(InvalidInputError, match=r"dt_s must be > 0, got 0\.0"):
+        constant_velocity_forecast(np.zeros((2, 3, 2)), [0.4], dt_s=0.0)
+    with pytest.raises(InvalidInputError, match=r"future_xy must have shape \(W, F, 2\)"):
+        future_at(np.zeros((2, 3)), [0.4])
     with pytest.raises(InvalidInputError, match="length must be an integer >= 1"):
         trajectory_windows(load_eth_ucy(_good(tmp_path)), length=0)
     with pytest.raises(InvalidInputError, match="trajectories must be a PedestrianTrajectories"):

@@ -131,6 +131,9 @@ def test_state_of_a_noise_free_walker_converges_to_the_truth():
         (float("inf"), r"dt_s must be finite and > 0, got inf"),
         ([0.1, 0.2, 0.3], r"dt_s must be a scalar or have shape \(N,\) = \(2,\), got \(3,\)"),
         ([[0.1]], r"dt_s must have 0 or 1 dimensions"),
+        ([0.1, -0.2], r"dt_s must be finite and > 0, got -0\.2"),
+        (np.array([np.nan, 0.1]), r"dt_s must be finite and > 0, got nan"),
+        (True, r"dt_s must have a dtype of kind 'iuf'"),
     ],
 )
 def test_bad_time_steps_raise(dt, match):

@@ -42,7 +42,7 @@ def _check_dt(dt_s: ArrayLike, n: int) -> FloatArray:
         if math.isfinite(dt_s) and dt_s > 0.0:
             return np.full(n, float(dt_s))
         raise InvalidInputError(f"dt_s must be finite and > 0, got {float(dt_s)}")
-    dt = check_array(dt_s, "dt_s", ndim=(0, 1), kinds="biuf", shape_hint="() or (N,)")
+    dt = check_array(dt_s, "dt_s", ndim=(0, 1), kinds="iuf", shape_hint="() or (N,)")
     if dt.ndim == 1 and dt.shape[0] != n:
         raise InvalidInputError(
             f"dt_s must be a scalar or have shape (N,) = ({n},), got {dt.shape}"
