@@ -15,6 +15,7 @@ Run: ``python benchmarks/bench_planning.py [repeats]``. Target: median <= 50 ms.
 
 from __future__ import annotations
 
+import os
 import statistics
 import sys
 import time
@@ -84,7 +85,8 @@ def partial_map(target_frontiers: int = 100, seed: int = 0) -> tuple[np.ndarray,
     return free & observed, observed, semantic, np.array(robot), np.array(n)
 
 
-def median_ms(fn, repeats: int) -> float:
+def median_ms(fn, repeats: int) -> tuple[float, float]:
+    """Median and minimum wall time (ms); the minimum is the least disturbed by other jobs."""
     from zonda.control import _grid
 
     times = []
@@ -93,7 +95,7 @@ def median_ms(fn, repeats: int) -> float:
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)
-    return statistics.median(times) * 1e3
+    return statistics.median(times) * 1e3, min(times) * 1e3
 
 
 def main() -> None:
@@ -116,6 +118,7 @@ def main() -> None:
     blocks = ExplorationPlanner(ExplorationConfig(strategy="blocks"), resolution_m=RES)
     nearest = ExplorationPlanner(ExplorationConfig(strategy="nearest"), resolution_m=RES)
     plan = blocks.plan(known, observed, semantic, robot)
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     print(
         f"plan: goal {plan.goal_rc}, {len(plan.frontiers)} frontiers, "
         f"{len(plan.block_scores)} blocks"
@@ -132,29 +135,36 @@ def main() -> None:
     f = detect_frontiers(known, observed, robot_radius_m=0.0, resolution_m=RES, robot_rc=robot)
     reps = f.representatives
     pw = geodesic_pairwise(known, reps, resolution_m=RES, limit_m=2.0)
+    from zonda.control import _grid
+
     stages = {
+        "graph build (shared by both)": lambda: _grid._build_graph(known),
         "detect_frontiers": lambda: detect_frontiers(
             known, observed, robot_radius_m=0.0, resolution_m=RES, robot_rc=robot
         ),
-        "geodesic_distances (robot)": lambda: geodesic_distances(known, robot, resolution_m=RES),
-        "geodesic_neighbour_graph (used)": lambda: geodesic_neighbour_graph(
+        "geodesic_distances (+build)": lambda: geodesic_distances(known, robot, resolution_m=RES),
+        "neighbour_graph (+build)": lambda: geodesic_neighbour_graph(
             known, reps, resolution_m=RES, limit_m=2.0
         ),
-        "geodesic_pairwise (exact, alt)": lambda: geodesic_pairwise(
+        "pairwise exact (not used)": lambda: geodesic_pairwise(
             known, reps, resolution_m=RES, limit_m=2.0
         ),
         "frontier_values": lambda: frontier_values(f, semantic, radius_m=0.5, resolution_m=RES),
         "cluster_blocks (DBSCAN)": lambda: cluster_blocks(len(f), pw, eps_m=2.0),
     }
-    total_blocks = median_ms(step_blocks, repeats)
-    total_nearest = median_ms(step_nearest, repeats)
-    print(f"full step, strategy 'blocks':  median {total_blocks:7.1f} ms  (target <= 50 ms)")
+    (med_b, min_b), (med_n, min_n) = (
+        median_ms(step_blocks, repeats),
+        median_ms(step_nearest, repeats),
+    )
+    print(f"{'':32s} {'median':>8s} {'min':>8s}")
+    print(f"full step, strategy 'blocks'     {med_b:8.1f} {min_b:8.1f} ms  (target: median <= 50)")
     print(
-        f"full step, strategy 'nearest': median {total_nearest:7.1f} ms  "
-        f"(blocks / nearest = {total_blocks / total_nearest:.2f})"
+        f"full step, strategy 'nearest'    {med_n:8.1f} {min_n:8.1f} ms  (blocks / nearest = "
+        f"{med_b / med_n:.2f})"
     )
     for name, fn in stages.items():
-        print(f"  {name:28s} {median_ms(fn, repeats):7.1f} ms")
+        med, low = median_ms(fn, repeats)
+        print(f"  {name:30s} {med:8.1f} {low:8.1f} ms")
 
 
 if __name__ == "__main__":

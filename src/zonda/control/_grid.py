@@ -743,8 +743,9 @@ def geodesic_neighbour_graph(
 ) -> csr_array:
     """Geodesic Voronoi neighbours of cells: one multi-source search instead of K bounded ones.
 
-    One Dijkstra from all cells at once (up to ``limit_m``) splits the grid into geodesic Voronoi
-    regions; every grid edge ``(u, v)`` between the regions of cells ``i`` and ``j`` gives the
+    One Dijkstra from all cells at once (up to ``limit_m / 2``: every cell of a path no longer
+    than the limit between two of them lies within half the limit of one of them) splits the
+    grid into geodesic Voronoi regions; every grid edge ``(u, v)`` between the regions of cells ``i`` and ``j`` gives the
     path length ``d_i(u) + w(u, v) + d_j(v)``, and the smallest one is stored for ``(i, j)``
     when it is at most ``limit_m``. Each stored value is the length of a real path, so it bounds
     the geodesic distance from above, and it is exact when a shortest ``i``-``j`` path stays in
@@ -797,8 +798,10 @@ def geodesic_neighbour_graph(
     index_of_node = np.full(graph.flat_of_node.size, -1, dtype=np.int64)
     index_of_node[nodes] = np.arange(k)
     lim_cells = lim / res + 1e-9
+    # Every node x of a path of length L <= limit between two of the cells is within L / 2 of
+    # one of them (d_i(x) + d_j(x) <= L), so the search can stop at half the limit.
     dist, _, sources = dijkstra(
-        graph.csr, indices=nodes, min_only=True, limit=lim_cells, return_predecessors=True
+        graph.csr, indices=nodes, min_only=True, limit=0.5 * lim_cells, return_predecessors=True
     )
     u = graph.edge_src
     v = graph.csr.indices
