@@ -11,8 +11,9 @@ deviation ``sigma_a`` over each interval ``dt``:
     dt^3/2\\,I_2 & dt^2\\,I_2 \\end{bmatrix},
 
 the measurement is the position, ``z = H x + v`` with ``H = [I_2, 0]`` and
-``R = sigma_z^2 I_2``. The update uses the Joseph form, exactly as filterpy's ``KalmanFilter``
-does, so the two agree to rounding (the tests check 1e-9).
+``R = sigma_z^2 I_2``. The covariance update ``P - K H P`` (symmetrised) equals, for the optimal
+gain, the Joseph form filterpy's ``KalmanFilter`` uses, so the two agree to rounding (the tests
+check 1e-9).
 """
 
 from __future__ import annotations
@@ -292,10 +293,11 @@ def kf_update(
     *,
     measurement_std_m: float = 0.1,
 ) -> tuple[FloatArray, FloatArray]:
-    """Correct ``N`` tracks with one position measurement each (Joseph-form update).
+    """Correct ``N`` tracks with one position measurement each.
 
-    ``K = P H^T (H P H^T + R)^-1``, ``x' = x + K (z - H x)``,
-    ``P' = (I - K H) P (I - K H)^T + K R K^T``.
+    ``K = P H^T (H P H^T + R)^-1``, ``x' = x + K (z - H x)``, ``P' = (I - K H) P``
+    (symmetrised; for this optimal gain it equals the Joseph form
+    ``(I - K H) P (I - K H)^T + K R K^T`` that filterpy uses).
 
     Parameters
     ----------

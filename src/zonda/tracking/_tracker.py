@@ -505,9 +505,10 @@ class PedestrianTracker:
 
         Returns
         -------
-        times_s : numpy.ndarray of shape (P + 1,), float64
-            Time after the last update of each layer (``times_s[0] = 0``).
-        layers : numpy.ndarray of shape (P + 1, R, C), bool
+        times_s : numpy.ndarray of shape (L,), float64
+            Time after the last update of each layer (``times_s[0] = 0``); ``L = P + 1`` for
+            the ``P`` configured horizons (``L = P`` when they already start at 0).
+        layers : numpy.ndarray of shape (L, R, C), bool
 
         Raises
         ------
