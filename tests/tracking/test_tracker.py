@@ -356,3 +356,11 @@ def test_confirmed_only_leaves_out_tentative_tracks():
     all_layer = tracker.obstacle_layer(grid)
     confirmed_layer = tracker.obstacle_layer(grid, confirmed_only=True)
     assert all_layer[40, 40] and not confirmed_layer[40, 40] and confirmed_layer[10, 10]
+
+
+def test_layers_do_not_repeat_a_configured_zero_horizon():
+    tracker = PedestrianTracker(TrackingConfig(horizons_s=(0.0, 1.0)))
+    tracker.update([[1.0, 1.0]], 0.0)
+    times, layers = tracker.obstacle_layers(GridSpec((0.0, 0.0), 0.1, (20, 20)))
+    assert times.tolist() == [0.0, 1.0] and layers.shape == (2, 20, 20)
+    np.testing.assert_array_equal(tracker.predict([0.0, 2.0])[0], [[1.0, 1.0], [1.0, 1.0]])
