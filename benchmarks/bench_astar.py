@@ -20,6 +20,7 @@ Run: ``python benchmarks/bench_astar.py [repeats]`` (needs the ``bench`` extra f
 from __future__ import annotations
 
 import math
+import os
 import statistics
 import subprocess
 import sys
@@ -82,6 +83,7 @@ def main() -> None:
     import networkx as nx
 
     print(f"import zonda.control: {import_time() * 1000:.0f} ms (fresh interpreter)")
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     print()
 
     shared = Path(__file__).resolve().parents[2] / "shared" / "data" / "movingai_grids"

@@ -745,14 +745,14 @@ def geodesic_neighbour_graph(
 
     One Dijkstra from all cells at once (up to ``limit_m / 2``: every cell of a path no longer
     than the limit between two of them lies within half the limit of one of them) splits the
-    grid into geodesic Voronoi regions; every grid edge ``(u, v)`` between the regions of cells ``i`` and ``j`` gives the
-    path length ``d_i(u) + w(u, v) + d_j(v)``, and the smallest one is stored for ``(i, j)``
-    when it is at most ``limit_m``. Each stored value is the length of a real path, so it bounds
-    the geodesic distance from above, and it is exact when a shortest ``i``-``j`` path stays in
-    the two regions. The graph has **the same connected components** as the exact radius graph
-    ``{(i, j): d(i, j) <= limit_m}`` (a shortest path within the limit crosses regions whose
-    consecutive pairs are all stored), which is all DBSCAN with ``min_samples=1`` needs; use
-    :func:`geodesic_pairwise` for exact distances.
+    grid into geodesic Voronoi regions. Every grid edge ``(u, v)`` between the regions of cells
+    ``i`` and ``j`` gives the path length ``d_i(u) + w(u, v) + d_j(v)``; the smallest one is
+    stored for ``(i, j)`` when it is at most ``limit_m``. Each stored value is the length of a
+    real path, so it bounds the geodesic distance from above, and it is exact when a shortest
+    ``i``-``j`` path stays in the two regions. The graph has **the same connected components**
+    as the exact radius graph ``{(i, j): d(i, j) <= limit_m}`` (a shortest path within the
+    limit crosses regions whose consecutive pairs are all stored), which is all DBSCAN with
+    ``min_samples=1`` needs; use :func:`geodesic_pairwise` for exact distances.
 
     Parameters
     ----------
