@@ -214,6 +214,7 @@ def run_episode(seed: int, kind: str) -> dict:
         "on_floor": true_floor == 1,
         "edges": len(planner.graph.edges),
         "shortest_steps": best_steps,
+        "base": None if cmd.base_height_m is None else round(cmd.base_height_m, 3),
         "plan_ms": 1e3 * t_plan / max(steps, 1),
         "map_ms": 1e3 * t_map / max(steps, 1),
     }
@@ -227,7 +228,8 @@ def main() -> None:
             r = run_episode(seed, kind)
             rows.append(r)
             print(
-                f"{kind:8s} seed {seed}: {r['outcome']} ({r['reason']}), {r['steps']} steps, "
+                f"{kind:8s} seed {seed}: {r['outcome']} ({r['reason']}), base "
+                f"{r['base']}, {r['steps']} steps, "
                 f"true floor {r['true_floor']}, planner {r['plan_ms']:.1f} ms/step, "
                 f"mapping {r['map_ms']:.1f} ms/frame"
             )

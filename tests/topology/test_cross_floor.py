@@ -449,3 +449,19 @@ def test_a_target_floor_without_stored_stairs_fails_cleanly(topo):
     cmd = planner.begin(m0, robot.pose, target_floor=high)
     assert cmd.done and cmd.outcome is CrossFloorOutcome.FAILED
     assert f"no stored stairs lead to floor {high}" in cmd.reason
+
+
+def test_a_landing_without_a_next_flight_is_not_a_floor(topo):
+    world = topo.make_world(2, landing=True)
+    start, _ = world.stair_spans[0]
+    hidden = np.zeros(world.grid.shape, dtype=bool)
+    hidden[:, start + 30 :] = True  # the second flight and the floor above are never seen
+    planner = CrossFloorPlanner(
+        reasoner=FakeFloorReasoner(answers=("landing",)),
+        new_map=lambda base, pose: topo.floor_map(world, base, hidden=hidden),
+    )
+    robot = topo.Robot(world, 1.0, 1.5)
+    m0 = topo.floor_map(world, 0.0, hidden=hidden)
+    cmd, _ = topo.drive(planner, planner.begin(m0, robot.pose, {0}), robot)
+    assert cmd.outcome is CrossFloorOutcome.FAILED
+    assert planner.graph.floor_ids == [0]  # the landing at 1.5 m was not registered as a floor

@@ -946,7 +946,10 @@ class CrossFloorPlanner:
                 return self._fail_stairs(pos, f"more than {self.floors.max_landings} landings")
             if self._continue_next_flight(pos):
                 return self._command("follow", reason=f"landing {self._landings}: next flight")
-            if abs(float(pos[2]) - origin_base) < self.floors.floor_change_m:
+            # No next flight: a new floor only when the robot is well past where a half landing
+            # could be (floor_change_m plus the match tolerance); else give the stairs up.
+            beyond = self.floors.floor_change_m + self.floors.floor_match_tolerance_m
+            if abs(float(pos[2]) - origin_base) < beyond:
                 return self._fail_stairs(pos, "a landing with no next flight")
         return self._arrive(pos, pose)
 
