@@ -519,6 +519,15 @@ def test_all_nan_depth_frames() -> None:
     assert np.all(np.isfinite(agent.state().floor_map.semantic.normalized()))
 
 
+def test_depth_only_frames() -> None:
+    ep = episode()
+    env = SimEnv(SIM)
+    agent = sim_agent(env, ep)
+    actions = drive(env, agent, ep, 16, edit=lambda i, o: dataclasses.replace(o, rgb=None))
+    assert len(actions) == 16
+    assert dict(agent.state().model_failures) == {}  # no image is no failure
+
+
 def test_pose_jump() -> None:
     ep = episode()
     env = SimEnv(SIM)
@@ -545,19 +554,81 @@ def test_pose_jump() -> None:
 class RaisingFloorReasoner:
     def __init__(self) -> None:
         self.calls = 0
+        self.first_call_step = 0
+        self.agent: ZondaAgent | None = None
 
     def classify(self, panorama: Sequence[Observation]) -> Any:
         self.calls += 1
+        if self.calls == 1 and self.agent is not None:
+            self.first_call_step = self.agent.state().step
         raise RuntimeError("floor VLM crashed")
 
 
-def test_floor_reasoner_that_raises_is_accepted_and_harmless_on_one_floor() -> None:
-    # Reaching a stair climb takes hundreds of steps; here the raising reasoner is wired in and
-    # the agent runs normally (the cross-floor planner's fallback is tested in tests/topology).
-    ep = episode()
+@lru_cache(maxsize=1)
+def stair_episode() -> Episode:
+    """A two-floor episode (target upstairs) starting 2 m in front of the foot of the stairs,
+    facing them."""
+    ep = make_episodes(
+        "static", 1, seed=0, floors=(2,), cross_floor_share=1.0, stair_kind="straight"
+    )[0]
+    env = SimEnv(SIM)
+    env.reset(ep)
+    b = env.building
+    stairs = next(s for s in b.stairs if s.lower_floor == 0)
+    x0, y0, x1, y1 = stairs.box_xy
+    z0 = b.floor_z_m[0]
+    rise = (b.floor_z_m[1] - z0) / 18.0
+    xy = b.grid.cell_to_world(np.argwhere(np.ones(b.grid.shape, dtype=bool)))
+    inside = (xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1)
+    ground = b.ground_z[0].ravel()
+    tread1 = xy[inside & (np.abs(ground - z0 - rise) < rise / 3)].mean(axis=0)
+    tread2 = xy[inside & (np.abs(ground - z0 - 2 * rise) < rise / 3)].mean(axis=0)
+    up = (tread2 - tread1) / np.linalg.norm(tread2 - tread1)
+    nodes = env.scene.graph.node_xyz
+    on0 = (env.scene.node_floor == 0) & (np.abs(nodes[:, 2] - z0) < 0.01)
+    d = np.where(on0, np.linalg.norm(nodes[:, :2] - (tread1 - 2.0 * up), axis=1), np.inf)
+    q = nodes[int(np.argmin(d))]
+    yaw = math.atan2(tread1[1] - q[1], tread1[0] - q[0])
+    assert 0 not in ep.target_floors
+    return dataclasses.replace(
+        ep, start_xy=(float(q[0]), float(q[1])), start_yaw_rad=yaw, start_floor=0
+    )
+
+
+def climb_with_raising_reasoner() -> tuple[ZondaAgent, RaisingFloorReasoner, list[object]]:
+    """Run the stair episode with exploration cut short (the agent's private
+    ``_floor_exhausted`` is called instead of exploring, so it goes for the stairs at once)
+    until a few steps after the floor reasoner was asked."""
+    ep = stair_episode()
     env = SimEnv(SIM)
     fr = RaisingFloorReasoner()
     agent = sim_agent(env, ep, floor_reasoner=fr)
-    actions = drive(env, agent, ep, 20)
-    assert len(actions) == 20
-    assert "floor_reasoner" not in agent.state().model_failures or fr.calls > 0
+    fr.agent = agent
+    agent._explore = lambda obs, fmap: agent._floor_exhausted(obs, fmap, "forced")  # type: ignore[method-assign]
+    until = lambda a: fr.calls > 0 and a.state().step >= fr.first_call_step + 3  # noqa: E731
+    actions = drive(env, agent, ep, 150, until=until)
+    return agent, fr, actions
+
+
+def test_floor_reasoner_that_raises_falls_back_to_the_height_change() -> None:
+    agent, fr, actions = climb_with_raising_reasoner()
+    assert fr.calls >= 1, "the robot did not reach the top of the stairs"
+    st = agent.state()
+    floors = [e for e in st.events if e.kind == "floor"]
+    assert len(floors) >= 2 and floors[-1].data["floor_id"] != floors[0].data["floor_id"]
+    assert st.floor_id == floors[-1].data["floor_id"]
+    assert len(st.floor_graph.floor_ids) == 2
+    assert actions[-1] is not DiscreteAction.STOP
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="floor reasoner failures are counted only in CrossFloorPlanner.reasoner_failures; "
+    "ZondaAgent.state().model_failures has no 'floor_reasoner' entry and no model_failure event",
+)
+def test_floor_reasoner_failures_are_counted_in_state() -> None:
+    agent, fr, _ = climb_with_raising_reasoner()
+    assert fr.calls >= 1, "the robot did not reach the top of the stairs"
+    st = agent.state()
+    assert st.model_failures.get("floor_reasoner", 0) == fr.calls
+    assert len(failure_events(st, "floor_reasoner")) == fr.calls
