@@ -364,6 +364,16 @@ class CrossFloorPlanner:
     clock : callable
         Seconds, for the reasoner's time budget (``floors.reasoner_time_budget_s``).
 
+    Examples
+    --------
+    >>> from zonda.geometry import GridSpec, pose_from_xyz_yaw
+    >>> from zonda.maps import FloorMap
+    >>> flat = FloorMap(GridSpec((0.0, 0.0), 0.1, (20, 20)), 0.0)  # nothing mapped, no stairs
+    >>> planner = CrossFloorPlanner()
+    >>> cmd = planner.begin(flat, pose_from_xyz_yaw(1.0, 1.0, 0.0, 0.0), explored_floor_ids={0})
+    >>> cmd.done, cmd.outcome.name, planner.graph.floor_ids
+    (True, 'NO_STAIRS', [0])
+
     Notes
     -----
     Drive it with :meth:`begin` then :meth:`step` until a command is ``done``. The agent moves
