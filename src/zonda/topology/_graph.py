@@ -344,8 +344,9 @@ class FloorGraph:
         """Write the whole multi-floor memory to ``directory`` (created if needed).
 
         Layout: ``graph.json`` (floors, edges, settings), ``edges.npz`` (egress, entry and path
-        of every edge, float64, exact) and one sub-directory ``floor_<id>/`` per floor map,
-        written by the map's own ``save``. No pickle anywhere.
+        of every edge, float64, exact) and, per floor map, what the map's own ``save`` writes at
+        ``floor_<id>`` (a :class:`~zonda.maps.FloorMap` writes ``floor_<id>.npz``; the path it
+        returns is recorded). No pickle anywhere.
 
         Raises
         ------
