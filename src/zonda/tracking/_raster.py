@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from zonda._typing import ArrayLike, BoolArray, FloatArray
+from zonda._typing import ArrayLike, BoolArray, FloatArray, IntArray
 from zonda._validation import check_array, check_positive
 from zonda.errors import InvalidInputError
 from zonda.geometry import GridSpec
@@ -53,11 +53,8 @@ def _check_predictions(predictions: ArrayLike) -> FloatArray:
     return out
 
 
-def _disc_cells(points_xy: FloatArray, grid: GridSpec, radius_m: float) -> np.ndarray:
-    """Flat indices of every in-grid cell within ``radius_m`` of each point, shape (Q, S) masked.
-
-    Returns an int64 array of flat indices with -1 for cells that are outside the disc or grid.
-    """
+def _disc_cells(points_xy: FloatArray, grid: GridSpec, radius_m: float) -> IntArray:
+    """Flat cell indices of each point's stencil, shape (Q, S): -1 outside the disc or grid."""
     res = grid.resolution_m
     rows, cols = grid.shape
     x0, y0 = grid.origin_xy
@@ -75,12 +72,12 @@ def _disc_cells(points_xy: FloatArray, grid: GridSpec, radius_m: float) -> np.nd
     gap_y = np.maximum(np.abs(points_xy[:, 1, None] - cy) - 0.5 * res, 0.0)
     hit = gap_x * gap_x + gap_y * gap_y <= radius_m * radius_m
     hit &= (cell_row >= 0) & (cell_row < rows) & (cell_col >= 0) & (cell_col < cols)
-    flat: np.ndarray = np.where(hit, cell_row * cols + cell_col, -1)
+    flat: IntArray = np.where(hit, cell_row * cols + cell_col, -1)
     return flat
 
 
 def _paint(
-    points_xy: FloatArray, layer_of_point: np.ndarray, out: BoolArray, radius: float, grid: GridSpec
+    points_xy: FloatArray, layer_of_point: IntArray, out: BoolArray, radius: float, grid: GridSpec
 ) -> None:
     """Set the disc cells of each point in ``out`` (flat view of (L, R, C)) at its layer."""
     n_cells = grid.shape[0] * grid.shape[1]
