@@ -143,7 +143,8 @@ def test_detector_must_implement_the_protocol(detector: object) -> None:
 )
 def test_optional_models_must_implement_their_protocol(name: str, proto: str) -> None:
     with pytest.raises(InvalidInputError, match=rf"{name} must implement {proto} or be None"):
-        ZondaAgent(NO_VERIFY, detector=FakeDetector(), **{name: FakeDetector()})
+        kwargs: dict[str, Any] = {name: FakeDetector()}
+        ZondaAgent(NO_VERIFY, detector=FakeDetector(), **kwargs)
 
 
 def test_step_before_reset() -> None:
@@ -262,13 +263,14 @@ def test_continuous_action_space_returns_velocity_commands() -> None:
     # the spin turns at the yaw-rate limit for 2 pi / (1.5 rad/s * 0.1 s) ~ 42 steps, then MPPI
     actions = drive(env, agent, ep, 70)
     assert len(actions) == 70 or actions[-1] is DiscreteAction.STOP
-    moving = [a for a in actions if a is not DiscreteAction.STOP]
-    assert moving and all(isinstance(a, VelocityCommand) for a in moving)
+    assert all(isinstance(a, VelocityCommand) for a in actions if a is not DiscreteAction.STOP)
+    moving = [a for a in actions if isinstance(a, VelocityCommand)]
+    assert moving
     lo, hi = cfg.control.mppi.w_limits_radps
     assert actions[0] == VelocityCommand(0.0, hi)
     assert agent.state().mode is not Mode.INITIAL_SPIN
-    assert all(lo - 1e-9 <= a.w_radps <= hi + 1e-9 for a in moving)  # type: ignore[union-attr]
-    assert any(a.v_mps != 0.0 for a in moving)  # type: ignore[union-attr]
+    assert all(lo - 1e-9 <= a.w_radps <= hi + 1e-9 for a in moving)
+    assert any(a.v_mps != 0.0 for a in moving)
 
 
 def test_blind_robot_gives_up_cleanly_and_keeps_stopping() -> None:
@@ -351,16 +353,16 @@ class GarbageDetector:
             self.bad += 1
             n = 2
             return Detections(
-                [labels[0]] * n,
+                (labels[0],) * n,
                 np.full(n, 0.9),
                 np.array([[0.0, 0.0, w / 2, h / 2]] * n),
                 np.ones((n, h // 2, w), dtype=bool),  # wrong image size
             )
         if kind == 2:  # valid, but boxes far outside the image, no masks, unasked labels too
             return Detections(
-                [labels[0], "unicorn"],
-                [0.99, 0.99],
-                [[-500.0, -500.0, 5000.0, 5000.0], [0, 0, 1, 1]],
+                (labels[0], "unicorn"),
+                np.array([0.99, 0.99]),
+                np.array([[-500.0, -500.0, 5000.0, 5000.0], [0.0, 0.0, 1.0, 1.0]]),
             )
         return self.inner.detect(frame, labels)
 

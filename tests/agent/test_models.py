@@ -20,7 +20,9 @@ def frame() -> Observation:
 def dets(labels: list[str], *, mask_shape: tuple[int, int] | None = (H, W)) -> Detections:
     n = len(labels)
     masks = None if mask_shape is None else np.ones((n, *mask_shape), dtype=bool)
-    return Detections(labels, np.full(n, 0.8), np.tile([[1.0, 1.0, 5.0, 5.0]], (n, 1)), masks)
+    return Detections(
+        tuple(labels), np.full(n, 0.8), np.tile([[1.0, 1.0, 5.0, 5.0]], (n, 1)), masks
+    )
 
 
 class Recorder:

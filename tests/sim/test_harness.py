@@ -228,7 +228,7 @@ def test_table_has_one_row_per_variant() -> None:
 
 
 def test_variant_report_aggregates() -> None:
-    rec = dict(
+    rec: dict[str, Any] = dict(
         spl=0.0,
         steps=3,
         path_length_m=0.5,
