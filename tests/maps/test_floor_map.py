@@ -60,6 +60,12 @@ def test_box_obstacle_and_detection_reach_all_three_maps(scenes):
     cell = tuple(fmap.grid.world_to_cell([[2.05, 0.0]])[0])
     assert fmap.traversable.obstacle[cell]
     assert fmap.objects.label_mask("sofa")[cell]
+    centres, labels, conf = fmap.objects.voxel_confidence()
+    assert set(labels) == {"sofa"} and np.allclose(conf, 0.9)
+    # every voxel with evidence is a voxel of the box (the mask's points, nothing else)
+    assert np.all((centres[:, 0] > 1.9) & (centres[:, 0] < 2.7))
+    assert np.all((np.abs(centres[:, 1]) < 0.4) & (centres[:, 2] > 0.0) & (centres[:, 2] < 0.6))
+    assert len(conf) >= 20
     insts = fmap.objects.instances()
     # the front face and the top are seen; at 160 x 120 px the top is sampled sparsely, so the
     # BEV footprint may split into more than one component
@@ -365,3 +371,17 @@ def test_fast_frame_path_agrees_with_the_reference_back_projection(scenes):
     assert np.allclose(got.ground_height[both], ref.ground_height[both], atol=0.005)
     agree = got.traversable[both] == ref.traversable[both]
     assert agree.mean() >= 0.99
+
+
+def test_depth_stride_uses_every_nth_pixel(scenes):
+    cfg = CFG.with_updates({"maps": {"depth_stride": 2}})
+    fmap = FloorMap.create((0.0, 0.0), 0.0, cfg)
+    obs, inst = _obs(scenes, boxes=[(2.03, -0.33, 0.0, 2.63, 0.27, 0.5)])
+    mask = inst == 0
+    rr, cc = np.nonzero(mask)
+    det = Detections(["sofa"], [0.9], [[cc.min(), rr.min(), cc.max(), rr.max()]], mask[None])
+    stats = fmap.integrate(obs, det, 0.5)
+    sub = obs.depth[::2, ::2]
+    assert stats.points_valid == int(((sub >= 0.5) & (sub <= 5.0)).sum())
+    assert stats.detections_used == 1
+    assert fmap.objects.label_mask("sofa").any() and fmap.traversable.obstacle.any()

@@ -349,31 +349,41 @@ class FloorMap:
             return [], [], np.zeros(0)
         maps = self.config.maps
         s = self._stride
-        rank = None
+        row_start: Any = None
         medians = np.full(n, np.nan)
         det_points: list[Any] = []
         for i in range(n):
             if detections.masks is not None:
                 mask = detections.masks[i, ::s, ::s]
-            else:
-                mask = np.zeros(valid.shape, dtype=bool)
+                rows_hit = np.flatnonzero(mask.any(axis=1))
+                if rows_hit.size == 0:
+                    det_points.append(np.zeros(0, dtype=np.int64))
+                    continue
+                r0, r1 = int(rows_hit[0]), int(rows_hit[-1]) + 1
+                cols_hit = np.flatnonzero(mask[r0:r1].any(axis=0))
+                c0, c1 = int(cols_hit[0]), int(cols_hit[-1]) + 1
+                seen = mask[r0:r1, c0:c1] & valid[r0:r1, c0:c1]
+            else:  # boxes only: the box interior
                 x_min, y_min, x_max, y_max = detections.boxes_xyxy[i]
                 r0 = max(0, math.ceil(max(y_min, 0.0) / s))
                 r1 = min(valid.shape[0], math.floor(min(y_max, h - 1) / s) + 1)
                 c0 = max(0, math.ceil(max(x_min, 0.0) / s))
                 c1 = min(valid.shape[1], math.floor(min(x_max, w - 1) / s) + 1)
-                mask[r0:r1, c0:c1] = True
-            seen = mask & valid
+                seen = valid[r0:r1, c0:c1].copy()
             if not seen.any():
                 det_points.append(np.zeros(0, dtype=np.int64))
                 continue
-            medians[i] = float(np.median(depth[seen]))
-            if rank is None:
-                rank = self._ws.get("rank", keep.size, np.int64)
-                np.cumsum(keep.reshape(-1), out=rank)
-                rank -= 1
-            seen &= keep
-            det_points.append(rank[np.flatnonzero(seen)])
+            medians[i] = float(np.median(depth[r0:r1, c0:c1][seen]))
+            if row_start is None:  # index of the first kept pixel of each row
+                counts = np.count_nonzero(keep, axis=1)
+                row_start = np.cumsum(counts) - counts
+            # index among kept points = kept pixels before the row + before the crop + in it
+            kept_crop = keep[r0:r1, c0:c1]
+            before = np.count_nonzero(keep[r0:r1, :c0], axis=1) + row_start[r0:r1] - 1
+            rank = np.cumsum(kept_crop, axis=1, dtype=np.int64)
+            rank += before[:, None]
+            seen &= kept_crop
+            det_points.append(rank[seen])
         f_fov = fov_factor(
             detections.boxes_xyxy,
             k,
