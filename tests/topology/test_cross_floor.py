@@ -465,3 +465,20 @@ def test_a_landing_without_a_next_flight_is_not_a_floor(topo):
     cmd, _ = topo.drive(planner, planner.begin(m0, robot.pose, {0}), robot)
     assert cmd.outcome is CrossFloorOutcome.FAILED
     assert planner.graph.floor_ids == [0]  # the landing at 1.5 m was not registered as a floor
+
+
+def test_a_diagonal_touch_does_not_count_as_connected(topo):
+    # Two floor patches that touch only at a corner: without corner cutting no path crosses it,
+    # so the path starts on the goal's side (a short first stretch over unseen ground).
+    world = topo.make_world(1)
+    world.heights[:, :] = -50.0
+    world.heights[10:15, 10:15] = 0.0
+    world.heights[15:20, 15:20] = 0.0
+    fmap = topo.floor_map(world, 0.0)
+    planner = CrossFloorPlanner()
+    planner.active_map = fmap
+    pos = np.array([*world.grid.cell_to_world([[10, 10]])[0], 0.0])  # 0.6 m from the corner
+    cells = planner._path_to(
+        pos, np.array([18, 18]), None, np.asarray(fmap.traversable.traversable)
+    )
+    assert (cells >= 15).all()

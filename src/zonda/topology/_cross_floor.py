@@ -581,7 +581,8 @@ class CrossFloorPlanner:
             raise NoPathError("the active map has no free cells")
         # Start from the free cell nearest the robot that is connected to the goal (the cells
         # around a robot that has just arrived may be unobserved islands).
-        components, _ = ndimage.label(free, structure=np.ones((3, 3), dtype=bool))
+        # 4-connected components: with no corner cutting, 8-connected moves join exactly these.
+        components, _ = ndimage.label(free)
         cell = self._cell_of(pos)
         start = _nearest_true(components == components[goal[0], goal[1]], cell)
         assert start is not None
