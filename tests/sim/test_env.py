@@ -258,3 +258,19 @@ def test_blocked_steps_slide_along_walls_unless_disabled():
         moved[sliding] = infos[-1].moved_m
         assert load_scene(SPEC).graph.node_at(np.array(infos[-1].position_xyz)) >= 0
     assert moved[True] > 0.0 and moved[False] == 0.0
+
+
+def test_walls_of_the_upper_floor_are_walls():
+    # regression: from floor 1 a wall column must not look like the floor-0 wall below it
+    b = load_scene(SPEC).building
+    hall = next(r for r in b.rooms if r.room_type == "hallway" and r.floor == 1)
+    x, y = hall.box_xy[0] + 1.0, 0.5 * (hall.box_xy[1] + hall.box_xy[3])
+    env = SimEnv()
+    obs = env.reset(episode_at(SPEC, (x, y), math.pi, 1))
+    r, c = b.grid.world_to_cell([[x, y]])[0]
+    solid = np.nonzero(b.ground_z[1, r, : c + 1] >= b.ceil_z[1, r, : c + 1])[0]
+    wall_x = b.grid.origin_xy[0] + (solid.max() + 1) * b.grid.resolution_m
+    h, w = obs.shape
+    assert obs.depth[h // 2, w // 2] == pytest.approx(x - wall_x, abs=1e-5)
+    assert obs.extras["semantic"][h // 2, w // 2] == 1  # "wall"
+    assert obs.base2world[2, 3] == pytest.approx(3.0)

@@ -10,10 +10,10 @@ from zonda.sim._building import CLASSES, ROOM_TYPES
 
 def test_palette_is_injective_and_covers_the_table():
     lut = colour_lut()
-    assert lut.shape == (len(CLASSES), len(ROOM_TYPES) + 1, 2, 3)
+    assert lut.shape == (len(CLASSES), len(ROOM_TYPES) + 1, 3, 3)
     for ci in range(len(CLASSES)):
         for ri in range(len(ROOM_TYPES) + 1):
-            for shade in (0, 1):
+            for shade in (0, 1, 2):
                 entry = PALETTE[tuple(int(v) for v in lut[ci, ri, shade])]
                 assert entry[0] == ci
                 if CLASSES[ci] in ("floor", "ceiling") and ri > 0:

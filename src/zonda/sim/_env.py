@@ -152,7 +152,7 @@ class SimEnv:
         codes = np.arange(n_codes)
         # one extra code (n_codes) for "nothing within range": black, class -1, room -1
         self._none_code = n_codes
-        self._lut = np.concatenate([colour_lut().reshape(-1, 3), np.zeros((2, 3), np.uint8)])
+        self._lut = np.concatenate([colour_lut().reshape(-1, 3), np.zeros((3, 3), np.uint8)])
         self._sem_of_code = np.append(codes // self._n_room1, -1).astype(np.int16)
         self._room_of_code = np.append(codes % self._n_room1 - 1, -1).astype(np.int16)
         self._scene: Scene | None = None
@@ -490,7 +490,7 @@ class SimEnv:
         cam_xyz = st.xyz + np.array([0.0, 0.0, cfg.camera_height_m])
         maps = self._view_maps(float(cam_xyz[2]))
         ground, inst_map, code_map = self._stamp_pedestrians(maps)
-        depth, cell, kind, none = _cast_core(
+        depth, cell, kind, none, across_y = _cast_core(
             ground, maps[1], b.grid, cam_xyz, st.yaw, self.intrinsics, cfg.max_depth_m
         )
         n1 = ground.size
@@ -500,7 +500,9 @@ class SimEnv:
         instance = np.take(inst_map, key)
         semantic = np.take(self._sem_of_code, code)
         room = np.take(self._room_of_code, code)
-        rgb = np.take(self._lut, code * 2 + (kind == KIND_SIDE), axis=0)
+        shade = (kind == KIND_SIDE).astype(np.int32)
+        shade += shade & across_y
+        rgb = np.take(self._lut, code * 3 + shade, axis=0)
         depth[(depth < cfg.min_depth_m) | (depth > cfg.max_depth_m)] = 0.0
         base2world = pose_from_xyz_yaw(st.xyz[0], st.xyz[1], st.xyz[2], st.yaw)
         floor, _on_stairs = self._floor_info(st.node)

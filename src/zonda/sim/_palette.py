@@ -2,7 +2,8 @@
 
 Floors and ceilings are tinted by the room type they belong to, walls share one colour, and
 every object class has its own colour (look-alikes get colours close to their targets). Vertical
-faces are drawn at 80 % brightness so that the image reads as 3D. The mapping colour ->
+faces are drawn darker so that the image reads as 3D: faces across x at 80 %, faces across y at
+65 % brightness. The mapping colour ->
 ``(class, room)`` is injective, which is what lets :class:`~zonda.sim.SimEmbedder` read from an
 RGB image alone which categories and room types are visible.
 """
@@ -45,7 +46,8 @@ _OBJECTS = {
     "table": (112, 72, 40),
     "cabinet": (92, 60, 52),
 }
-_SIDE_SHADE = 0.8
+_SHADES = (1.0, 0.8, 0.65)
+"""Brightness of horizontal surfaces, vertical faces across x, vertical faces across y."""
 _NONE_COLOUR = (0, 0, 0)
 
 PALETTE: dict[tuple[int, int, int], tuple[int, int]] = {}
@@ -58,9 +60,9 @@ def _shade(rgb: tuple[int, int, int], factor: float) -> tuple[int, int, int]:
 
 
 def _build() -> UInt8Array:
-    """LUT of shape (n_classes, n_rooms + 1, 2, 3): class, room + 1, shade (0 top, 1 side)."""
+    """LUT of shape (n_classes, n_rooms + 1, 3, 3): class, room + 1, shade (see _SHADES)."""
     nc, nr = len(CLASSES), len(ROOM_TYPES) + 1
-    lut = np.zeros((nc, nr, 2, 3), dtype=np.uint8)
+    lut = np.zeros((nc, nr, len(_SHADES), 3), dtype=np.uint8)
     for ci, name in enumerate(CLASSES):
         for ri in range(nr):
             room = ROOM_TYPES[ri - 1] if ri > 0 else None
@@ -72,8 +74,8 @@ def _build() -> UInt8Array:
             else:
                 base = _OBJECTS[name]
                 encodes_room = False
-            for shade in (0, 1):
-                col = _shade(base, 1.0 if shade == 0 else _SIDE_SHADE)
+            for shade, factor in enumerate(_SHADES):
+                col = _shade(base, factor)
                 lut[ci, ri, shade] = col
                 entry = (ci, ri - 1 if encodes_room else -1)
                 prev = PALETTE.get(col)
@@ -87,7 +89,11 @@ _LUT = _build()
 
 
 def colour_lut() -> UInt8Array:
-    """The colour table, shape (n_classes, n_rooms + 1, 2, 3), uint8 (a copy)."""
+    """The colour table, shape (n_classes, n_rooms + 1, 3, 3), uint8 (a copy).
+
+    Axes: class id, room id + 1, shade (0 horizontal surface, 1 face across x, 2 face across
+    y), RGB.
+    """
     return _LUT.copy()
 
 

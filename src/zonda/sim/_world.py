@@ -4,11 +4,11 @@ Ray casting is exact for the world's geometry (vertical faces on cell boundaries
 floor, step, furniture and ceiling surfaces). It is vectorised over image columns: each column's
 ray is walked through the grid by its cell-boundary crossings (a DDA done with one sort per
 frame), every crossed cell gives a threshold on the vertical ray slope below which (ground) or
-above which (ceiling) the ray is blocked, and a running minimum / maximum plus one batched
-``searchsorted`` gives the first blocking cell of every pixel at once. Which layer of a cell a
-ray sees is the layer whose free gap contains the camera height (else the nearest one), which is
-exact everywhere except when looking through a stairwell from mid-flight at the slab edge of the
-other floor.
+above which (ceiling) the ray is blocked, and a running minimum / maximum plus a per-column
+histogram gives the first blocking cell of every pixel at once. Which layer of a cell a ray
+sees is the layer whose free gap contains the camera height (where the camera height is inside
+a wall or slab, the gap just above it; see :func:`select_layer`), which is exact everywhere
+except for rays that pass a floor slab's edge while the camera is on the stairs.
 
 Dimension names: ``F`` layers (floors), ``(R, C)`` grid, ``(H, W)`` image, ``N`` graph nodes.
 """
@@ -68,7 +68,10 @@ class RayHits:
 def select_layer(ground_z: Any, ceil_z: Any, camera_z: float) -> IntArray:
     """The layer a camera at height ``camera_z`` sees in every cell.
 
-    It is the layer whose free gap contains ``camera_z``, else the one whose gap is nearest.
+    It is the layer whose free gap contains ``camera_z``. Where none does, the camera height
+    is inside solid material in that column (a wall, a slab): the layer of the gap just above
+    it is used (its ground is the top of that solid piece), or the highest gap when all are
+    below.
 
     Parameters
     ----------
@@ -99,7 +102,8 @@ def select_layer(ground_z: Any, ceil_z: Any, camera_z: float) -> IntArray:
             f"ground_z and ceil_z must have the same shape (F, R, C), got {gz.shape}, {cz.shape}"
         )
     zc = check_finite_scalar(camera_z, "camera_z")
-    away = np.maximum(gz - zc, 0.0) + np.maximum(zc - cz, 0.0)
+    contains = (gz <= zc) & (zc <= cz)
+    away = np.where(contains, 0.0, np.where(gz >= zc, 1.0 + (gz - zc), 1.0e6 + (zc - cz)))
     out: IntArray = np.argmin(away, axis=0).astype(np.int64)
     return out
 
@@ -178,7 +182,7 @@ def cast_rays(
     n = nr * nc
     g_ext = np.append(np.asarray(g2, dtype=np.float64).ravel(), _SOLID_Z)
     c_ext = np.append(np.asarray(c2, dtype=np.float64).ravel(), _SOLID_Z)
-    depth, cell_ext, kind, none = _cast_core(
+    depth, cell_ext, kind, none, _across_y = _cast_core(
         g_ext, c_ext, grid, cam, yaw, intrinsics, rng_m
     )
     cell = cell_ext.astype(np.int64)
@@ -217,10 +221,11 @@ def _cast_core(
     yaw: float,
     intrinsics: CameraIntrinsics,
     rng_m: float,
-) -> tuple[Float32Array, Any, Any, BoolArray]:
+) -> tuple[Float32Array, Any, Any, BoolArray, BoolArray]:
     """Ray casting on one layer given as flat (R * C + 1,) arrays whose last entry is the
     solid outside. Returns depth (H, W) float32 (0 for no hit), the hit cell (H, W) int32
-    (R * C for outside), the hit kind (H, W) int8 and the no-hit mask (H, W)."""
+    (R * C for outside), the hit kind (H, W) int8, the no-hit mask (H, W) and whether a face
+    hit is across y (H, W)."""
     nr, nc = grid.shape
     n = nr * nc
     h, w = intrinsics.shape
@@ -295,7 +300,9 @@ def _cast_core(
     kind[none] = KIND_NONE
     depth[none] = 0.0
     cell = np.take(flat, k_hit)
-    return depth, cell, kind, none
+    # a face is across x when the ray entered the cell from the previous column
+    across_y = np.abs(cell - np.take(flat, np.maximum(k_hit - 1, 0))) != 1
+    return depth, cell, kind, none, across_y
 
 
 def _footprint_offsets(radius_m: float, res: float) -> IntArray:
