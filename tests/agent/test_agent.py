@@ -290,6 +290,76 @@ def test_blind_robot_gives_up_cleanly_and_keeps_stopping() -> None:
     assert agent.state().stop_reason == st.stop_reason
 
 
+def test_tracking_predictions_and_the_no_tracking_ablation() -> None:
+    ep = make_episodes("dyna", 1, seed=0, floors=(1,))[0]  # the pedestrian is seen in the spin
+    horizons = ZondaConfig().tracking.horizons_s
+    seen: dict[bool, list[tuple[int, ...]]] = {}
+    for enable in (True, False):
+        cfg = ZondaConfig().with_updates({"tracking": {"enable": enable}})
+        env = SimEnv(SIM)
+        agent = sim_agent(env, ep, cfg)
+        shapes: list[tuple[int, ...]] = []
+
+        def record(a: ZondaAgent, shapes: list[tuple[int, ...]] = shapes) -> bool:
+            st = a.state()
+            if st.predictions is not None:
+                shapes.append(st.predictions.shape)
+                assert np.all(np.isfinite(st.predictions))
+                assert any(t.confirmed for t in st.tracks)
+            return False
+
+        drive(env, agent, ep, 24, until=record)
+        seen[enable] = shapes
+    assert seen[True], "no pedestrian was tracked: choose another seed"
+    assert all(len(s) == 3 and s[1] == 1 + len(horizons) and s[2] == 2 for s in seen[True])
+    assert seen[False] == []
+
+
+def test_wheel_slip_gives_stuck_events_then_a_clean_give_up() -> None:
+    """Forward steps that do not move the robot (an obstacle below the camera's view, wheel
+    slip) are detected as stuck; after ``max_stuck_replans`` the agent gives up with a reason."""
+    ep = episode()
+    env = SimEnv(SIM)
+    limit = 3
+    cfg = ZondaConfig().with_updates({"agent": {"max_stuck_replans": limit}})
+    agent = sim_agent(env, ep, cfg)
+    obs = env.reset(ep)
+    agent.reset(ep.target)
+    clock = obs.timestamp_s
+    action: object = None
+    for _ in range(120):
+        action = agent.step(obs)
+        assert_valid_action(action)
+        if action is DiscreteAction.STOP:
+            break
+        clock += 0.5
+        if action is DiscreteAction.MOVE_FORWARD:  # the wheels spin, the robot stays
+            obs = dataclasses.replace(obs, timestamp_s=clock)
+            continue
+        obs, _ = env.step(action)
+        obs = dataclasses.replace(obs, timestamp_s=clock)
+    st = agent.state()
+    assert action is DiscreteAction.STOP and st.mode is Mode.STOP
+    stuck = [e for e in st.events if e.kind == "stuck"]
+    assert len(stuck) == limit + 1
+    assert st.stop_reason is not None and st.stop_reason.startswith("gave up: stuck")
+
+
+def test_no_verify_mode_stops_at_a_candidate_without_asking() -> None:
+    ep = episode()
+    env = SimEnv(SIM)
+    agent = sim_agent(env, ep, NO_VERIFY, verifier=None)
+    actions = drive(env, agent, ep, 60)
+    st = agent.state()
+    assert not any(e.kind == "verdict" for e in st.events)
+    assert actions[-1] is DiscreteAction.STOP, "no candidate in 60 steps: choose another seed"
+    assert st.stop_reason is not None and "no verification" in st.stop_reason
+    assert st.candidate_id is not None
+    assert any(
+        e.kind == "candidate" and e.data["instance_id"] == st.candidate_id for e in st.events
+    )
+
+
 # ======================================================================= determinism
 
 
