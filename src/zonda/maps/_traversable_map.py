@@ -511,10 +511,16 @@ class TraversableMap:
         return flat
 
     def _merge(self, flat: IntArray, mn: Any, mx: Any, cnt: Any, zs: Any) -> None:
-        zmin = np.concatenate([self._zmin[flat].astype(np.float64), mn], axis=1)
-        zmax = np.concatenate([self._zmax[flat].astype(np.float64), mx], axis=1)
-        count = np.concatenate([self._count[flat].astype(np.float64), cnt], axis=1)
-        zsum = np.concatenate([self._zsum[flat], zs], axis=1)
+        # only the columns in use: stored segments are packed low, frame bins may be empty
+        stored = self._count[flat]
+        slots = int(np.count_nonzero(stored.any(axis=0)))
+        used = cnt.any(axis=0)
+        if not used.all():
+            mn, mx, cnt, zs = mn[:, used], mx[:, used], cnt[:, used], zs[:, used]
+        zmin = np.concatenate([self._zmin[flat, :slots].astype(np.float64), mn], axis=1)
+        zmax = np.concatenate([self._zmax[flat, :slots].astype(np.float64), mx], axis=1)
+        count = np.concatenate([stored[:, :slots].astype(np.float64), cnt], axis=1)
+        zsum = np.concatenate([self._zsum[flat, :slots], zs], axis=1)
         smin, smax, scount, ssum, _ = merge_column_segments(
             zmin, zmax, count, zsum, gap_m=self.overhead_gap_m, max_segments=self.n_slots
         )
