@@ -260,3 +260,10 @@ def test_neighbour_graph_bounds_distances_and_keeps_components(
         cluster_blocks(len(pick), exact, eps_m=limit),
         cluster_blocks(len(pick), voronoi, eps_m=limit),
     )
+
+
+def test_coincident_cells_are_stored_as_zero_and_share_a_block() -> None:
+    grid = np.ones((5, 5), dtype=bool)
+    pw = geodesic_pairwise(grid, [[0, 0], [0, 0], [4, 4]], resolution_m=0.1, limit_m=0.0)
+    assert pw.nnz == 2 and pw[0, 1] == 0.0
+    assert cluster_blocks(3, pw, eps_m=0.1).tolist() == [0, 0, 1]

@@ -677,8 +677,8 @@ def geodesic_pairwise(
     -------
     scipy.sparse.csr_array of shape (K, K), float64
         Symmetric; entry ``(i, j)``, ``i != j``, holds the distance in metres when it is at most
-        ``limit_m``; other pairs and the diagonal are not stored. (Coincident cells are stored
-        with a distance of 0.)
+        ``limit_m``; other pairs and the diagonal are not stored (coincident cells are stored as
+        explicit zeros).
 
     Raises
     ------
@@ -728,9 +728,18 @@ def geodesic_pairwise(
     d = win[ii, delta[ii, jj, 0] + half, delta[ii, jj, 1] + half] * res
     keep = np.isfinite(d)
     ii, jj, d = ii[keep], jj[keep], d[keep]
-    full = csr_array((d, (ii, jj)), shape=(k, k))
-    sym = full.minimum(full.T)  # both directions are exact; the minimum removes rounding noise
-    out: csr_array = csr_array(sym)
+    # Both directions are exact; keep the smaller of the two (rounding) for both, so the result
+    # is symmetric, and keep explicit zeros of coincident cells.
+    lo, hi = np.minimum(ii, jj), np.maximum(ii, jj)
+    order = np.lexsort((d, hi, lo))
+    lo, hi, d = lo[order], hi[order], d[order]
+    first = np.ones(d.size, dtype=bool)
+    first[1:] = (lo[1:] != lo[:-1]) | (hi[1:] != hi[:-1])
+    lo, hi, d = lo[first], hi[first], d[first]
+    out = csr_array(
+        (np.concatenate([d, d]), (np.concatenate([lo, hi]), np.concatenate([hi, lo]))),
+        shape=(k, k),
+    )
     return out
 
 
