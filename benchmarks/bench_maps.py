@@ -157,9 +157,19 @@ def bench_frame(repeats: int) -> None:
     no_det, no_det_cpu = median_ms(lambda: fmap.integrate(obs, Detections.empty(), None), repeats)
     print(f"  same frame, no detections, no similarity: {no_det:.2f} ms wall, {no_det_cpu:.2f} CPU")
     t0 = time.perf_counter()
-    fmap.objects.instances()
-    fmap.objects.bev_labels()
-    print(f"  instances() + bev after the frames: {1e3 * (time.perf_counter() - t0):.2f} ms")
+    fmap.objects.instances()  # first call also imports scipy.ndimage
+    first = 1e3 * (time.perf_counter() - t0)
+
+    def refresh() -> None:
+        fmap.integrate(obs, dets, 0.5)
+        fmap.objects.bev_labels()
+        fmap.objects.instances()
+
+    both, both_cpu = median_ms(refresh, max(5, repeats // 10))
+    print(
+        f"  first instances() (with the scipy.ndimage import): {first:.1f} ms; integrate + "
+        f"bev_labels() + instances(): {both:.1f} ms wall, {both_cpu:.1f} ms CPU"
+    )
 
 
 def walk_poses(n: int) -> list[tuple[float, float, float]]:

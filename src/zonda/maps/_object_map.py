@@ -764,7 +764,8 @@ class ObjectMap:
         self._log = []
         instances: dict[int, ObjectInstance] = {}
         inst_grid = np.full(rows * cols, -1, dtype=np.int32)
-        order = np.argsort(comp_flat, kind="stable")
+        members = np.flatnonzero(comp_flat >= 0)
+        order = members[np.argsort(comp_flat[members], kind="stable")]
         sorted_comp = comp_flat[order]
         bounds = np.searchsorted(sorted_comp, np.arange(n_comp + 1))
         for a in range(n_comp):
