@@ -148,6 +148,29 @@ def test_bench_json_is_reproducible_apart_from_timing(tmp_path: Path, tiny_sim: 
     assert run("a.json") == run("b.json")
 
 
+@needs_commands
+def test_bench_on_a_ros_occupancy_map(tmp_path: Path, tiny_sim: None, shared_data: Path) -> None:
+    yaml = shared_data / "ros_occupancy_maps" / "nav2_depot"
+    (path,) = sorted(yaml.glob("*.yaml"))
+    out = tmp_path / "map.json"
+    argv = ["bench", "--suite", "static", "--episodes", "1", "--seed", "1"]
+    assert exit_code([*argv, "--map", str(path), "--json", str(out)]) == 0
+    data = json.loads(out.read_text(encoding="utf-8"))
+    (ep,) = data["variants"]["full"]["episodes"]
+    assert ep["episode_id"] == "static-1-0"
+    assert 1 <= ep["steps"] <= TINY.max_steps
+
+
+@needs_commands
+def test_bench_on_a_map_too_small_for_stairs_exits_2(
+    tiny_sim: None, shared_data: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = shared_data / "ros_occupancy_maps" / "nav2_tb3_sandbox" / "tb3_sandbox.yaml"
+    argv = ["bench", "--suite", "static", "--episodes", "1", "--map", str(path)]
+    assert exit_code(argv) == 2
+    assert "stair" in capsys.readouterr().err
+
+
 # ======================================================================= demo
 
 
