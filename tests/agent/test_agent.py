@@ -196,13 +196,20 @@ def test_initial_spin_then_explore_with_state_contents() -> None:
     env = SimEnv(SIM)
     agent = sim_agent(env, ep)
     turns = agent.config.agent.initial_spin_turns
-    actions = drive(env, agent, ep, turns + 3)
+    modes: list[Mode] = []
+
+    def record(a: ZondaAgent) -> bool:
+        modes.append(a.mode)
+        return False
+
+    actions = drive(env, agent, ep, turns + 3, until=record)
     assert actions[:turns] == [DiscreteAction.TURN_LEFT] * turns
+    assert modes[:turns] == [Mode.INITIAL_SPIN] * turns
     st = agent.state()
     assert st.step == len(actions)
     assert st.mode is not Mode.INITIAL_SPIN
-    modes = [e.data["new"] for e in st.events if e.kind == "mode" and "new" in e.data]
-    assert modes and modes[0] in (Mode.EXPLORE.value, Mode.APPROACH.value)
+    changes = [e.data["new"] for e in st.events if e.kind == "mode" and "new" in e.data]
+    assert changes and changes[0] in (Mode.EXPLORE.value, Mode.APPROACH.value)
     assert all(e.kind != "mode" or "new" not in e.data or e.step > turns for e in st.events)
     assert set(st.timing_ms) >= TIMING_KEYS
     assert all(v >= 0.0 for v in st.timing_ms.values())
