@@ -20,7 +20,15 @@ import pytest
 from zonda.agent import AgentEvent, AgentState, Mode, ZondaAgent
 from zonda.config import ZondaConfig
 from zonda.errors import InvalidInputError
-from zonda.sim import Episode, SimConfig, SimEnv, make_episodes, sim_perception
+from zonda.sim import (
+    PEDESTRIAN_ID_BASE,
+    Episode,
+    PerceptionConfig,
+    SimConfig,
+    SimEnv,
+    make_episodes,
+    sim_perception,
+)
 from zonda.testing import FakeDetector, FakeEmbedder, FakeRoomPrior, FakeVerifier
 from zonda.types import Detections, DiscreteAction, Observation, VelocityCommand, Verdict, View
 
@@ -264,15 +272,18 @@ def test_reset_starts_a_fresh_episode() -> None:
 
 def test_continuous_action_space_returns_velocity_commands() -> None:
     ep = episode()
-    env = SimEnv(SIM)
     cfg = ZondaConfig().with_updates({"control": {"action_space": "continuous"}})
-    agent = sim_agent(env, ep, cfg)
     # the spin turns at the yaw-rate limit for 2 pi / (1.5 rad/s * 0.1 s) ~ 42 steps, then MPPI
-    actions = drive(env, agent, ep, 70)
-    assert len(actions) == 70 or actions[-1] is DiscreteAction.STOP
+    runs = []
+    for _ in range(2):
+        env = SimEnv(SIM)
+        agent = sim_agent(env, ep, cfg)
+        runs.append(drive(env, agent, ep, 50))
+    actions = runs[0]
+    assert runs[1] == actions  # MPPI samples through the agent's seeded generator
+    assert len(actions) == 50 or actions[-1] is DiscreteAction.STOP
     assert all(isinstance(a, VelocityCommand) for a in actions if a is not DiscreteAction.STOP)
     moving = [a for a in actions if isinstance(a, VelocityCommand)]
-    assert moving
     lo, hi = cfg.control.mppi.w_limits_radps
     assert actions[0] == VelocityCommand(0.0, hi)
     assert agent.state().mode is not Mode.INITIAL_SPIN
@@ -320,6 +331,56 @@ def test_tracking_predictions_and_the_no_tracking_ablation() -> None:
     assert seen[True], "no pedestrian was tracked: choose another seed"
     assert all(len(s) == 3 and s[1] == 1 + len(horizons) and s[2] == 2 for s in seen[True])
     assert seen[False] == []
+
+
+class PersonBlindDetector:
+    """Wraps a detector and drops its person detections."""
+
+    def __init__(self, inner: Any) -> None:
+        self.inner = inner
+
+    def detect(self, frame: Observation, labels: Sequence[str]) -> Detections:
+        out: Detections = self.inner.detect(frame, labels)
+        return out.without_labels(["person"])
+
+
+def person_obstacle_cells(blind: bool) -> tuple[int, int]:
+    """(obstacle cells newly mapped within a person radius of the pedestrian, frames that show
+    the pedestrian) over the first 18 steps of a dyna episode with a detector that misses
+    nothing (or, with ``blind``, never reports people)."""
+    ep = make_episodes("dyna", 1, seed=0, floors=(1,))[0]  # the pedestrian is seen in the spin
+    env = SimEnv(SIM)
+    perfect = PerceptionConfig(miss_rate_near=0.0, miss_rate_far=0.0, full_visibility=0.01)
+    sim = sim_perception(env, perfect, seed=ep.seed)
+    detector: Any = PersonBlindDetector(sim.detector) if blind else sim.detector
+    agent = sim_agent(env, ep, detector=detector, verifier=sim.verifier)
+    obs = env.reset(ep)
+    agent.reset(ep.target)
+    radius = SIM.pedestrian_radius_m + ZondaConfig().maps.resolution_m
+    leaked = shown = 0
+    for _ in range(18):
+        fmap = agent.state().floor_map
+        before = None if fmap is None else fmap.traversable.obstacle.copy()
+        person_xy = env.pedestrian_tracks[0][-1][:2]
+        shown += bool(np.any(obs.extras["instance_id"] >= PEDESTRIAN_ID_BASE))
+        action = agent.step(obs)
+        fmap = agent.state().floor_map
+        if before is not None:
+            new = np.argwhere(fmap.traversable.obstacle & ~before)
+            d = np.hypot(*(fmap.grid.cell_to_world(new) - person_xy).T)
+            leaked += int(np.sum(d <= radius))
+        if action is DiscreteAction.STOP:
+            break
+        obs, _ = env.step(action)
+    return leaked, shown
+
+
+def test_person_pixels_are_not_mapped_as_static_obstacles() -> None:
+    leaked, shown = person_obstacle_cells(blind=False)
+    assert shown >= 2, "the pedestrian was not in view: choose another seed"
+    assert leaked == 0
+    blind_leaked, _ = person_obstacle_cells(blind=True)  # the measurement can see a leak
+    assert blind_leaked > 0
 
 
 def test_wheel_slip_gives_stuck_events_then_a_clean_give_up() -> None:
