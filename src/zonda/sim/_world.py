@@ -300,8 +300,10 @@ def _cast_core(
     kind[none] = KIND_NONE
     depth[none] = 0.0
     cell = np.take(flat, k_hit)
-    # a face is across x when the ray entered the cell from the previous column
-    across_y = np.abs(cell - np.take(flat, np.maximum(k_hit - 1, 0))) != 1
+    # a face is across y unless the ray entered its cell from the previous column
+    seg_y = np.ones((w, kk), dtype=bool)
+    seg_y[:, 1:] = np.abs(flat[:, 1:] - flat[:, :-1]) != 1
+    across_y = np.take(seg_y, k_hit)
     return depth, cell, kind, none, across_y
 
 
