@@ -152,9 +152,13 @@ class SimEnv:
         codes = np.arange(n_codes)
         # one extra code (n_codes) for "nothing within range": black, class -1, room -1
         self._none_code = n_codes
-        self._lut = np.concatenate([colour_lut().reshape(-1, 3), np.zeros((3, 3), np.uint8)])
-        self._sem_of_code = np.append(codes // self._n_room1, -1).astype(np.int16)
-        self._room_of_code = np.append(codes % self._n_room1 - 1, -1).astype(np.int16)
+        # colours packed as one uint32 per (code, shade), so the RGB image is a single lookup
+        rgb3 = np.concatenate([colour_lut().reshape(-1, 3), np.zeros((3, 3), np.uint8)])
+        rgba = np.concatenate([rgb3, np.zeros((len(rgb3), 1), np.uint8)], axis=1)
+        self._lut_rgba = np.ascontiguousarray(rgba).view(np.uint32).ravel()
+        # class and room of every (code, shade) entry
+        self._sem_of_code = np.repeat(np.append(codes // self._n_room1, -1), 3).astype(np.int16)
+        self._room_of_code = np.repeat(np.append(codes % self._n_room1 - 1, -1), 3).astype(np.int16)
         self._scene: Scene | None = None
         self._episode: Any = None
         self._state: _State | None = None
@@ -426,7 +430,8 @@ class SimEnv:
         Returns ``(ground, ceil, instance, code)``. ``ground`` and ``ceil`` have length
         ``n + 1`` (``n = R * C``; the last entry is the solid outside). ``instance`` and
         ``code`` are indexed by a hit key: ``cell`` for ground surfaces, ``n + 1 + cell`` for
-        ceilings, ``2 (n + 1)`` for no hit; a code is ``class * (n_rooms + 1) + room + 1``.
+        ceilings, ``2 (n + 1)`` for no hit; ``code`` holds 3 times ``class * (n_rooms + 1) +
+        room + 1`` (the colour table's first axes; the shade is added per pixel).
         """
         key = round(camera_z, 4)
         hit = self._views.get(key)
@@ -450,6 +455,7 @@ class SimEnv:
         code[n + 1 : 2 * n + 1] = ceil_code
         code[2 * n + 1] = wall
         code[2 * n + 2] = self._none_code
+        code *= 3
         maps = (ground, ceil, inst, code)
         if len(self._views) >= 32:
             self._views.pop(next(iter(self._views)))
@@ -479,7 +485,7 @@ class SimEnv:
             flat = flat[np.abs(ground[flat] - p[2]) < 0.3]
             ground[flat] = np.minimum(p[2] + ped.height_m, ceil[flat])
             inst[flat] = ped.instance_id
-            code[flat] = person_code
+            code[flat] = 3 * person_code
         return ground, inst, code
 
     def observe(self) -> Observation:
@@ -496,13 +502,14 @@ class SimEnv:
         n1 = ground.size
         key = cell + np.int32(n1) * (kind == KIND_CEILING)
         key[none] = 2 * n1
-        code = np.take(code_map, key)
+        entry = np.take(code_map, key)  # 3 * code
+        entry += kind == KIND_SIDE
+        entry += (kind == KIND_SIDE) & across_y
         instance = np.take(inst_map, key)
-        semantic = np.take(self._sem_of_code, code)
-        room = np.take(self._room_of_code, code)
-        shade = (kind == KIND_SIDE).astype(np.int32)
-        shade += shade & across_y
-        rgb = np.take(self._lut, code * 3 + shade, axis=0)
+        semantic = np.take(self._sem_of_code, entry)
+        room = np.take(self._room_of_code, entry)
+        h, w = depth.shape
+        rgb = np.take(self._lut_rgba, entry).view(np.uint8).reshape(h, w, 4)[..., :3]
         depth[(depth < cfg.min_depth_m) | (depth > cfg.max_depth_m)] = 0.0
         base2world = pose_from_xyz_yaw(st.xyz[0], st.xyz[1], st.xyz[2], st.yaw)
         floor, _on_stairs = self._floor_info(st.node)
