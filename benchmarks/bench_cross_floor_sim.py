@@ -11,6 +11,11 @@ tolerance of the true floor 1 (the robot may still stand on the last steps; that
 The reasoner answers from the simulator's ground truth (new floor when the robot is on floor 1,
 else landing), so the numbers measure the geometry, not a VLM.
 
+After a crossing the robot is sent back to floor 0 (``begin`` on the new floor with floor 0 not
+explored): success means KNOWN_FLOOR with floor 0's archived map and the robot back within the
+floor match tolerance of floor 0's height (it may stop on the first tread, within reach of the
+stored egress).
+
 Baseline in the same run: the ground-truth shortest walk from where the planner starts to
 floor 1 (the simulator's walk graph), in 0.25 m forward steps, against the planner's steps.
 
@@ -63,7 +68,8 @@ def action_toward(pose: np.ndarray, waypoints: np.ndarray) -> DiscreteAction:
     """Turn toward a look-ahead waypoint until within 15 degrees, then move forward."""
     xy = pose[:2, 3]
     d = np.linalg.norm(waypoints[:, :2] - xy, axis=1)
-    k = int(np.argmin(d))  # waypoints before the nearest one are behind the robot
+    d3 = np.linalg.norm(waypoints[:, :3] - pose[:3, 3], axis=1)
+    k = int(np.argmin(d3))  # waypoints before the nearest one (in 3D) are behind the robot
     ahead = k + np.flatnonzero(d[k:] >= 0.4)
     target = waypoints[ahead[0] if ahead.size else -1, :2]
     err = float(wrap_angle(math.atan2(target[1] - xy[1], target[0] - xy[0]) - yaw_of(pose)))
@@ -182,26 +188,43 @@ def run_episode(seed: int, kind: str) -> dict:
     cmd = planner.begin(fmap, obs.base2world, {0})
     t_plan += time.perf_counter() - t0
     steps = 0
-    while not cmd.done and steps < 400:
-        if cmd.kind == "turn":
-            action = DiscreteAction.TURN_LEFT if cmd.turn_rad > 0 else DiscreteAction.TURN_RIGHT
-        else:
-            action = action_toward(obs.base2world, cmd.waypoints_world)
-        obs, info = env.step(action)
-        steps += 1
-        if action is DiscreteAction.MOVE_FORWARD and info.moved_m < 0.05:
-            obs, info = env.step(DiscreteAction.TURN_LEFT)  # bumped: a crude stuck recovery
-            steps += 1
-        integrate(cmd.floor_map, obs)
-        t0 = time.perf_counter()
-        cmd = planner.step(obs, obs.base2world)
-        t_plan += time.perf_counter() - t0
+
+    def drive(cmd, budget: int):
+        nonlocal obs, t_plan
+        n = 0
+        while not cmd.done and n < budget:
+            if cmd.kind == "turn":
+                action = DiscreteAction.TURN_LEFT if cmd.turn_rad > 0 else DiscreteAction.TURN_RIGHT
+            else:
+                action = action_toward(obs.base2world, cmd.waypoints_world)
+            obs, info = env.step(action)
+            n += 1
+            if action is DiscreteAction.MOVE_FORWARD and info.moved_m < 0.05:
+                obs, info = env.step(DiscreteAction.TURN_LEFT)  # bumped: a crude stuck recovery
+                n += 1
+            integrate(cmd.floor_map, obs)
+            t0 = time.perf_counter()
+            cmd = planner.step(obs, obs.base2world)
+            t_plan += time.perf_counter() - t0
+        return cmd, n
+
+    cmd, steps = drive(cmd, 400)
     true_floor = int(obs.extras["floor_index"])
     z_true = env.building.floor_z_m[1]
     ok = (
         cmd.outcome is CrossFloorOutcome.NEW_FLOOR
         and abs((cmd.base_height_m or 0.0) - z_true) < planner.floors.floor_match_tolerance_m
     )
+    back_ok, back_steps = False, 0
+    if ok:  # go back to floor 0 along the stored edge
+        home = planner.graph.floor_map(0)
+        back, back_steps = drive(planner.begin(cmd.floor_map, obs.base2world, {1}), 300)
+        back_ok = (
+            back.outcome is CrossFloorOutcome.KNOWN_FLOOR
+            and back.floor_map is home
+            and abs(float(obs.base2world[2, 3]) - env.building.floor_z_m[0])
+            < planner.floors.floor_match_tolerance_m
+        )
     return {
         "seed": seed,
         "kind": kind,
@@ -215,8 +238,10 @@ def run_episode(seed: int, kind: str) -> dict:
         "edges": len(planner.graph.edges),
         "shortest_steps": best_steps,
         "base": None if cmd.base_height_m is None else round(cmd.base_height_m, 3),
-        "plan_ms": 1e3 * t_plan / max(steps, 1),
-        "map_ms": 1e3 * t_map / max(steps, 1),
+        "plan_ms": 1e3 * t_plan / max(steps + back_steps, 1),
+        "map_ms": 1e3 * t_map / max(steps + back_steps, 1),
+        "back_ok": back_ok,
+        "back_steps": back_steps,
     }
 
 
@@ -239,13 +264,16 @@ def main() -> None:
         errs = [r["base_err"] for r in wins]
         ratio = [r["steps"] / r["shortest_steps"] for r in wins if r["shortest_steps"] > 0]
         on = sum(r["on_floor"] for r in wins)
+        backs = [r for r in wins if r["back_ok"]]
         print(
             f"{kind}: success {len(wins)}/{len(sel)} ({on} standing on floor 1, the rest on "
             f"its top steps), median steps "
             f"{statistics.median([r['steps'] for r in wins]) if wins else float('nan')}, "
             f"median |base height error| "
             f"{statistics.median(errs) if errs else float('nan'):.3f} m, median steps / "
-            f"shortest walk {statistics.median(ratio) if ratio else float('nan'):.2f}x"
+            f"shortest walk {statistics.median(ratio) if ratio else float('nan'):.2f}x; back to "
+            f"floor 0 along the stored edge {len(backs)}/{len(wins)}, median "
+            f"{statistics.median(r['back_steps'] for r in backs) if backs else float('nan')} steps"
         )
     moved = [r for r in rows if r["steps"] > 0] or rows
     plan = statistics.median(r["plan_ms"] for r in moved)

@@ -482,3 +482,13 @@ def test_a_diagonal_touch_does_not_count_as_connected(topo):
         pos, np.array([18, 18]), None, np.asarray(fmap.traversable.traversable)
     )
     assert (cells >= 15).all()
+
+
+def test_waypoints_do_not_run_away_while_the_robot_turns_in_place(topo):
+    _world, m0, planner, robot = _setup(topo)
+    first = planner.begin(m0, robot.pose, {0})
+    for k in range(4):  # the agent turns toward the path: the pose changes only in yaw
+        robot.yaw += 0.3
+        cmd = planner.step(None, robot.pose)
+        assert cmd.phase is CrossFloorPhase.GO_TO_STAIRS
+        assert np.array_equal(cmd.waypoints_world[0], first.waypoints_world[0]), k

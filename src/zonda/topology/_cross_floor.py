@@ -466,8 +466,9 @@ class CrossFloorPlanner:
         reason: str = "",
     ) -> CrossFloorCommand:
         if kind == "follow":
-            wps = self._waypoints[self._wp_index :].copy()
-            rc = None if self._path_rc is None else self._path_rc[self._wp_index :].copy()
+            first = min(self._wp_index + 1, max(self._waypoints.shape[0] - 1, 0))
+            wps = self._waypoints[first:].copy()
+            rc = None if self._path_rc is None else self._path_rc[first:].copy()
         else:
             wps, rc = np.zeros((0, 3)), None
         cmd = CrossFloorCommand(
@@ -511,22 +512,24 @@ class CrossFloorPlanner:
     def _advance(self, pos: FloatArray) -> float:
         """Skip the waypoints behind the robot; returns its distance to the path ahead.
 
-        The robot is matched to the nearest segment of the remaining path; the waypoint index
-        moves to that segment's end.
+        The robot is matched to the nearest segment of the remaining path in 3D (two flights of
+        a U-shaped stair lie side by side, a floor apart in height); the waypoint index moves to
+        that segment's start, and commands list the waypoints from its end on.
         """
-        wps = self._waypoints[self._wp_index :, :2]
+        wps = self._waypoints[self._wp_index :]
         if wps.shape[0] == 0:
             return 0.0
         if wps.shape[0] == 1:
-            return float(np.linalg.norm(wps[0] - pos[:2]))
+            return float(np.linalg.norm(wps[0, :2] - pos[:2]))
         a, b = wps[:-1], wps[1:]
         ab = b - a
         denom = np.maximum((ab**2).sum(axis=1), 1e-12)
-        t = np.clip(((pos[:2] - a) * ab).sum(axis=1) / denom, 0.0, 1.0)
-        d = np.linalg.norm(a + t[:, None] * ab - pos[:2], axis=1)
+        t = np.clip(((pos - a) * ab).sum(axis=1) / denom, 0.0, 1.0)
+        d = np.linalg.norm(a + t[:, None] * ab - pos, axis=1)
         k = int(np.argmin(d))
-        self._wp_index += k + 1
-        return float(d[k])
+        self._wp_index += k  # the start of the robot's segment; commands begin at its end
+        closest = a[k] + t[k] * ab[k]
+        return float(np.linalg.norm(closest[:2] - pos[:2]))
 
     def _remaining(self, pos: FloatArray) -> float:
         if self._waypoints.shape[0] == 0:
