@@ -282,15 +282,15 @@ def _cast_core(
     k_ground = kk - np.cumsum(cnt_r[:h], axis=0, dtype=np.int32)
     k_ceil = np.cumsum(cnt_q[:h], axis=0, dtype=np.int32)
     hit_ground = k_ground <= k_ceil
-    k_hit = np.minimum(k_ground, k_ceil)
+    k_hit = np.minimum(k_ground, k_ceil).astype(np.intp)  # intp: take() does not convert
     none = k_hit >= kk
     np.minimum(k_hit, kk - 1, out=k_hit)
-    k_hit += (np.arange(w, dtype=np.int32) * kk)[None, :]
+    k_hit += (np.arange(w, dtype=np.intp) * kk)[None, :]
     # a vertical face is hit at the segment entry, a horizontal surface at height z where
     # depth = (z_cam - z) / b_v; the hit is the farther of the two candidates
     d_face = np.take((s_in * k["inv_norm"]).astype(np.float32), k_hit)
     dz = np.concatenate([dg.astype(np.float32).ravel(), dc.astype(np.float32).ravel()])
-    d_plane = np.take(dz, np.where(hit_ground, k_hit, k_hit + np.int32(w * kk)))
+    d_plane = np.take(dz, np.where(hit_ground, k_hit, k_hit + w * kk))
     d_plane *= k["inv_b"]
     d_plane[~np.where(hit_ground, k["b_pos"], k["b_neg"])] = -np.inf
     depth = np.maximum(d_face, d_plane)
