@@ -273,8 +273,10 @@ def _cast_core(
     # rows v >= r_k are blocked by the ground of segment k or earlier (r_k non-increasing in
     # k), rows v < q_k by the ceiling (q_k non-decreasing); a per-column histogram of r and q
     # gives the first blocking segment of every row without a per-pixel search
-    r_k = np.searchsorted(b, t_ground.ravel(), side="left").reshape(w, kk)
-    q_k = np.searchsorted(b, t_ceil.ravel(), side="right").reshape(w, kk)
+    # (rows have slopes b_v = (v - cy) / fy: counting them is arithmetic, no search needed)
+    fy, cy = intrinsics.fy, intrinsics.cy
+    r_k = np.clip(np.ceil(np.clip(t_ground, -1e6, 1e6) * fy + cy), 0, h).astype(np.intp)
+    q_k = np.clip(np.floor(np.clip(t_ceil, -1e6, 1e6) * fy + cy) + 1.0, 0, h).astype(np.intp)
     cols_w = k["cols_w"]
     cnt_r = np.bincount((r_k * w + cols_w).ravel(), minlength=(h + 1) * w).reshape(h + 1, w)
     cnt_q = np.bincount((q_k * w + cols_w).ravel(), minlength=(h + 1) * w).reshape(h + 1, w)
