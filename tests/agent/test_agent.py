@@ -242,12 +242,6 @@ def test_state_is_a_snapshot() -> None:
     assert len(before.events) <= len(agent.state().events)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="a repeated or earlier time stamp (a duplicated frame, a clock reset) makes step() "
-    "raise the tracker's InvalidInputError 'timestamp_s must be later than the previous "
-    "update's' instead of skipping the tracking update",
-)
 @pytest.mark.parametrize("dt", [0.0, -0.5])
 def test_repeated_or_earlier_time_stamp_does_not_raise(dt: float) -> None:
     ep = episode()
@@ -559,11 +553,6 @@ def test_verifier_failures_fall_back_to_reject(how: str, sleep_s: float) -> None
     assert st.mode is not Mode.STOP and actions[-1] is not DiscreteAction.STOP
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="verifier failures are counted only inside MultiViewVerifier (n_failures); "
-    "ZondaAgent.state().model_failures has no 'verifier' entry and no model_failure event",
-)
 def test_verifier_failures_are_counted_in_state() -> None:
     ep = episode()
     env = SimEnv(SIM)
@@ -761,11 +750,6 @@ def test_floor_reasoner_that_raises_falls_back_to_the_height_change() -> None:
     assert actions[-1] is not DiscreteAction.STOP
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="floor reasoner failures are counted only in CrossFloorPlanner.reasoner_failures; "
-    "ZondaAgent.state().model_failures has no 'floor_reasoner' entry and no model_failure event",
-)
 def test_floor_reasoner_failures_are_counted_in_state() -> None:
     agent, fr, _ = climb_with_raising_reasoner()
     assert fr.calls >= 1, "the robot did not reach the top of the stairs"

@@ -97,11 +97,6 @@ def test_detect_non_detections_return_is_a_counted_failure(garbage: object) -> N
     assert "not Detections" in guard.last_errors["detector"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="ModelGuard.detect cannot tell a detector that returned None from one that raised "
-    "(call() returns None for both), so a None return is not counted as a failure",
-)
 def test_detect_none_return_is_a_counted_failure() -> None:
     guard = ModelGuard()
     out = guard.detect(FakeDetector(fn=lambda f, labels: None), frame(), ["tv"])  # type: ignore[arg-type,return-value]

@@ -469,7 +469,16 @@ class ZondaAgent:
             min_depth_m=self.config.maps.min_depth_m,
             max_depth_m=self.config.maps.max_depth_m,
         )
-        self._tracks = tuple(self._tracker.update(centroids.xy, obs.timestamp_s))
+        if self._last_t is not None and obs.timestamp_s <= self._last_t:
+            # a repeated frame or a clock reset: keep the tracks, skip this update
+            self._event(
+                "model_failure",
+                f"time stamp {obs.timestamp_s} is not after "
+                f"{self._last_t}: tracking update skipped",
+                model="clock",
+            )
+        else:
+            self._tracks = tuple(self._tracker.update(centroids.xy, obs.timestamp_s))
         confirmed = [t for t in self._tracks if t.confirmed]
         fmap = self._map
         assert fmap is not None
@@ -704,7 +713,11 @@ class ZondaAgent:
         cid = self._candidate
         if self.config.verify.mode == "none" or self._mv is None:
             return self._stop(f"target reached (candidate #{cid}, no verification)")
+        failures_before = self._mv.n_failures
         verdict: Verdict = self._mv.verify(self._target, cid)
+        new = self._mv.n_failures - failures_before
+        for failure in self._mv.failures[len(self._mv.failures) - new :] if new else ():
+            self._guard.fail("verifier", f"{failure.kind}: {failure.error}")
         self._event(
             "verdict",
             f"#{cid}: {'accepted' if verdict.accepted else 'rejected'} "
@@ -764,8 +777,11 @@ class ZondaAgent:
     def _cross_floor(self, obs: Observation, *, fresh: bool = False) -> Action:
         pose = obs.base2world
         cmd = self._cross_cmd if fresh and self._cross_cmd is not None else None
+        failures_before = self._cross.reasoner_failures
         if cmd is None:
             cmd = self._cross.step(obs, pose)
+        for _ in range(self._cross.reasoner_failures - failures_before):
+            self._guard.fail("floor_reasoner", "failed or timed out: the fallback decided")
         self._cross_cmd = cmd
         if cmd.floor_map is not None and cmd.floor_map is not self._map:
             self._map = cmd.floor_map

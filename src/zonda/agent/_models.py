@@ -28,12 +28,16 @@ class ModelGuard:
         self._on_failure = on_failure
 
     def call(self, name: str, fn: Callable[..., Any], *args: Any) -> Any:
-        """``fn(*args)``, or ``None`` when it raised (the failure is counted under ``name``)."""
+        """``fn(*args)``, or ``None`` when it raised or returned ``None`` (either is counted
+        as a failure under ``name``: no model of zonda's protocols returns ``None``)."""
         try:
-            return fn(*args)
+            out = fn(*args)
         except Exception as exc:  # a model may raise anything; none of it reaches the robot
             self.fail(name, f"{type(exc).__name__}: {exc}")
             return None
+        if out is None:
+            self.fail(name, "returned None")
+        return out
 
     def fail(self, name: str, message: str) -> None:
         """Record a failure of ``name`` (also used for unusable return values)."""
@@ -48,7 +52,7 @@ class ModelGuard:
         """Detections of ``labels``; empty when the detector fails or returns something unusable
         (not a :class:`Detections`, or masks of another image size)."""
         out = self.call("detector", detector.detect, frame, list(labels))
-        if out is None:
+        if out is None:  # already counted
             return Detections.empty(frame.shape)
         if not isinstance(out, Detections):
             self.fail("detector", f"returned {type(out).__name__}, not Detections")
