@@ -231,7 +231,7 @@ def _cast_core(
     h, w = intrinsics.shape
     res = grid.resolution_m
     k = _camera_constants(intrinsics)
-    a, b, norm = k["a"], k["b"], k["norm"]
+    a, norm = k["a"], k["norm"]
     zc = float(cam[2])
     cyaw, syaw = math.cos(yaw), math.sin(yaw)
     ex = (cyaw + syaw * a) / norm
