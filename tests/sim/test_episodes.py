@@ -45,6 +45,14 @@ def test_episodes_on_an_occupancy_map(shared_data):
     assert all(e.building.source == "occupancy_map" for e in eps)
     assert sum(e.cross_floor for e in eps) >= 1
     assert all(np.isfinite(e.shortest_path_m) for e in eps)
+    from zonda import DiscreteAction
+    from zonda.sim import SimEnv
+
+    env = SimEnv()
+    obs = env.reset(eps[0])
+    assert obs.depth.shape == (240, 320) and (obs.depth > 0).any()
+    _, info = env.step(DiscreteAction.MOVE_FORWARD)
+    assert info.step == 1
 
 
 def test_episode_errors():

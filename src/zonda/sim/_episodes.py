@@ -3,7 +3,9 @@
 Two suites: ``"static"`` (no pedestrians) and ``"dyna"`` (one pedestrian per episode, the
 HM3D-DYNA setting). In a share of the episodes (default 40 %, never less than one third) every
 instance of the target category is on a floor other than the start floor, so the agent must use
-the stairs. Episodes are fully determined by ``(suite, n, seed)`` and the keyword options.
+the stairs. Episodes are fully determined by ``(suite, n, seed)`` and the keyword options;
+which indices are cross-floor depends on ``n`` (they are spread evenly over the set), so the
+``i``-th episode of sets of different sizes may differ.
 """
 
 from __future__ import annotations
