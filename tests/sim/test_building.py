@@ -125,3 +125,15 @@ def test_occupancy_map_errors(shared_data, tmp_path):
     yaml.write_text("image: tiny.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\n")
     with pytest.raises(InvalidInputError, match="no free rectangle fits"):
         building_from_occupancy_map(yaml, floors=2)
+
+
+def test_building_and_spec_validation():
+    import dataclasses
+
+    b = generate_building(0, floors=1)
+    with pytest.raises(InvalidInputError, match=r"ground_z must have shape \(F, R, C\)"):
+        dataclasses.replace(b, ground_z=b.ground_z[:, :3], _by_id={})
+    with pytest.raises(InvalidInputError, match="map_path must name a map YAML file"):
+        BuildingSpec("occupancy_map", seed=0, floors=1)
+    with pytest.raises(InvalidInputError, match="source must be one of"):
+        BuildingSpec("habitat")  # type: ignore[arg-type]

@@ -68,3 +68,12 @@ def test_episode_errors():
         make_episodes("static", 1, cross_floor_share=0.2)
     with pytest.raises(InvalidInputError, match=r"cross_floor_share must be in \[0.0, 1.0\]"):
         make_episodes("static", 1, cross_floor_share=1.5)
+
+
+def test_no_episode_in_a_map_without_objects(tmp_path):
+    pgm = tmp_path / "room.pgm"
+    pgm.write_bytes(b"P5\n40 40\n255\n" + bytes([254] * 1600))
+    yaml = tmp_path / "room.yaml"
+    yaml.write_text("image: room.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\n")
+    with pytest.raises(InvalidInputError, match="could not make episode 0"):
+        make_episodes("static", 1, seed=0, floors=(1,), map_path=str(yaml))

@@ -21,3 +21,13 @@ def test_follower_reaches_a_target_on_another_floor(seed, kind):
     assert r.success and r.stopped
     assert set(r.floors_visited) == {0, 1}
     assert 0.8 <= r.spl <= 1.0
+
+
+def test_follower_arguments():
+    from zonda.errors import InvalidInputError
+
+    env = SimEnv()
+    with pytest.raises(InvalidInputError, match="lookahead_m must be > 0"):
+        ShortestPathFollower(env, lookahead_m=0.0)
+    with pytest.raises(InvalidInputError, match="clearance_penalty must be >= 0"):
+        ShortestPathFollower(env, clearance_penalty=-1.0)
