@@ -93,6 +93,12 @@ def colour_lut() -> UInt8Array:
 
     Axes: class id, room id + 1, shade (0 horizontal surface, 1 face across x, 2 face across
     y), RGB.
+
+    Examples
+    --------
+    >>> lut = colour_lut()
+    >>> PALETTE[tuple(int(v) for v in lut[CLASSES.index("tv"), 0, 1])][0] == CLASSES.index("tv")
+    True
     """
     return _LUT.copy()
 

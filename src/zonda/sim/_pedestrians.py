@@ -34,6 +34,16 @@ class Pedestrian:
         Horizontal arc length walked so far (m).
     speed_mps, radius_m, height_m : float
         Walking speed, body radius and height.
+
+    Raises
+    ------
+    InvalidInputError
+        On a malformed or empty path.
+
+    Examples
+    --------
+    >>> Pedestrian(7, [[0.0, 0.0, 0.0], [3.0, 4.0, 0.0]], travelled_m=10.0).arrived
+    True
     """
 
     instance_id: int
@@ -121,6 +131,12 @@ def advance_pedestrian(ped: Pedestrian, dt_s: float) -> FloatArray:
     ------
     InvalidInputError
         When ``dt_s`` is negative.
+
+    Examples
+    --------
+    >>> ped = Pedestrian(1, [[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]])
+    >>> advance_pedestrian(ped, 1.0).tolist()
+    [0.5, 0.0, 0.0]
     """
     dt = check_positive(dt_s, "dt_s", allow_zero=True)
     ped.travelled_m += ped.speed_mps * dt

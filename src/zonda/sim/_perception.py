@@ -90,6 +90,14 @@ class SimDetector:
     config : PerceptionConfig, optional
     seed : int
         Seed of the error model.
+
+    Examples
+    --------
+    >>> from zonda.sim import SimEnv, make_episodes
+    >>> env = SimEnv(); obs = env.reset(make_episodes("static", 1, seed=0)[0])
+    >>> d = SimDetector(env, seed=0).detect(obs, ["chair", "stairs", "person"])
+    >>> set(d.labels) <= {"chair", "stairs", "person"}, len(d.extras["instance_id"]) == len(d)
+    (True, True)
     """
 
     def __init__(self, env: Any, config: PerceptionConfig | None = None, seed: int = 0) -> None:
@@ -211,6 +219,13 @@ class SimEmbedder:
     config : PerceptionConfig, optional
     seed : int
         Seed of the word vectors.
+
+    Examples
+    --------
+    >>> emb = SimEmbedder(seed=0)
+    >>> t = emb.embed_texts(["bedroom", "bed"])
+    >>> t.shape, bool(np.allclose(np.linalg.norm(t, axis=1), 1.0))
+    ((2, 64), True)
     """
 
     def __init__(self, config: PerceptionConfig | None = None, seed: int = 0) -> None:
@@ -292,6 +307,11 @@ class SimRoomPrior:
     ----------
     config : PerceptionConfig, optional
     seed : int
+
+    Examples
+    --------
+    >>> SimRoomPrior().likely_room("toilet")
+    'bathroom'
     """
 
     def __init__(self, config: PerceptionConfig | None = None, seed: int = 0) -> None:
@@ -337,6 +357,17 @@ class SimVerifier:
     env : SimEnv
     config : PerceptionConfig, optional
     seed : int
+
+    Examples
+    --------
+    >>> from zonda.sim import SimEnv, make_episodes
+    >>> from zonda.types import View
+    >>> env = SimEnv(); _ = env.reset(make_episodes("static", 1, seed=0)[0])
+    >>> tv = env.building.objects_of("tv")[0].instance_id
+    >>> v = View(None, [0, 0, 9, 9], 0.1, 0.8, 1.0, np.eye(4), 0.0, 0.5,
+    ...          extras={"instance_id": tv})
+    >>> type(SimVerifier(env, seed=0).verify("tv", [v]).accepted)
+    <class 'bool'>
     """
 
     def __init__(self, env: Any, config: PerceptionConfig | None = None, seed: int = 0) -> None:
@@ -400,6 +431,14 @@ class SimFloorReasoner:
     ----------
     config : PerceptionConfig, optional
     seed : int
+
+    Examples
+    --------
+    >>> from zonda.sim import SimEnv, make_episodes
+    >>> env = SimEnv(); obs = env.reset(make_episodes("static", 1, seed=0)[0])
+    >>> exact = SimFloorReasoner(PerceptionConfig(floor_error_rate=0.0))
+    >>> exact.classify([obs])
+    'same_floor'
     """
 
     def __init__(self, config: PerceptionConfig | None = None, seed: int = 0) -> None:
