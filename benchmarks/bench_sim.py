@@ -112,7 +112,9 @@ def main() -> None:
         b = env.building
         cam = env.position + np.array([0.0, 0.0, 0.88])
         maps = env._view_maps(float(cam[2]))
-        args = (maps[0], maps[1], b.grid, cam, env.yaw, env.intrinsics)
+        ground = maps[0][:-1].reshape(b.grid.shape)
+        ceil = maps[1][:-1].reshape(b.grid.shape)
+        args = (ground, ceil, b.grid, cam, env.yaw, env.intrinsics)
         ray_ms = median_ms(partial(cast_rays, *args), reps // 3)
         base_ms = median_ms(partial(march_baseline, *args), max(3, reps // 30))
         step_ms = 1000 * float(np.median(wall))
