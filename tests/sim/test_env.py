@@ -132,6 +132,12 @@ def test_turns_and_velocity_commands():
     _, info = env.step(VelocityCommand(0.5, 0.0))
     assert info.moved_m == pytest.approx(0.05) and info.action == "VELOCITY"
     assert info.time_s == pytest.approx(1.1)
+    _, info = env.step(VelocityCommand(0.0, 1.0))
+    assert info.yaw_rad == pytest.approx(0.1) and info.moved_m == 0.0
+    _, info = env.step(VelocityCommand(0.0, 50.0))  # clipped to max_yaw_rate_radps
+    assert info.yaw_rad == pytest.approx(0.1 + 0.2)
+    _, info = env.step(np.int64(1))
+    assert info.action == "MOVE_FORWARD"
 
 
 def test_same_seed_gives_byte_identical_observations():
