@@ -826,8 +826,13 @@ class ZondaAgent:
         return out
 
     def _static_mask(self, fmap: FloorMap) -> BoolArray:
-        """Plannable cells: traversable (or assumed-free near field) and farther than the robot
-        radius from every obstacle (observed or marked by a stuck step). Cached per step."""
+        """Plannable cells: traversable (or assumed-free near field) and farther than the
+        inflation radius from every obstacle (observed or marked by a stuck step). Cached per
+        step.
+
+        Stairs stay plannable: excluding them from exploration (tried) leaves them seen only
+        from afar, their label confidence stays under ``delta_stair`` and the cross-floor
+        planner then finds no usable stairs."""
         key = (id(fmap), self._step)
         if self._mask_cache is not None and self._mask_cache[:2] == key:
             return self._mask_cache[2]
@@ -953,7 +958,10 @@ class ZondaAgent:
             state = np.array([pose[0, 3], pose[1, 3], yaw_of(pose)])
             path_xy = np.vstack([state[None, :2], waypoints_xy])
             field = ObstacleField.from_obstacles(
-                fmap.traversable.obstacle | self._blocked_mask(fmap), fmap.grid
+                fmap.traversable.obstacle | self._blocked_mask(fmap),
+                fmap.grid,
+                center_xy=state[:2],
+                half_extent_m=self._mppi.obstacle_window_m,
             )
             peds = None
             if self._predictions is not None:
