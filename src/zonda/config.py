@@ -268,7 +268,11 @@ class VerifyConfig(_Section):
         0.5, ge=0.0, le=1.0, description="Instance confidence that makes a candidate."
     )
     approach_distance_m: float = Field(
-        1.0, gt=0.0, description="Distance to the footprint from which the robot verifies (m)."
+        0.8,
+        gt=0.0,
+        description="Distance to the mapped footprint from which the robot verifies (m): "
+        "within DESIGN's 1.0 m, with 0.2 m for the mapped footprint's error (success is "
+        "judged at 1.0 m from the true footprint).",
     )
     time_budget_s: float = Field(30.0, gt=0.0, description="Time budget of one VLM call (s).")
     fallback: Literal["reject", "accept_above"] = Field(
