@@ -13,8 +13,8 @@ from zonda import (
     DiscreteAction,
     InvalidInputError,
     Observation,
-    Verdict,
     VelocityCommand,
+    Verdict,
     View,
 )
 
