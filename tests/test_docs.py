@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
-PAGES = ["conventions.md"]
+PAGES = ["conventions.md", "agent.md"]
 
 
 def _blocks(page: str) -> list[str]:
