@@ -4,6 +4,8 @@ site_description: >-
   exploration, multi-view verification, pedestrian tracking, A* and MPPI.
 docs_dir: docs
 strict: true
+exclude_docs: |
+  *.py
 
 theme:
   name: material

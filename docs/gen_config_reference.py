@@ -48,7 +48,7 @@ def _type_name(annotation: Any) -> str:
     """A short readable name of a field's type (``float``, ``tuple[float, float]``, ...)."""
     origin = typing.get_origin(annotation)
     if origin is typing.Literal:
-        return " \\| ".join(json.dumps(a) for a in typing.get_args(annotation))
+        return " | ".join(json.dumps(a) for a in typing.get_args(annotation))
     if origin is not None:
         args = ", ".join(
             "..." if a is Ellipsis else _type_name(a) for a in typing.get_args(annotation)
