@@ -113,7 +113,7 @@ def test_nav_pages_exist_and_every_page_is_in_nav():
     assert pages <= listed, f"pages missing from the nav: {sorted(pages - listed)}"
     # a nav entry without a page is a page still being written by someone else
     missing = listed - pages
-    assert missing <= {"agent.md", "benchmarks.md"}, f"nav entries without a page: {missing}"
+    assert not missing, f"nav entries without a page: {missing}"
 
 
 def test_relative_links_and_images_resolve():
@@ -124,6 +124,4 @@ def test_relative_links_and_images_resolve():
             if "://" in target or target.startswith("mailto:"):
                 continue
             resolved = (page.parent / target).resolve()
-            if resolved.name in {"agent.md", "benchmarks.md"} and not resolved.exists():
-                continue  # being written by the lead
             assert resolved.exists(), f"{page.relative_to(DOCS)} links to missing {target}"
