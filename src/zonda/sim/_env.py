@@ -36,7 +36,15 @@ from zonda.sim._config import SimConfig
 from zonda.sim._palette import colour_lut
 from zonda.sim._pedestrians import Pedestrian, advance_pedestrian, spawn_pedestrian
 from zonda.sim._scene import Scene, load_scene
-from zonda.sim._world import KIND_CEILING, KIND_SIDE, _cast_core, select_layer
+from zonda.sim._world import (
+    KIND_CEILING,
+    KIND_SIDE,
+    _cast_core,
+    _cross_slabs,
+    _ray_segments,
+    _slab_splits,
+    select_layer,
+)
 from zonda.types import CameraIntrinsics, DiscreteAction, Observation, VelocityCommand
 
 __all__ = ["PEDESTRIAN_ID_BASE", "SimEnv", "StepInfo"]
@@ -235,6 +243,8 @@ class SimEnv:
         self._episode = episode
         b = self._scene.building
         self._views: dict[float, tuple[Any, ...]] = {}
+        self._floor_views: dict[int, tuple[Any, ...]] = {}
+        self._splits = _slab_splits(b.ground_z, b.ceil_z)
         start = np.array(
             [episode.start_xy[0], episode.start_xy[1], b.floor_z_m[episode.start_floor]]
         )
@@ -438,7 +448,24 @@ class SimEnv:
         if hit is not None:
             return hit
         b = self.building
-        layer = select_layer(b.ground_z, b.ceil_z, camera_z)
+        maps = self._layer_maps(select_layer(b.ground_z, b.ceil_z, camera_z))
+        if len(self._views) >= 32:
+            self._views.pop(next(iter(self._views)))
+        self._views[key] = maps
+        return maps
+
+    def _floor_maps(self, floor: int) -> tuple[Any, ...]:
+        """:meth:`_view_maps` of floor ``floor``'s own layer (cached): where rays that leave the
+        camera's floor through a stairwell go on."""
+        maps = self._floor_views.get(floor)
+        if maps is None:
+            maps = self._layer_maps(np.full(self.building.grid.shape, floor, dtype=np.int64))
+            self._floor_views[floor] = maps
+        return maps
+
+    def _layer_maps(self, layer: Any) -> tuple[Any, ...]:
+        """The flat maps of :meth:`_view_maps` for a (R, C) choice of layer per cell."""
+        b = self.building
         rr, cc = np.indices(b.grid.shape)
         room1 = b.room_index[layer, rr, cc].astype(np.int32).ravel() + 1
         wall = np.int32(_WALL * self._n_room1)
@@ -456,11 +483,7 @@ class SimEnv:
         code[2 * n + 1] = wall
         code[2 * n + 2] = self._none_code
         code *= 3
-        maps = (ground, ceil, inst, code)
-        if len(self._views) >= 32:
-            self._views.pop(next(iter(self._views)))
-        self._views[key] = maps
-        return maps
+        return (ground, ceil, inst, code)
 
     def _stamp_pedestrians(self, maps: tuple[Any, ...]) -> tuple[Any, Any, Any]:
         """Copies of the ground, instance and code maps with the people drawn in."""
@@ -496,12 +519,47 @@ class SimEnv:
         cam_xyz = st.xyz + np.array([0.0, 0.0, cfg.camera_height_m])
         maps = self._view_maps(float(cam_xyz[2]))
         ground, inst_map, code_map = self._stamp_pedestrians(maps)
+        segments = _ray_segments(b.grid, cam_xyz, st.yaw, self.intrinsics, cfg.max_depth_m)
         depth, cell, kind, none, across_y = _cast_core(
-            ground, maps[1], b.grid, cam_xyz, st.yaw, self.intrinsics, cfg.max_depth_m
+            ground, maps[1], b.grid, cam_xyz, st.yaw, self.intrinsics, cfg.max_depth_m, segments
+        )
+        # rays that leave the camera's floor through a stairwell go on in the other floor's
+        # layer (people drawn in): without this, a phantom wall stood on the upper slab's edge
+        continued: dict[int, tuple[Any, Any, Any]] = {}
+
+        def floor_ext(f: int) -> tuple[Any, Any]:
+            fmaps = self._floor_maps(f)
+            continued[f] = self._stamp_pedestrians(fmaps)
+            return continued[f][0], fmaps[1]
+
+        layer_of = _cross_slabs(
+            depth,
+            cell,
+            kind,
+            none,
+            across_y,
+            grid=b.grid,
+            camera_xyz=cam_xyz,
+            yaw_rad=st.yaw,
+            intrinsics=self.intrinsics,
+            max_range_m=cfg.max_depth_m,
+            segments=segments,
+            splits=self._splits,
+            view_ext=(ground, maps[1]),
+            layer_ext=floor_ext,
         )
         n1 = ground.size
         key = cell + np.int32(n1) * (kind == KIND_CEILING)
         key[none] = 2 * n1
+        if layer_of is not None:
+            # one lookup table: the view's entries, then those of each floor continued into
+            size = inst_map.size
+            insts, codes = [inst_map], [code_map]
+            for i, (f, (_g, inst_f, code_f)) in enumerate(continued.items()):
+                key[layer_of == f] += (i + 1) * size
+                insts.append(inst_f)
+                codes.append(code_f)
+            inst_map, code_map = np.concatenate(insts), np.concatenate(codes)
         entry = np.take(code_map, key)  # 3 * code
         entry += kind == KIND_SIDE
         entry += (kind == KIND_SIDE) & across_y
