@@ -86,10 +86,18 @@ def test_rendered_flight_rises_one_riser_per_tread_into_the_upper_floor() -> Non
     assert tmap.traversable[rows[top], cols[top]].all()
 
 
-def _march(b: object, cam: np.ndarray, yaw: float, k: CameraIntrinsics, step: float) -> np.ndarray:
-    """Reference depths: every pixel ray sampled every ``step`` m in the true multi-floor world
-    (at height z, the layer of the floor whose slab middles bracket z)."""
-    splits = [z - 0.05 for z in b.floor_z_m[1:]]
+def _march_layers(
+    ground_z: np.ndarray,
+    ceil_z: np.ndarray,
+    grid: GridSpec,
+    splits: list[float],
+    cam: np.ndarray,
+    yaw: float,
+    k: CameraIntrinsics,
+    step: float,
+) -> np.ndarray:
+    """Reference depths: every pixel ray sampled every ``step`` m in a multi-floor world (at
+    height z, the layer of the floor whose slab middles ``splits`` bracket z)."""
     h, w = k.shape
     u, v = np.meshgrid(np.arange(w), np.arange(h))
     a = (u - k.cx) / k.fx
@@ -100,14 +108,20 @@ def _march(b: object, cam: np.ndarray, yaw: float, k: CameraIntrinsics, step: fl
     x = (cam[0] + dx[..., None] * d).ravel()
     y = (cam[1] + dy[..., None] * d).ravel()
     z = (cam[2] - slope[..., None] * d).ravel()
-    rc = b.grid.world_to_cell(np.column_stack([x, y]))
-    inside = b.grid.contains(rc)
+    rc = grid.world_to_cell(np.column_stack([x, y]))
+    inside = grid.contains(rc)
     layer = np.searchsorted(np.asarray(splits), z)
-    r = np.clip(rc[:, 0], 0, b.grid.shape[0] - 1)
-    c = np.clip(rc[:, 1], 0, b.grid.shape[1] - 1)
-    solid = ~inside | (z <= b.ground_z[layer, r, c]) | (z >= b.ceil_z[layer, r, c])
+    r = np.clip(rc[:, 0], 0, grid.shape[0] - 1)
+    c = np.clip(rc[:, 1], 0, grid.shape[1] - 1)
+    solid = ~inside | (z <= ground_z[layer, r, c]) | (z >= ceil_z[layer, r, c])
     solid = solid.reshape(h, w, -1)
     return np.where(solid.any(axis=2), d[np.argmax(solid, axis=2)], 0.0)
+
+
+def _march(b: object, cam: np.ndarray, yaw: float, k: CameraIntrinsics, step: float) -> np.ndarray:
+    """:func:`_march_layers` of a building (its slabs are 0.1 m thick)."""
+    splits = [z - 0.05 for z in b.floor_z_m[1:]]
+    return _march_layers(b.ground_z, b.ceil_z, b.grid, splits, cam, yaw, k, step)
 
 
 @pytest.mark.parametrize(
@@ -157,3 +171,26 @@ def test_the_upper_floor_seen_from_under_its_slab_is_real_surface() -> None:
     solid = (z[high] <= ground + 1e-6) | (z[high] >= ceil - 1e-6)
     assert np.mean(solid) > 0.99
     assert not np.any(obs.extras["semantic"][high] == class_id("ceiling"))
+
+
+def test_rays_resumed_behind_a_strip_of_slab_between_two_openings() -> None:
+    # two openings in the upper slab (x in [2, 3.2) and [3.6, 5.2)) with a strip between:
+    # shallow rays pass under the strip and rise through the second opening; re-cast from the
+    # first opening's far edge (where steeper rays of their image column resume) the strip
+    # would stop them, so they are walked on their own
+    grid = GridSpec((0.0, 0.0), 0.1, (20, 80))
+    ground = np.stack([np.zeros(grid.shape), np.full(grid.shape, 3.0)])
+    ceil = np.stack([np.full(grid.shape, 2.9), np.full(grid.shape, 5.9)])
+    for c0, c1 in ((20, 32), (36, 52)):
+        ground[1, :, c0:c1] = 0.0
+        ceil[:, :, c0:c1] = 5.9
+    k = CameraIntrinsics.from_hfov(40, 30, math.radians(79.0))
+    cam = np.array([0.53, 1.013, 1.5])
+    hits = cast_rays(ground, ceil, grid, cam, 0.0, k)
+    ref = _march_layers(ground, ceil, grid, [2.95], cam, 0.0, k, 0.002)
+    slope = np.broadcast_to(((np.arange(k.height) - k.cy) / k.fy)[:, None], k.shape)
+    # under the strip (below the slab at x = 3.6 m), over the slab middle at x = 5.2 m
+    behind = (cam[2] - slope * (3.6 - cam[0]) < 2.9) & (cam[2] - slope * (5.2 - cam[0]) > 2.95)
+    assert behind.sum() >= 40
+    assert np.all(np.abs(hits.depth[behind] - ref[behind]) <= 0.01)
+    assert np.mean(np.abs(hits.depth - ref) <= 0.01) >= 0.995
