@@ -141,3 +141,15 @@ def test_toml_writer_handles_special_floats_and_nesting():
     assert "[b]\nc = inf" in text and "[b.d]" in text and 'e = "x"' in text
     with pytest.raises(InvalidInputError, match="cannot write a value of type"):
         dumps_toml({"a": object()})
+
+
+def test_none_values_round_trip_through_toml(tmp_path):
+    cfg = ZondaConfig().with_updates({"floors": {"explore_budget_steps": 200}})
+    assert ZondaConfig.from_file(cfg.to_file(tmp_path / "a.toml")) == cfg
+    assert (
+        ZondaConfig.from_file(
+            ZondaConfig().to_file(tmp_path / "b.toml")
+        ).floors.explore_budget_steps
+        is None
+    )
+    assert "explore_budget_steps" not in dumps_toml(ZondaConfig().to_dict())

@@ -247,6 +247,13 @@ class FloorsConfig(_Section):
     reasoner_time_budget_s: float = Field(
         30.0, gt=0.0, description="A floor reasoner answer that took longer counts as failed (s)."
     )
+    explore_budget_steps: int | None = Field(
+        None,
+        ge=1,
+        description="Not in the paper: after this many steps on a floor without a candidate, "
+        "take known stairs to an unexplored floor before the floor is exhausted (None: only "
+        "when no frontier is left, the paper's rule).",
+    )
 
 
 class VerifyConfig(_Section):
@@ -471,7 +478,13 @@ class ZondaConfig(_Section):
         if p.suffix == ".json":
             p.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
         elif p.suffix == ".toml":
-            p.write_text(dumps_toml(data), encoding="utf-8")
+            text = dumps_toml(data)
+            if type(self).from_dict(tomllib.loads(text)) != self:
+                raise InvalidInputError(
+                    "this configuration has a None value whose field defaults to something "
+                    "else, which TOML cannot hold: write it to a '.json' file instead"
+                )
+            p.write_text(text, encoding="utf-8")
         else:
             raise InvalidInputError(f"path must end in '.json' or '.toml', got {p.name!r}")
         return p
@@ -496,10 +509,16 @@ def _toml_value(value: Any) -> str:
 
 
 def dumps_toml(data: Mapping[str, Any], _prefix: str = "") -> str:
-    """Write a nested mapping of scalars and lists as TOML (tables for nested mappings)."""
+    """Write a nested mapping of scalars and lists as TOML (tables for nested mappings).
+
+    ``None`` values are left out (TOML has no null); :meth:`ZondaConfig.to_file` checks that
+    the file loads back to the same configuration.
+    """
     lines: list[str] = []
     tables: list[tuple[str, Mapping[str, Any]]] = []
     for key, value in data.items():
+        if value is None:  # TOML has no null: the key is left out and loads as its default
+            continue
         if isinstance(value, Mapping):
             tables.append((key, value))
         else:

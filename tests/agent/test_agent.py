@@ -756,3 +756,23 @@ def test_floor_reasoner_failures_are_counted_in_state() -> None:
     st = agent.state()
     assert st.model_failures.get("floor_reasoner", 0) == fr.calls
     assert len(failure_events(st, "floor_reasoner")) == fr.calls
+
+
+def test_explore_budget_without_known_stairs_keeps_exploring() -> None:
+    """``floors.explore_budget_steps``: on a single-floor building (no stairs) the early
+    crossing finds nothing and exploration goes on; the agent neither stops nor gives up."""
+    ep = make_episodes("static", 1, seed=5, floors=(1,))[0]
+    env = SimEnv(SIM)
+    cfg = ZondaConfig().with_updates({"floors": {"explore_budget_steps": 5}})
+    agent = sim_agent(env, ep, cfg)
+    actions = drive(env, agent, ep, 40)
+    st = agent.state()
+    assert st.mode in (Mode.EXPLORE, Mode.APPROACH, Mode.VERIFY, Mode.STOP)
+    assert not any(e.kind == "stop" and "gave up" in e.message for e in st.events)
+    assert not any("exploration budget" in e.message for e in st.events)
+    assert len(actions) >= 20
+
+
+def test_explore_budget_is_validated() -> None:
+    with pytest.raises(InvalidInputError, match=r"floors.explore_budget_steps"):
+        ZondaConfig().with_updates({"floors": {"explore_budget_steps": 0}})

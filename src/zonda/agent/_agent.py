@@ -165,6 +165,9 @@ class ZondaAgent:
         self._planner = ExplorationPlanner(cfg.exploration, resolution_m=self._res)
         self._plan: ExplorationPlan | None = None
         self._plan_age = 0
+        self._floor_steps = 0
+        self._early_next = 0
+        self._early_cross = False
         self._tracker = PedestrianTracker(cfg.tracking)
         self._tracks: tuple[Track, ...] = ()
         self._predictions: FloatArray | None = None
@@ -735,6 +738,10 @@ class ZondaAgent:
 
     def _explore(self, obs: Observation, fmap: FloorMap) -> Action:
         pose = obs.base2world
+        self._floor_steps += 1
+        early = self._explore_budget_used(obs, fmap)
+        if early is not None:
+            return early
         robot_rc = self._robot_cell(fmap, pose)
         mask = self._plan_mask(fmap, dynamic=False)
         self._plan_age += 1
@@ -768,9 +775,39 @@ class ZondaAgent:
             self._explored_floors.add(self._floor_id)
         if not self.config.floors.enable_cross_floor:
             return self._stop(f"gave up: floor explored ({why}), cross-floor disabled")
+        self._early_cross = False
         self._set_mode(Mode.CROSS_FLOOR, f"no frontier left ({why})")
         self._cross_cmd = self._cross.begin(fmap, obs.base2world, self._explored_floors)
         return self._cross_floor(obs, fresh=True)
+
+    def _explore_budget_used(self, obs: Observation, fmap: FloorMap) -> Action | None:
+        """With ``floors.explore_budget_steps``: leave a floor that has used its budget (and
+        shows no candidate) by known stairs, before it is exhausted. ``None``: keep exploring.
+
+        The floor is not marked explored, so the robot may come back; if the crossing finds no
+        usable stairs, exploration resumes here instead of giving up.
+        """
+        budget = self.config.floors.explore_budget_steps
+        if (
+            budget is None
+            or not self.config.floors.enable_cross_floor
+            or self._floor_steps < max(budget, self._early_next)
+            or self._candidate is not None
+        ):
+            return None
+        self._early_next = self._floor_steps + 50  # at most one try every 50 steps
+        explored = set(self._explored_floors)
+        cmd = self._cross.begin(fmap, obs.base2world, explored)
+        if cmd.kind == "done":
+            return None
+        self._early_cross = True
+        self._set_mode(Mode.CROSS_FLOOR, f"exploration budget of {budget} steps used on this floor")
+        self._cross_cmd = cmd
+        return self._cross_floor(obs, fresh=True)
+
+    def _map_or_fail(self) -> FloorMap:
+        assert self._map is not None
+        return self._map
 
     # ---------------------------------------------------------------- cross-floor
 
@@ -797,11 +834,20 @@ class ZondaAgent:
                 )
                 self._planner.reset()
                 self._candidate = None
+                self._floor_steps = 0
+                self._early_next = 0
+                self._early_cross = False
                 self._spin_turns = 0
                 self._spin_yaw = 0.0
                 self._set_mode(Mode.INITIAL_SPIN, f"on floor {cmd.floor_id}")
                 spin = self._spin(obs)
                 return spin if spin is not None else DiscreteAction.TURN_LEFT
+            if self._early_cross:  # an early crossing failed: finish exploring this floor
+                self._early_cross = False
+                self._cross_cmd = None
+                self._planner.reset()
+                self._set_mode(Mode.EXPLORE, f"crossing failed ({cmd.reason}): exploring on")
+                return self._explore(obs, self._map_or_fail())
             return self._stop(f"gave up: {cmd.reason or 'no usable stairs'}")
         if cmd.kind == "turn":
             return self._turn(pose, left=cmd.turn_rad >= 0)
