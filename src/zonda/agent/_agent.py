@@ -546,21 +546,21 @@ class ZondaAgent:
         """The map cell under the median valid-depth point of detection ``i``'s mask or box."""
         h, w = obs.shape
         if dets.masks is not None:
-            rows, cols = np.nonzero(dets.masks[i])
+            mask = dets.masks[i]
         else:
             x0, y0, x1, y1 = np.clip(dets.boxes_xyxy[i], 0, [w - 1, h - 1, w - 1, h - 1])
-            rr, cc = np.mgrid[int(y0) : int(y1) + 1, int(x0) : int(x1) + 1]
-            rows, cols = rr.ravel(), cc.ravel()
-        if rows.size == 0:
-            return None
-        d = obs.depth[rows, cols].astype(np.float64)
+            mask = np.zeros((h, w), dtype=bool)
+            mask[int(y0) : int(y1) + 1, int(x0) : int(x1) + 1] = True
         maps = self.config.maps
-        ok = np.isfinite(d) & (d >= maps.min_depth_m) & (d <= maps.max_depth_m)
-        if not ok.any():
+        pts, _ = backproject_depth(
+            obs.depth,
+            obs.intrinsics,
+            min_depth_m=maps.min_depth_m,
+            max_depth_m=maps.max_depth_m,
+            mask=mask,
+        )
+        if len(pts) == 0:
             return None
-        k = obs.intrinsics
-        z = d[ok]
-        pts = np.stack([(cols[ok] - k.cx) * z / k.fx, (rows[ok] - k.cy) * z / k.fy, z], axis=1)
         world = transform_points(np.median(pts, axis=0, keepdims=True), obs.cam2world)
         cell = grid.world_to_cell(world)
         if not grid.contains(cell)[0]:
