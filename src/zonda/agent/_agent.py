@@ -27,7 +27,7 @@ from zonda.control import (
 from zonda.errors import InvalidInputError, NoPathError
 from zonda.frontiers import ExplorationPlan, ExplorationPlanner
 from zonda.geometry import GridSpec, backproject_depth, transform_points, wrap_angle, yaw_of
-from zonda.maps import FloorMap, planning_mask, visible_cells
+from zonda.maps import FloorMap, disk_offsets, planning_mask, visible_cells
 from zonda.protocols import (
     FloorReasoner,
     ImageTextEmbedder,
@@ -397,11 +397,7 @@ class ZondaAgent:
         blind = float(np.clip(h / math.tan(angle) if angle > 1e-3 else 2.0, self._radius, 2.5))
         near = self._layer(self._near, fmap)
         rc = self._robot_cell(fmap, obs.base2world)
-        n = math.ceil(self._radius / self._res)
-        rr, cc = np.mgrid[-n : n + 1, -n : n + 1]
-        foot = rr**2 + cc**2 <= (self._radius / self._res) ** 2
-        cells = np.stack([rr[foot] + rc[0], cc[foot] + rc[1]], axis=1)
-        cells = cells[grid.contains(cells)]
+        cells = self._disc_cells(grid, rc, self._radius)
         near[cells[:, 0], cells[:, 1]] = True
         rows = np.zeros(obs.shape, dtype=bool)
         rows[-3:, :: max(1, maps.depth_stride)] = True
@@ -418,7 +414,6 @@ class ZondaAgent:
             centres = grid.cell_to_world(seen)
             close = np.hypot(*(centres - obs.base2world[:2, 3]).T) <= blind
             near[seen[close, 0], seen[close, 1]] = True
-        self._mask_cache = None
 
     def _check_motion(self, pose: FloatArray) -> None:
         """Stuck detection (a forward step that barely moved) and pose-jump handling."""
@@ -899,26 +894,27 @@ class ZondaAgent:
             mask = mask & ~self._dynamic
         return mask
 
+    def _disc_cells(self, grid: GridSpec, centre_rc: tuple[int, int], radius_m: float) -> IntArray:
+        """In-grid cells whose centres lie within ``radius_m`` of ``centre_rc``'s (M, 2)."""
+        cells: IntArray = disk_offsets(radius_m, self._res) + np.asarray(centre_rc)
+        out: IntArray = cells[grid.contains(cells)]
+        return out
+
     def _free_start(self, mask: BoolArray, fmap: FloorMap, robot_rc: tuple[int, int]) -> BoolArray:
         """Open the robot's surroundings for planning: free (or assumed-free) cells that are not
         obstacles, within the inflation radius plus a cell. A robot pushed close to a wall
         (or boxed in by cells marked after stuck steps) then still connects to the plannable
         space around it."""
         out = mask.copy()
-        reach = self._inflation + self._res
-        n = math.ceil(reach / self._res)
-        rows, cols = mask.shape
-        r0, r1 = max(0, robot_rc[0] - n), min(rows, robot_rc[0] + n + 1)
-        c0, c1 = max(0, robot_rc[1] - n), min(cols, robot_rc[1] + n + 1)
-        rr, cc = np.mgrid[r0:r1, c0:c1]
-        disc = (rr - robot_rc[0]) ** 2 + (cc - robot_rc[1]) ** 2 <= (reach / self._res) ** 2
+        cells = self._disc_cells(fmap.grid, robot_rc, self._inflation + self._res)
+        r, c = cells[:, 0], cells[:, 1]
         trav = fmap.traversable
         free = (
-            (trav.traversable[r0:r1, c0:c1] | self._layer(self._near, fmap)[r0:r1, c0:c1])
-            & ~trav.obstacle[r0:r1, c0:c1]
-            & ~self._blocked_mask(fmap)[r0:r1, c0:c1]
+            (trav.traversable[r, c] | self._layer(self._near, fmap)[r, c])
+            & ~trav.obstacle[r, c]
+            & ~self._blocked_mask(fmap)[r, c]
         )
-        out[r0:r1, c0:c1] |= disc & free
+        out[r[free], c[free]] = True
         out[robot_rc] = True
         return out
 
