@@ -95,6 +95,7 @@ def test_unknown_keys_are_rejected(tmp_path):
         ({"maps": {"min_depth_m": 6.0}}, r"max_depth_m must be greater than min_depth_m"),
         ({"maps": {"dist_full_m": [0.1, 3.0]}}, r"dist_zero_m\[0\] <= dist_full_m\[0\]"),
         ({"maps": {"height_band_m": [1.0, -1.0]}}, r"height_band_m must be"),
+        ({"floors": {"delta_stair_grow": 0.6}}, r"delta_stair_grow must be at most delta_stair"),
         (
             {"tracking": {"horizons_s": [1.0, 0.5]}},
             r"horizons_s must be finite, >= 0 and increasing",

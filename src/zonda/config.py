@@ -230,6 +230,15 @@ class FloorsConfig(_Section):
     delta_stair: float = Field(
         0.5, ge=0.0, le=1.0, description="Minimum BEV confidence of a stair cell."
     )
+    delta_stair_grow: float | None = Field(
+        0.25,
+        ge=0.0,
+        le=1.0,
+        description="Not in the paper: the lower threshold of a hysteresis on stair confidence; "
+        "stair cells at or above it join a region holding a cell above delta_stair (a flight "
+        "seen once has confidences around delta_stair and a single threshold cuts it into "
+        "pieces). None: delta_stair alone. At most delta_stair.",
+    )
     panorama_turns: int = Field(12, ge=1, description="Turns of the 360-degree panorama.")
     floor_change_m: float = Field(
         1.5, gt=0.0, description="Base-height change that signals another floor (m)."
@@ -254,6 +263,12 @@ class FloorsConfig(_Section):
         "take known stairs to an unexplored floor before the floor is exhausted (None: only "
         "when no frontier is left, the paper's rule).",
     )
+
+    @model_validator(mode="after")
+    def _check_grow(self) -> FloorsConfig:
+        if self.delta_stair_grow is not None and self.delta_stair_grow > self.delta_stair:
+            raise ValueError("delta_stair_grow must be at most delta_stair")
+        return self
 
 
 class VerifyConfig(_Section):

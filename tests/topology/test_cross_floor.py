@@ -265,10 +265,20 @@ def test_blocked_stairs_are_disabled_and_the_robot_goes_back(topo):
 
 
 def test_same_floor_answer_disables_the_stairs(topo):
-    _, m0, planner, robot = _setup(topo, reasoner=RecordingReasoner("same_floor"))
+    # floor_change_m above the climb: the height does not contradict "same_floor"
+    config = _config(floor_change_m=5.0, floor_match_tolerance_m=0.5)
+    _, m0, planner, robot = _setup(topo, reasoner=RecordingReasoner("same_floor"), config=config)
     cmd, _ = topo.drive(planner, planner.begin(m0, robot.pose, {0}), robot)
     assert cmd.outcome is CrossFloorOutcome.FAILED
     assert planner.disabled_mask(0) is not None
+
+
+def test_same_floor_answer_after_a_full_climb_is_overruled_by_the_height(topo):
+    # a wrong "same_floor" from the VLM 3 m above the floor left: the robot arrives anyway
+    _, m0, planner, robot = _setup(topo, reasoner=RecordingReasoner("same_floor"))
+    cmd, _ = topo.drive(planner, planner.begin(m0, robot.pose, {0}), robot)
+    assert cmd.outcome is CrossFloorOutcome.NEW_FLOOR
+    assert planner.graph.floor_ids == [0, 1] and planner.disabled_mask(0) is None
 
 
 def test_cross_floor_disabled_and_no_stairs(topo):
@@ -312,7 +322,9 @@ def test_step_and_begin_errors(topo):
     [
         ("landing", 2.9, "trust_height", "landing"),
         ("new_floor", 2.9, "trust_height", "new_floor"),
-        ("same_floor", 2.9, "trust_height", "same_floor"),
+        ("same_floor", 2.9, "trust_height", "landing"),  # 2.9 m away: not the floor left
+        ("same_floor", -1.5, "trust_height", "landing"),
+        ("same_floor", 1.4, "trust_height", "same_floor"),
         ("new_floor", 0.2, "trust_height", "same_floor"),
         (None, 2.9, "trust_height", "new_floor"),
         (None, -2.9, "trust_height", "new_floor"),

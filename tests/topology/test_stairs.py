@@ -167,9 +167,36 @@ def test_regions_partition_the_candidate_cells(seed, density):
     assert len(regions) == ndimage.label(expected, structure=np.ones((3, 3)))[1]
 
 
+def test_hysteresis_links_weak_stair_cells_to_strong_ones_only():
+    # a flight along the columns whose middle was seen weakly, plus a weak region on its own
+    label = np.zeros((6, 10), dtype=bool)
+    label[1:3, :] = True
+    label[4:6, 0:3] = True
+    conf = np.zeros((6, 10))
+    conf[1:3, :] = 0.6
+    conf[1:3, 3:6] = 0.3  # weak middle
+    conf[4:6, 0:3] = 0.3  # weak and never above delta_stair
+    trav = np.ones((6, 10), dtype=bool)
+    heights = np.tile(np.arange(10) * 0.1, (6, 1))
+    single = stair_candidates(label, conf, trav, ground_height=heights)
+    assert [r.size for r in single] == [6, 8]  # the flight cut in two
+    linked = stair_candidates(label, conf, trav, ground_height=heights, delta_grow=0.25)
+    assert len(linked) == 1 and linked[0].size == 20  # one flight; the weak island dropped
+    assert linked[0].low_cell.tolist() == [1, 0] and linked[0].high_cell.tolist() == [1, 9]
+    # delta_grow equal to delta_stair is the single threshold
+    same = stair_candidates(label, conf, trav, ground_height=heights, delta_grow=0.5)
+    assert [r.size for r in same] == [6, 8]
+    # untraversable cells never join, whatever their confidence
+    trav[:, 4] = False
+    split = stair_candidates(label, conf, trav, ground_height=heights, delta_grow=0.25)
+    assert [r.size for r in split] == [8, 10]
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
+        ({"delta_grow": 0.6}, r"delta_grow must be in \[0.0, 0.5\], got 0.6"),
+        ({"delta_grow": -0.1}, r"delta_grow must be in \[0.0, 0.5\]"),
         (
             {"bev_confidence": np.ones((3, 4))},
             r"bev_confidence must have shape \(R, C\) = \(3, 3\)",

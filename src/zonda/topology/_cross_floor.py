@@ -267,8 +267,11 @@ def resolve_floor_answer(
     Returns
     -------
     {"new_floor", "landing", "same_floor"}
-        A valid answer is kept, except ``"new_floor"`` when the height has changed by less than
-        ``floor_match_tolerance_m`` (the robot is still on its floor): that is ``"same_floor"``.
+        A valid answer is kept unless the robot's height contradicts it: ``"new_floor"`` when
+        the height has changed by less than ``floor_match_tolerance_m`` (the robot is still on
+        its floor) is ``"same_floor"``, and ``"same_floor"`` after a change of at least
+        ``floor_change_m`` (the robot cannot be on the floor it left) is ``"landing"``: the
+        planner then takes a next flight if one leads on and otherwise arrives.
 
     Examples
     --------
@@ -276,6 +279,8 @@ def resolve_floor_answer(
     ('landing', 'new_floor')
     >>> resolve_floor_answer("new_floor", 0.1), resolve_floor_answer("banana", 0.8)
     ('same_floor', 'landing')
+    >>> resolve_floor_answer("same_floor", 2.8)  # 2.8 m above the floor it left: not that floor
+    'landing'
     """
     cfg = config or FloorsConfig()
     dz = abs(float(height_change_m))
@@ -288,6 +293,8 @@ def resolve_floor_answer(
         decided = cfg.reasoner_fallback
     if decided == "new_floor" and dz < cfg.floor_match_tolerance_m:
         return "same_floor"
+    if decided == "same_floor" and dz >= cfg.floor_change_m:
+        return "landing"
     return decided
 
 
@@ -314,6 +321,7 @@ def _map_stairs(floor_map: Any, cfg: FloorsConfig, robot_radius_m: float) -> lis
         ground_height=trav.ground_height,
         stair_label=cfg.stair_label,
         delta_stair=cfg.delta_stair,
+        delta_grow=cfg.delta_stair_grow,
         grid=grid,
         min_cells=footprint,
     )
@@ -530,6 +538,18 @@ class CrossFloorPlanner:
         self._wp_index += k  # the start of the robot's segment; commands begin at its end
         closest = a[k] + t[k] * ab[k]
         return float(np.linalg.norm(closest[:2] - pos[:2]))
+
+    def _remaining_along(self, pos: FloatArray) -> float:
+        """Horizontal length of the path still ahead: robot to the next waypoint, then along.
+
+        The watchdogs measure progress with it; the straight-line distance to the goal grows
+        while the robot follows the first flight of a U-shaped stair away from it.
+        """
+        wps = self._waypoints[self._wp_index + 1 :, :2]
+        if wps.shape[0] == 0:
+            return self._remaining(pos)
+        legs = np.linalg.norm(np.diff(wps, axis=0), axis=1).sum() if wps.shape[0] > 1 else 0.0
+        return float(np.linalg.norm(wps[0] - pos[:2]) + legs)
 
     def _remaining(self, pos: FloatArray) -> float:
         if self._waypoints.shape[0] == 0:
@@ -1107,7 +1127,7 @@ class CrossFloorPlanner:
         remaining = self._remaining(pos)
         if remaining <= self.reach_m:
             return self._begin_traverse(pos)
-        if self._watch.update(remaining):
+        if self._watch.update(self._remaining_along(pos)):
             return self._fail_stairs(pos, "no progress toward the stairs")
         self._phase_steps += 1
         if dist > self.replan_m or self._phase_steps % _REPLAN_EVERY == 0:
@@ -1149,7 +1169,7 @@ class CrossFloorPlanner:
             stale = self._path_stale(pos)
             if not self._plan_traverse(pos) and stale:
                 return self._fail_stairs(pos, "lost the stair region")
-        if self._watch.update(self._remaining(pos), self._direction * float(pos[2])):
+        if self._watch.update(self._remaining_along(pos), self._direction * float(pos[2])):
             return self._fail_stairs(pos, "no progress on the stairs")
         return self._command("follow", reason="traversing stairs")
 
@@ -1174,7 +1194,7 @@ class CrossFloorPlanner:
     ) -> CrossFloorCommand:
         self._advance(pos)
         remaining = self._remaining(pos)
-        if remaining <= self.reach_m or self._watch.update(remaining):
+        if remaining <= self.reach_m or self._watch.update(self._remaining_along(pos)):
             return self._return_to_origin(pos)
         return self._command("follow", reason="going back to the floor")
 
@@ -1188,7 +1208,7 @@ class CrossFloorPlanner:
             self._set_world_path(self._route[0].path)
             self._watch.reset()
             return self._step_follow_edge(observation, pos, pose)
-        if self._watch.update(remaining):
+        if self._watch.update(self._remaining_along(pos)):
             return self._done(CrossFloorOutcome.FAILED, "no progress toward the stored stairs")
         return self._command("follow", reason="to the stored stairs")
 
@@ -1210,7 +1230,7 @@ class CrossFloorPlanner:
             self._route.pop(0)
             return self._next_edge(pos)
         if self._watch.update(
-            remaining, -abs(float(pos[2]) - self.graph.base_height(edge.to_floor))
+            self._remaining_along(pos), -abs(float(pos[2]) - self.graph.base_height(edge.to_floor))
         ):
             return self._done(CrossFloorOutcome.FAILED, "the stored stair path is blocked")
         return self._command("follow", reason=f"stored stairs to floor {edge.to_floor}")

@@ -4,6 +4,13 @@ A cell ``(x, y)`` is a stair candidate when (i) its bird's-eye-view label is the
 confidence ``delta >= delta_stair`` and (ii) it is traversable, ``dh(x, y) < H_agent``. Candidate
 cells are grouped into 8-connected regions; each region carries its height range (from the
 traversable map's ground heights) and its low and high ends.
+
+With ``delta_grow < delta_stair`` the threshold is a hysteresis, as in Canny's edge linking:
+traversable stair-labelled cells with ``delta >= delta_grow`` join a region when they connect to
+a cell that passes ``delta_stair``. A flight seen once from its foot has confidences around the
+threshold (the detector's score and ``f_dist`` both fall along it), and a single threshold cuts
+it into pieces the robot cannot walk from end to end; regions with no cell above
+``delta_stair`` are still dropped.
 """
 
 from __future__ import annotations
@@ -153,6 +160,7 @@ def stair_candidates(
     class_names: Sequence[str] | None = None,
     grid: GridSpec | None = None,
     min_cells: int = 1,
+    delta_grow: float | None = None,
 ) -> list[StairRegion]:
     """Connected regions of cells that are labelled stairs and traversable.
 
@@ -180,6 +188,10 @@ def stair_candidates(
         (``x = col + 0.5``, ``y = row + 0.5``).
     min_cells : int
         Regions with fewer cells are dropped.
+    delta_grow : float, optional
+        Lower hysteresis threshold in [0, ``delta_stair``]: traversable stair-labelled cells
+        with at least this confidence join a region holding a cell at ``delta_stair`` or
+        above. None (the default) uses ``delta_stair`` alone.
 
     Returns
     -------
@@ -189,7 +201,8 @@ def stair_candidates(
     Raises
     ------
     InvalidInputError
-        Shapes that disagree, a confidence outside [0, 1] or a ``delta_stair`` outside [0, 1],
+        Shapes that disagree, a confidence outside [0, 1], a ``delta_stair`` outside [0, 1] or a
+        ``delta_grow`` outside [0, ``delta_stair``],
         a missing ``ground_height``, integer labels without ``class_names``, or non-finite ground
         heights on candidate cells.
 
@@ -203,6 +216,12 @@ def stair_candidates(
     (1, 8, [0.17, 0.68])
     >>> regions[0].low_cell.tolist(), regions[0].high_cell.tolist()
     ([1, 1], [1, 4])
+    >>> conf[1:3, 2] = 0.3  # a weakly seen column cuts the flight in two ...
+    >>> [r.size for r in stair_candidates(labels, conf, heights >= 0, ground_height=heights)]
+    [2, 4]
+    >>> [r.size for r in stair_candidates(labels, conf, heights >= 0, ground_height=heights,
+    ...                                   delta_grow=0.25)]  # ... unless it links to the rest
+    [8]
     """
     if ground_height is None and hasattr(traversable, "traversable"):
         ground_height = traversable.ground_height
@@ -227,7 +246,9 @@ def stair_candidates(
         raise InvalidInputError("bev_confidence must be in [0, 1], got values outside it")
     if isinstance(min_cells, bool) or not isinstance(min_cells, int | np.integer) or min_cells < 1:
         raise InvalidInputError(f"min_cells must be an integer >= 1, got {describe(min_cells)}")
-    candidate = labels & (np.nan_to_num(conf, nan=0.0) >= delta) & trav
+    grow = delta if delta_grow is None else check_in_range(delta_grow, "delta_grow", 0.0, delta)
+    conf0 = np.nan_to_num(conf, nan=0.0)
+    candidate = labels & (conf0 >= grow) & trav
     if np.any(~np.isfinite(heights[candidate])):
         raise InvalidInputError(
             "ground_height must be finite on traversable stair cells, got NaN or infinite values"
@@ -239,6 +260,13 @@ def stair_candidates(
     components, count = ndimage.label(candidate, structure=_EIGHT)
     if count == 0:
         return []
+    if grow < delta:  # hysteresis: keep only the components holding a cell above delta_stair
+        strong = np.zeros(count + 1, dtype=bool)
+        strong[np.unique(components[candidate & (conf0 >= delta)])] = True
+        strong[0] = False
+        components, count = ndimage.label(strong[components], structure=_EIGHT)
+        if count == 0:
+            return []
     rows, cols = np.nonzero(components)  # row-major order
     ids = components[rows, cols] - 1
     order = np.argsort(ids, kind="stable")  # grouped by region, row-major inside each
