@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
+import importlib.util
 import math
+from collections.abc import Iterator
 from pathlib import Path
 
 import networkx as nx
@@ -13,6 +16,7 @@ from hypothesis import strategies as st
 
 from zonda.control import (
     GridPath,
+    _grid,
     astar,
     geodesic_distances,
     geodesic_field,
@@ -27,6 +31,24 @@ from zonda.errors import InvalidInputError, NoPathError
 from zonda.testing.strategies import occupancy_grids
 
 SQRT2 = math.sqrt(2.0)
+HAS_NUMBA = importlib.util.find_spec("numba") is not None
+NEEDS_NUMBA = pytest.mark.skipif(not HAS_NUMBA, reason="numba (optional backend) not installed")
+# "python-kernel" runs the numba backend's kernel as plain Python, so its logic is tested on
+# small grids even where numba is not installed.
+BACKENDS = ["scipy", pytest.param("numba", marks=NEEDS_NUMBA), "python-kernel"]
+FAST_BACKENDS = ["scipy", pytest.param("numba", marks=NEEDS_NUMBA)]
+
+
+@contextlib.contextmanager
+def _backend(name: str) -> Iterator[str]:
+    """The ``backend=`` value for ``name``, with the plain-Python kernel patched in if asked."""
+    if name != "python-kernel":
+        yield name
+        return
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(_grid, "_numba_available", lambda: True)
+        mp.setattr(_grid, "_compiled_kernel", lambda: _grid._astar_kernel)
+        yield "numba"
 
 
 def _reference_graph(free: np.ndarray) -> nx.Graph:
@@ -69,7 +91,10 @@ def _movingai_cases(shared: Path) -> list[tuple[str, Path, Path]]:
     return [(p.name, p, p.with_suffix(".map.scen")) for p in sorted(folder.glob("*.map"))]
 
 
-def test_movingai_every_scenario_matches_the_published_optimal_length(shared_data: Path) -> None:
+@pytest.mark.parametrize("backend", FAST_BACKENDS)
+def test_movingai_every_scenario_matches_the_published_optimal_length(
+    shared_data: Path, backend: str
+) -> None:
     cases = _movingai_cases(shared_data)
     assert len(cases) >= 3
     checked = 0
@@ -79,11 +104,12 @@ def test_movingai_every_scenario_matches_the_published_optimal_length(shared_dat
             assert grid.shape == (sc.height, sc.width)
             if sc.optimal_length <= 0.0 and sc.start_rc != sc.goal_rc:
                 with pytest.raises(NoPathError, match="no path"):
-                    astar(grid, sc.start_rc, sc.goal_rc)
+                    astar(grid, sc.start_rc, sc.goal_rc, backend=backend)
                 continue
-            path = astar(grid, sc.start_rc, sc.goal_rc)
+            path = astar(grid, sc.start_rc, sc.goal_rc, backend=backend)
             assert path.start_rc == sc.start_rc and path.goal_rc == sc.goal_rc
             assert path.length_m == pytest.approx(sc.optimal_length, rel=1e-5, abs=1e-9)
+            _assert_valid_path(path, grid)
             checked += 1
     assert checked > 100
 
@@ -163,8 +189,11 @@ def test_ros_map_is_searchable(shared_data: Path) -> None:
 # ---------------------------------------------------------------- properties
 
 
+@pytest.mark.parametrize("backend_name", BACKENDS)
 @given(occupancy_grids(max_side=16), st.integers(0, 2**32 - 1))
-def test_astar_length_equals_dijkstra_and_paths_are_valid(free: np.ndarray, seed: int) -> None:
+def test_astar_length_equals_dijkstra_and_paths_are_valid(
+    backend_name: str, free: np.ndarray, seed: int
+) -> None:
     cells = np.argwhere(free)
     if len(cells) < 2:
         return
@@ -172,13 +201,14 @@ def test_astar_length_equals_dijkstra_and_paths_are_valid(free: np.ndarray, seed
     a, b = cells[rng.choice(len(cells), size=2, replace=False)]
     ref = _reference_graph(free)
     res = 0.1
-    try:
-        expected = nx.dijkstra_path_length(ref, tuple(a), tuple(b))
-    except nx.NetworkXNoPath:
-        with pytest.raises(NoPathError, match="not connected"):
-            astar(free, a, b, resolution_m=res)
-        return
-    path = astar(free, a, b, resolution_m=res)
+    with _backend(backend_name) as backend:
+        try:
+            expected = nx.dijkstra_path_length(ref, tuple(a), tuple(b))
+        except nx.NetworkXNoPath:
+            with pytest.raises(NoPathError, match="not connected"):
+                astar(free, a, b, resolution_m=res, backend=backend)
+            return
+        path = astar(free, a, b, resolution_m=res, backend=backend)
     assert path.length_m == pytest.approx(expected * res, rel=1e-12)
     assert path.start_rc == tuple(a) and path.goal_rc == tuple(b)
     _assert_valid_path(path, free)
@@ -225,27 +255,62 @@ def test_geodesic_limit_cuts_off_exactly(free: np.ndarray, limit_m: float) -> No
     assert np.all(np.isinf(cut[full > limit_m + 1e-9]))
 
 
-def test_astar_start_equals_goal_and_open_grid() -> None:
+@pytest.mark.parametrize("backend_name", BACKENDS)
+def test_astar_start_equals_goal_and_open_grid(backend_name: str) -> None:
     grid = np.ones((5, 7), dtype=bool)
-    same = astar(grid, (2, 3), (2, 3), resolution_m=0.1)
-    assert same.cells.tolist() == [[2, 3]] and same.length_m == 0.0
-    path = astar(grid, (0, 0), (4, 6), resolution_m=0.1)
+    with _backend(backend_name) as backend:
+        same = astar(grid, (2, 3), (2, 3), resolution_m=0.1, backend=backend)
+        assert same.cells.tolist() == [[2, 3]] and same.length_m == 0.0
+        path = astar(grid, (0, 0), (4, 6), resolution_m=0.1, backend=backend)
     assert path.length_m == pytest.approx((2 + 4 * SQRT2) * 0.1)
+    _assert_valid_path(path, grid)
 
 
-def test_no_corner_cutting_through_a_diagonal_gap() -> None:
+@pytest.mark.parametrize("backend_name", BACKENDS)
+def test_no_corner_cutting_through_a_diagonal_gap(backend_name: str) -> None:
     grid = np.array([[True, False], [False, True]])
-    with pytest.raises(NoPathError, match="not connected"):
-        astar(grid, (0, 0), (1, 1))
+    with _backend(backend_name) as backend, pytest.raises(NoPathError, match="not connected"):
+        astar(grid, (0, 0), (1, 1), backend=backend)
     assert np.isinf(geodesic_distances(grid, (0, 0), resolution_m=1.0)[1, 1])
 
 
-def test_astar_on_a_cached_grid_after_a_change_sees_the_change() -> None:
+@pytest.mark.parametrize("backend_name", BACKENDS)
+def test_astar_on_a_cached_grid_after_a_change_sees_the_change(backend_name: str) -> None:
     grid = np.ones((3, 5), dtype=bool)
-    assert astar(grid, (1, 0), (1, 4)).length_m == pytest.approx(4.0)
-    grid[:, 2] = False
-    with pytest.raises(NoPathError):
-        astar(grid, (1, 0), (1, 4))
+    with _backend(backend_name) as backend:
+        assert astar(grid, (1, 0), (1, 4), backend=backend).length_m == pytest.approx(4.0)
+        geodesic_distances(grid, (1, 0), resolution_m=1.0)  # caches this grid's graph
+        grid[:, 2] = False
+        with pytest.raises(NoPathError, match="not connected"):
+            astar(grid, (1, 0), (1, 4), backend=backend)
+        geodesic_distances(grid, (1, 0), resolution_m=1.0)  # the cached labels reject it now
+        with pytest.raises(NoPathError, match="not connected"):
+            astar(grid, (1, 0), (1, 4), backend=backend)
+
+
+@pytest.mark.parametrize("backend_name", FAST_BACKENDS)
+def test_backends_agree_on_a_large_random_grid(backend_name: str) -> None:
+    rng = np.random.default_rng(3)
+    free = rng.random((160, 200)) >= 0.25
+    cells = np.argwhere(free)
+    dist = geodesic_distances(free, cells[0], resolution_m=1.0)
+    reachable = cells[np.isfinite(dist[cells[:, 0], cells[:, 1]])]
+    for goal in reachable[rng.choice(len(reachable), size=8, replace=False)]:
+        path = astar(free, cells[0], goal, backend=backend_name)
+        assert path.length_m == pytest.approx(dist[tuple(goal)], rel=1e-12)
+        assert path.goal_rc == tuple(goal)
+        _assert_valid_path(path, free)
+
+
+def test_astar_backend_choice_errors() -> None:
+    grid = np.ones((3, 3), dtype=bool)
+    with pytest.raises(InvalidInputError, match="backend must be one of"):
+        astar(grid, (0, 0), (2, 2), backend="fast")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(_grid, "_numba_available", lambda: False)
+        with pytest.raises(InvalidInputError, match="backend='numba' needs the optional"):
+            astar(grid, (0, 0), (2, 2), backend="numba")
+        assert astar(grid, (0, 0), (2, 2), backend="auto").length_m == pytest.approx(2 * SQRT2)
 
 
 def test_path_length_m() -> None:

@@ -16,9 +16,11 @@ would expand (``g + h <= limit``) are searched, and the result is exact.
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import math
 import threading
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -27,7 +29,7 @@ from scipy.sparse import csr_array
 from scipy.sparse.csgraph import dijkstra
 
 from zonda._typing import ArrayLike, BoolArray, FloatArray, IntArray
-from zonda._validation import check_array, check_positive, describe
+from zonda._validation import check_array, check_choice, check_positive, describe
 from zonda.errors import InvalidInputError, NoPathError
 
 __all__ = [
@@ -189,11 +191,22 @@ def _build_graph(free: BoolArray) -> _GridGraph:
     )
 
 
-def _graph(free: BoolArray) -> _GridGraph:
-    key = (
+def _graph_key(free: BoolArray) -> tuple[tuple[int, int], bytes]:
+    return (
         (int(free.shape[0]), int(free.shape[1])),
         hashlib.blake2b(np.packbits(free).tobytes(), digest_size=20).digest(),
     )
+
+
+def _cached_graph(free: BoolArray) -> _GridGraph | None:
+    """The cached graph of this grid, if one was built (nothing is built)."""
+    key = _graph_key(free)
+    with _graph_lock:
+        return _graph_cache.get(key)
+
+
+def _graph(free: BoolArray) -> _GridGraph:
+    key = _graph_key(free)
     with _graph_lock:
         hit = _graph_cache.get(key)
         if hit is not None:
@@ -205,6 +218,217 @@ def _graph(free: BoolArray) -> _GridGraph:
         while len(_graph_cache) > _CACHE_SIZE:
             _graph_cache.popitem(last=False)
     return graph
+
+
+# --------------------------------------------------------------------------------------------
+# Optional compiled A* (numba, when installed): the same metric, searched on the grid itself
+# --------------------------------------------------------------------------------------------
+
+_ROW_STEP = np.array([-1, 1, 0, 0, -1, -1, 1, 1], dtype=np.int64)
+_COL_STEP = np.array([0, 0, -1, 1, -1, 1, -1, 1], dtype=np.int64)
+_numba_lock = threading.Lock()
+_numba_kernel: list[Callable[..., IntArray]] = []  # the compiled kernel, once built
+
+
+def _astar_kernel(
+    state: NDArray[np.uint8],
+    start: int,
+    goal: int,
+    width: int,
+    row_step: IntArray,
+    col_step: IntArray,
+) -> IntArray:
+    """A* over a padded grid, written for numba (plain Python runs it too, slowly).
+
+    ``state`` is the padded grid flattened (0 blocked, 1 free; the border is blocked); it is
+    used as the closed set (2 = expanded). The octile heuristic is consistent, so every node is
+    expanded once, in non-decreasing ``f = g + h``; ties go to the larger ``g``. A successor
+    whose ``f`` equals the current one (a zero reduced cost, common on open ground) is pushed on
+    a stack that is served before the heap: it is a minimum too, so the order stays valid. True
+    differences between two ``f`` values are sums ``a + b * sqrt(2)`` of integers, never below
+    about ``1 / (2.5 * path steps)``, so the 1e-9 tie tolerance only absorbs rounding.
+    Returns the padded flat indices of the path from start to goal (empty: unreachable).
+    """
+    n = state.size
+    g = np.full(n, np.inf)
+    pred = np.empty(n, dtype=np.int64)
+    offs = row_step * width + col_step
+    gr = goal // width
+    gc = goal - gr * width
+    k = SQRT2 - 1.0
+    cap = 4096
+    heap_f = np.empty(cap)
+    heap_g = np.empty(cap)
+    heap_n = np.empty(cap, dtype=np.int64)
+    scap = 1024
+    stack = np.empty(scap, dtype=np.int64)
+    ssize = 0
+    g[start] = 0.0
+    pred[start] = -1
+    heap_f[0] = 0.0
+    heap_g[0] = 0.0
+    heap_n[0] = start
+    size = 1
+    f0 = 0.0
+    found = False
+    while size > 0 or ssize > 0:
+        if ssize > 0:
+            ssize -= 1
+            u = stack[ssize]
+        else:
+            f0 = heap_f[0]
+            u = heap_n[0]
+            size -= 1
+            if size > 0:  # sift the last entry down from the root
+                lf = heap_f[size]
+                lg = heap_g[size]
+                ln = heap_n[size]
+                i = 0
+                while True:
+                    c = 2 * i + 1
+                    if c >= size:
+                        break
+                    fc = heap_f[c]
+                    if c + 1 < size:
+                        fd = heap_f[c + 1]
+                        if fd < fc or (fd == fc and heap_g[c + 1] > heap_g[c]):
+                            c += 1
+                            fc = fd
+                    if fc < lf or (fc == lf and heap_g[c] > lg):
+                        heap_f[i] = fc
+                        heap_g[i] = heap_g[c]
+                        heap_n[i] = heap_n[c]
+                        i = c
+                    else:
+                        break
+                heap_f[i] = lf
+                heap_g[i] = lg
+                heap_n[i] = ln
+        if state[u] != 1:
+            continue  # already expanded (a stale duplicate)
+        state[u] = 2
+        if u == goal:
+            found = True
+            break
+        g0 = g[u]
+        ur = u // width
+        uc = u - ur * width
+        up = state[u - width] != 0
+        down = state[u + width] != 0
+        left = state[u - 1] != 0
+        right = state[u + 1] != 0
+        for d in range(8):
+            if d == 0:
+                ok = up
+            elif d == 1:
+                ok = down
+            elif d == 2:
+                ok = left
+            elif d == 3:
+                ok = right
+            elif d == 4:
+                ok = up and left  # no corner cutting: both orthogonal neighbours free
+            elif d == 5:
+                ok = up and right
+            elif d == 6:
+                ok = down and left
+            else:
+                ok = down and right
+            if not ok:
+                continue
+            v = u + offs[d]
+            if state[v] != 1:
+                continue
+            nv = g0 + (1.0 if d < 4 else SQRT2)
+            if nv >= g[v]:
+                continue
+            g[v] = nv
+            pred[v] = u
+            dr = abs(ur + row_step[d] - gr)
+            dc = abs(uc + col_step[d] - gc)
+            fv = nv + (max(dr, dc) + k * min(dr, dc))
+            if fv <= f0 + 1e-9:
+                if ssize == scap:
+                    scap *= 2
+                    grown = np.empty(scap, dtype=np.int64)
+                    grown[:ssize] = stack[:ssize]
+                    stack = grown
+                stack[ssize] = v
+                ssize += 1
+                continue
+            if size == cap:
+                cap *= 2
+                grown_f = np.empty(cap)
+                grown_f[:size] = heap_f[:size]
+                heap_f = grown_f
+                grown_g = np.empty(cap)
+                grown_g[:size] = heap_g[:size]
+                heap_g = grown_g
+                grown_n = np.empty(cap, dtype=np.int64)
+                grown_n[:size] = heap_n[:size]
+                heap_n = grown_n
+            i = size
+            size += 1
+            while i > 0:  # sift the new entry up
+                p = (i - 1) >> 1
+                fp = heap_f[p]
+                if fp < fv or (fp == fv and heap_g[p] >= nv):
+                    break
+                heap_f[i] = fp
+                heap_g[i] = heap_g[p]
+                heap_n[i] = heap_n[p]
+                i = p
+            heap_f[i] = fv
+            heap_g[i] = nv
+            heap_n[i] = v
+    if not found:
+        return np.empty(0, dtype=np.int64)
+    m = 1
+    node = goal
+    while pred[node] >= 0:
+        node = pred[node]
+        m += 1
+    out = np.empty(m, dtype=np.int64)
+    node = goal
+    for j in range(m - 1, -1, -1):
+        out[j] = node
+        node = pred[node]
+    return out
+
+
+def _numba_available() -> bool:
+    """Whether the optional compiled A* backend can be used (nothing is imported to find out)."""
+    return importlib.util.find_spec("numba") is not None
+
+
+def _compiled_kernel() -> Callable[..., IntArray]:
+    """The numba-compiled :func:`_astar_kernel` (compiled once, cached on disk by numba)."""
+    with _numba_lock:
+        if not _numba_kernel:
+            import numba  # lazily: an optional, heavy package
+
+            _numba_kernel.append(numba.njit(cache=True, nogil=True)(_astar_kernel))
+        return _numba_kernel[0]
+
+
+def _astar_numba(grid: BoolArray, start: tuple[int, int], goal: tuple[int, int]) -> IntArray:
+    """``(N, 2)`` cells of an exact path with the compiled kernel; empty when unreachable."""
+    rows, cols = grid.shape
+    width = cols + 2
+    state = np.zeros((rows + 2, width), dtype=np.uint8)
+    state[1:-1, 1:-1] = grid
+    kernel = _compiled_kernel()
+    flat = kernel(
+        state.ravel(),
+        (start[0] + 1) * width + start[1] + 1,
+        (goal[0] + 1) * width + goal[1] + 1,
+        width,
+        _ROW_STEP,
+        _COL_STEP,
+    )
+    r, c = np.divmod(flat, width)
+    cells: IntArray = np.stack([r - 1, c - 1], axis=1)
+    return cells
 
 
 # --------------------------------------------------------------------------------------------
@@ -360,8 +584,15 @@ def astar(
     goal_rc: ArrayLike,
     *,
     resolution_m: float = 1.0,
+    backend: str = "auto",
 ) -> GridPath:
     """Exact shortest 8-connected path (octile costs, no corner cutting).
+
+    Two backends compute the same optimal length (the path may differ among equally short
+    ones): ``"scipy"`` (always available) runs SciPy's compiled Dijkstra on the reduced costs
+    of the cached CSR graph; ``"numba"`` (optional, ``pip install numba``) runs A* on the grid
+    itself with a numba-compiled kernel, several times faster and without building the graph.
+    ``"auto"`` takes numba when it is installed.
 
     Parameters
     ----------
@@ -371,6 +602,9 @@ def astar(
         ``(row, col)`` cells; both must be inside the grid and traversable.
     resolution_m : float
         Cell side (m); only scales ``length_m``.
+    backend : {"auto", "scipy", "numba"}
+        Search implementation (see above); the first numba call in a fresh environment
+        compiles the kernel (seconds), later processes load it from numba's cache.
 
     Returns
     -------
@@ -381,7 +615,8 @@ def astar(
     Raises
     ------
     InvalidInputError
-        A malformed grid, a cell outside the grid or on a blocked cell, a bad resolution.
+        A malformed grid, a cell outside the grid or on a blocked cell, a bad resolution, an
+        unknown backend, or ``backend="numba"`` without numba installed.
     NoPathError
         The goal is not connected to the start.
 
@@ -395,11 +630,20 @@ def astar(
     (7, 3.2071)
     """
     res = check_positive(resolution_m, "resolution_m")
+    check_choice(backend, "backend", ("auto", "scipy", "numba"))
+    use_numba = backend == "numba" or (backend == "auto" and _numba_available())
+    if backend == "numba" and not _numba_available():
+        raise InvalidInputError(
+            "backend='numba' needs the optional package numba (pip install numba); "
+            "use backend='scipy' or 'auto'"
+        )
     grid = _check_grid(traversable)
     start = _check_cell(start_rc, "start_rc", grid)
     goal = _check_cell(goal_rc, "goal_rc", grid)
     if start == goal:
         return GridPath(np.array([start], dtype=np.int64), 0.0)
+    if use_numba:
+        return _astar_with_numba(grid, start, goal, res)
     graph = _graph(grid)
     cols = grid.shape[1]
     s = int(graph.node_of_flat[start[0] * cols + start[1]])
@@ -429,6 +673,25 @@ def astar(
             limit *= 2.0
     nodes = _walk_predecessors(pred, g)
     return _nodes_to_path(graph, nodes, res)
+
+
+def _astar_with_numba(
+    grid: BoolArray, start: tuple[int, int], goal: tuple[int, int], res: float
+) -> GridPath:
+    cols = grid.shape[1]
+    cached = _cached_graph(grid)
+    if cached is not None:  # a graph built for this grid already: reject unreachable goals fast
+        labels = cached.labels
+        s = cached.node_of_flat[start[0] * cols + start[1]]
+        g = cached.node_of_flat[goal[0] * cols + goal[1]]
+        if labels[s] != labels[g]:
+            raise NoPathError(f"no path from {start} to {goal}: they are not connected")
+    cells = _astar_numba(grid, start, goal)
+    if cells.shape[0] == 0:
+        raise NoPathError(f"no path from {start} to {goal}: they are not connected")
+    diag = int(np.count_nonzero(np.all(np.diff(cells, axis=0) != 0, axis=1)))
+    length = ((cells.shape[0] - 1 - diag) + SQRT2 * diag) * res
+    return GridPath(cells, float(length))
 
 
 @dataclass(frozen=True, eq=False)
