@@ -232,6 +232,8 @@ _numba_kernel: list[Callable[..., IntArray]] = []  # the compiled kernel, once b
 
 def _astar_kernel(
     state: NDArray[np.uint8],
+    g: FloatArray,
+    pred: NDArray[np.int32] | IntArray,
     start: int,
     goal: int,
     width: int,
@@ -240,18 +242,17 @@ def _astar_kernel(
 ) -> IntArray:
     """A* over a padded grid, written for numba (plain Python runs it too, slowly).
 
-    ``state`` is the padded grid flattened (0 blocked, 1 free; the border is blocked); it is
-    used as the closed set (2 = expanded). The octile heuristic is consistent, so every node is
-    expanded once, in non-decreasing ``f = g + h``; ties go to the larger ``g``. A successor
+    ``state`` is the padded grid flattened (0 blocked, 1 free; the border is blocked); the
+    search marks it 3 where ``g`` (cost so far, uninitialised buffer) holds a value and 2 where
+    the cell is expanded; ``pred`` (uninitialised) gets each reached cell's parent. The octile
+    heuristic is consistent, so every node is expanded once, in non-decreasing ``f = g + h``;
+    ties go to the larger ``g``. A successor
     whose ``f`` equals the current one (a zero reduced cost, common on open ground) is pushed on
     a stack that is served before the heap: it is a minimum too, so the order stays valid. True
     differences between two ``f`` values are sums ``a + b * sqrt(2)`` of integers, never below
     about ``1 / (2.5 * path steps)``, so the 1e-9 tie tolerance only absorbs rounding.
     Returns the padded flat indices of the path from start to goal (empty: unreachable).
     """
-    n = state.size
-    g = np.full(n, np.inf)
-    pred = np.empty(n, dtype=np.int64)
     offs = row_step * width + col_step
     gr = goal // width
     gc = goal - gr * width
@@ -264,6 +265,7 @@ def _astar_kernel(
     stack = np.empty(scap, dtype=np.int64)
     ssize = 0
     g[start] = 0.0
+    state[start] = 3
     pred[start] = -1
     heap_f[0] = 0.0
     heap_g[0] = 0.0
@@ -304,7 +306,7 @@ def _astar_kernel(
                 heap_f[i] = lf
                 heap_g[i] = lg
                 heap_n[i] = ln
-        if state[u] != 1:
+        if state[u] == 2:
             continue  # already expanded (a stale duplicate)
         state[u] = 2
         if u == goal:
@@ -337,11 +339,13 @@ def _astar_kernel(
             if not ok:
                 continue
             v = u + offs[d]
-            if state[v] != 1:
+            sv = state[v]
+            if sv == 0 or sv == 2:
                 continue
             nv = g0 + (1.0 if d < 4 else SQRT2)
-            if nv >= g[v]:
+            if sv == 3 and nv >= g[v]:
                 continue
+            state[v] = 3
             g[v] = nv
             pred[v] = u
             dr = abs(ur + row_step[d] - gr)
@@ -407,7 +411,8 @@ def _compiled_kernel() -> Callable[..., IntArray]:
         if not _numba_kernel:
             import numba  # lazily: an optional, heavy package
 
-            _numba_kernel.append(numba.njit(cache=True, nogil=True)(_astar_kernel))
+            compiled = numba.njit(cache=True, nogil=True, error_model="numpy")(_astar_kernel)
+            _numba_kernel.append(compiled)
         return _numba_kernel[0]
 
 
@@ -418,8 +423,11 @@ def _astar_numba(grid: BoolArray, start: tuple[int, int], goal: tuple[int, int])
     state = np.zeros((rows + 2, width), dtype=np.uint8)
     state[1:-1, 1:-1] = grid
     kernel = _compiled_kernel()
+    n = state.size
     flat = kernel(
         state.ravel(),
+        np.empty(n),
+        np.empty(n, dtype=np.int32 if n < 2**31 else np.int64),
         (start[0] + 1) * width + start[1] + 1,
         (goal[0] + 1) * width + goal[1] + 1,
         width,
