@@ -26,7 +26,7 @@ from zonda.config import ZondaConfig
 from zonda.errors import InvalidInputError
 from zonda.geometry import GridSpec
 from zonda.maps._common import IntegrationStats, Workspace, check_height
-from zonda.maps._object_map import ObjectMap, detection_confidence, distance_factor, fov_factor
+from zonda.maps._object_map import ObjectMap, _distance_factor, _fov_factor
 from zonda.maps._semantic_map import SemanticMap
 from zonda.maps._traversable_map import TraversableMap
 from zonda.types import CameraIntrinsics, Detections, Observation
@@ -34,6 +34,7 @@ from zonda.types import CameraIntrinsics, Detections, Observation
 __all__ = ["FloorMap"]
 
 _FORMAT = "zonda.maps.FloorMap/1"
+_MAX_LOCAL_VOXELS = 8_000_000
 
 
 class FloorMap:
@@ -105,6 +106,10 @@ class FloorMap:
         self._stride = int(maps.depth_stride)
         self._rays: dict[tuple[CameraIntrinsics, int], tuple[Any, Any]] = {}
         self._ws = Workspace()
+        # voxel layers per traversable height bin on the fast path: bins strictly shorter than
+        # the overhead gap never split a segment (0 when voxels and cells do not align)
+        layers = math.floor(robot.overhead_gap_m * (1.0 - 1e-6) / maps.voxel_size_m)
+        self._bin_layers = layers if self.objects.voxels_aligned else 0
 
     @classmethod
     def create(
@@ -228,136 +233,236 @@ class FloorMap:
         if n_valid == 0:
             self.objects.integrate_local(*_EMPTY_POINTS, [], [], np.zeros(0))
             return IntegrationStats()
+        rows_n, cols_n = self.grid.shape
         rx, ry = self._ray_tables(k, s)
         rot = observation.cam2world[:3, :3]
         x0, y0 = self.grid.origin_xy
         shift = observation.cam2world[:3, 3] - np.array([x0, y0, self.base_height_m])
+        inv = 1.0 / self.grid.resolution_m
+        # Columns and rows in window-local cell units (x, y scaled by 1 / resolution), z in m.
+        # The window is the bounding box of the view frustum up to max_depth (plus one cell),
+        # so it is known before any point is computed.
+        window_f: list[tuple[int, int]] = []
+        inside_all = True
         coords = []
         with np.errstate(invalid="ignore", over="ignore"):
-            for axis, name in enumerate(("px", "py", "pz")):
+            for axis, name in enumerate(("pc", "pr", "pz")):
+                scale = inv if axis < 2 else 1.0
+                a = (rot[axis, 1] * ry + rot[axis, 2]) * scale
+                b = rot[axis, 0] * rx * scale
+                offset = shift[axis] * scale
+                if axis < 2:
+                    n_cells = cols_n if axis == 0 else rows_n
+                    reach_lo = self._max_depth * (float(a.min()) + float(b.min()))
+                    reach_hi = self._max_depth * (float(a.max()) + float(b.max()))
+                    lo, hi = offset + min(0.0, reach_lo), offset + max(0.0, reach_hi)
+                    inside_all &= lo >= 1.0 and hi < n_cells - 1.0
+                    first = max(0, math.floor(lo) - 1)
+                    window_f.append((first, min(n_cells - 1, math.floor(hi) + 1)))
+                    offset -= first
                 p = ws.get(name, shape, np.float32)
-                np.add.outer(
-                    (rot[axis, 1] * ry + rot[axis, 2]).astype(np.float32),
-                    (rot[axis, 0] * rx).astype(np.float32),
-                    out=p,
-                )
+                np.add.outer(a.astype(np.float32), b.astype(np.float32), out=p)
                 p *= depth
-                p += np.float32(shift[axis])
+                p += np.float32(offset)
                 coords.append(p)
-            px, py, pz = coords
-            rows_n, cols_n = self.grid.shape
-            res = self.grid.resolution_m
-            reach = self._max_depth * math.sqrt(1.0 + float(np.max(rx**2)) + float(np.max(ry**2)))
-            x_min, x_max, y_min, y_max = self.grid.extent_xy
-            cam_x, cam_y = observation.cam2world[0, 3], observation.cam2world[1, 3]
-            inside_all = (
-                cam_x - reach > x_min + res
-                and cam_x + reach < x_max - res
-                and cam_y - reach > y_min + res
-                and cam_y + reach < y_max - res
-            )
+            pc, pr, pz = coords
+            (c0, c1), (r0, r1) = window_f
+            window = (r0, r1, c0, c1)
             keep = ws.get("keep", shape, bool)
             low, high = self.traversable.height_band_m
             np.greater_equal(pz, np.float32(low), out=keep)
             np.less_equal(pz, np.float32(high), out=tmp)
             keep &= tmp
-            ok_xy = valid
-            if inside_all:
-                n_grid = n_valid
-            else:
+            keep &= valid
+            n_grid = n_valid
+            if not inside_all:
                 in_grid = ws.get("in_grid", shape, bool)
-                np.greater_equal(px, 0, out=in_grid)
+                np.greater_equal(pc, np.float32(-c0), out=in_grid)
                 for arr, op, bound in (
-                    (py, np.greater_equal, 0.0),
-                    (px, np.less, cols_n * res),
-                    (py, np.less, rows_n * res),
+                    (pr, np.greater_equal, -r0),
+                    (pc, np.less, cols_n - c0),
+                    (pr, np.less, rows_n - r0),
                 ):
                     op(arr, np.float32(bound), out=tmp)
                     in_grid &= tmp
                 in_grid &= valid
                 n_grid = int(np.count_nonzero(in_grid))
-                ok_xy = in_grid
-            keep &= ok_xy
+                keep &= in_grid
         n_used = int(np.count_nonzero(keep))
-        inv = np.float32(1.0 / res)
-        flat_keep = keep.reshape(-1)
-        zk = np.compress(flat_keep, pz.reshape(-1), out=ws.get("zk", n_used, np.float32))
-        yk = np.compress(flat_keep, py.reshape(-1), out=ws.get("yk", n_used, np.float32))
-        xk = np.compress(flat_keep, px.reshape(-1), out=ws.get("xk", n_used, np.float32))
-        scaled = ws.get("scaled", n_used, np.float32)
-        rows = ws.get("rows", n_used, np.int64)
-        cols = ws.get("cols", n_used, np.int64)
-        np.multiply(yk, inv, out=scaled)
-        np.copyto(rows, scaled, casting="unsafe")
-        np.minimum(rows, rows_n - 1, out=rows)
-        np.multiply(xk, inv, out=scaled)
-        np.copyto(cols, scaled, casting="unsafe")
-        np.minimum(cols, cols_n - 1, out=cols)
-        window = None
-        local_cell = None
-        touched = np.zeros(0, dtype=np.int64)
-        if n_used:
-            window = (int(rows.min()), int(rows.max()), int(cols.min()), int(cols.max()))
-            local_cell = ws.get("local_cell", n_used, np.int64)
-            np.subtract(rows, window[0], out=local_cell)
-            local_cell *= window[3] - window[2] + 1
-            local_cell += cols
-            local_cell -= window[2]
-            touched = self.traversable.integrate_window(local_cell, zk, window)
+        stats = IntegrationStats(
+            points_valid=n_valid,
+            points_used=n_used,
+            points_outside_grid=n_valid - n_grid,
+            points_outside_band=n_grid - n_used,
+        )
+        crops, deltas = self._detection_crops(detections, k, valid, keep, depth, h, w)
+        labels = list(detections.labels)
+        if n_used == 0:
+            self.objects.integrate_local(*_EMPTY_POINTS, [], [], np.zeros(0))
+            return stats
+        wc = c1 - c0 + 1
+        n_win = (r1 - r0 + 1) * wc
+        layers = self._bin_layers * math.ceil(self.objects.n_layers / max(self._bin_layers, 1))
+        if self._bin_layers and n_win * layers <= _MAX_LOCAL_VOXELS:
+            touched, det_used = self._integrate_voxels(
+                pc, pr, pz, keep, n_used, window, layers, crops, labels, deltas
+            )
+        else:
+            touched, det_used = self._integrate_points(
+                pc, pr, pz, keep, n_used, window, crops, labels, deltas
+            )
         cells_in_view = 0
         if sim is not None and touched.size:
             fwd = rot[:, 2]
             yaw = math.atan2(fwd[1], fwd[0]) if math.hypot(fwd[0], fwd[1]) > 1e-9 else 0.0
-            cam_xy = (float(cam_x), float(cam_y))
+            cam_xy = (float(observation.cam2world[0, 3]), float(observation.cam2world[1, 3]))
             cells_in_view = self.semantic._integrate_flat(touched, cam_xy, yaw, k.hfov_rad, sim)
-        det_points, labels, deltas = self._detection_points(detections, k, valid, depth, keep, h, w)
-        self.objects.integrate_local(
-            xk,
-            yk,
-            zk,
-            rows,
-            cols,
-            det_points,
-            labels,
-            deltas,
-            window=window,
-            local_cell=local_cell,
-        )
-        used = sum(1 for p, d in zip(det_points, deltas, strict=True) if p.size and d > 0)
         return IntegrationStats(
             points_valid=n_valid,
             points_used=n_used,
             points_outside_grid=n_valid - n_grid,
             points_outside_band=n_grid - n_used,
             cells_in_view=cells_in_view,
-            detections_used=used,
+            detections_used=det_used,
         )
 
-    def _detection_points(
+    def _integrate_voxels(
+        self,
+        pc: Any,
+        pr: Any,
+        pz: Any,
+        keep: BoolArray,
+        n_used: int,
+        window: tuple[int, int, int, int],
+        layers: int,
+        crops: list[tuple[int, int, int, int, BoolArray] | None],
+        labels: list[str],
+        deltas: FloatArray,
+    ) -> tuple[Any, int]:
+        """The fast path (voxels aligned with cells): one pass of window-local voxel indices.
+
+        Every pixel gets ``v = local_cell * layers + iz`` (int32); the kept ones feed the object
+        map's voxel observations and, as ``v // bin_layers``, the traversable map's height bins
+        (``bin_layers`` voxel layers, less than the overhead gap tall); detections read ``v`` of
+        their pixels.
+        """
+        ws = self._ws
+        shape = pz.shape
+        _, _, c0, c1 = window
+        wc = c1 - c0 + 1
+        vox = ws.get("vox", shape, np.int32)
+        lay = ws.get("layer", shape, np.int32)
+        zf = ws.get("zf", shape, np.float32)
+        with np.errstate(invalid="ignore", over="ignore"):
+            np.copyto(vox, pr, casting="unsafe")
+            vox *= wc
+            np.copyto(lay, pc, casting="unsafe")
+            vox += lay
+            vox *= layers
+            np.subtract(pz, np.float32(self.objects.height_band_m[0]), out=zf)
+            zf *= np.float32(1.0 / self.objects.voxel_size_m)
+            np.copyto(lay, zf, casting="unsafe")
+        np.minimum(lay, self.objects.n_layers - 1, out=lay)  # z == top of the band
+        vox += lay
+        # pixels that are not kept get -1; runs of equal indices along the image rows (one
+        # voxel seen by neighbouring pixels) are reduced first, so the scatters see runs
+        vox += 1
+        vox *= keep
+        vox -= 1
+        flat_v = vox.reshape(-1)
+        flat_z = pz.reshape(-1)
+        change = ws.get("change", flat_v.size, bool)
+        change[0] = True
+        np.not_equal(flat_v[1:], flat_v[:-1], out=change[1:])
+        starts = np.flatnonzero(change)
+        run_v = flat_v[starts]
+        good = run_v >= 0
+        with np.errstate(invalid="ignore"):
+            z_sum = np.add.reduceat(flat_z, starts, dtype=np.float64)[good]
+            z_min = np.minimum.reduceat(flat_z, starts)[good]
+            z_max = np.maximum.reduceat(flat_z, starts)[good]
+        count = np.diff(np.append(starts, flat_v.size))[good].astype(np.float64)
+        run_v = run_v[good].astype(np.int64)
+        touched = self.traversable.integrate_bins(
+            run_v // self._bin_layers,
+            z_min,
+            n_bins=layers // self._bin_layers,
+            window=window,
+            z_max=z_max,
+            count=count,
+            z_sum=z_sum,
+        )
+        det_voxels = [
+            np.zeros(0, np.int32) if c is None else vox[c[0] : c[1], c[2] : c[3]][c[4]]
+            for c in crops
+        ]
+        self.objects.integrate_voxels(
+            run_v, window=window, layers=layers, det_voxels=det_voxels, labels=labels, deltas=deltas
+        )
+        used = sum(1 for v, d in zip(det_voxels, deltas, strict=True) if v.size and d > 0)
+        return touched, used
+
+    def _integrate_points(
+        self,
+        pc: Any,
+        pr: Any,
+        pz: Any,
+        keep: BoolArray,
+        n_used: int,
+        window: tuple[int, int, int, int],
+        crops: list[tuple[int, int, int, int, BoolArray] | None],
+        labels: list[str],
+        deltas: FloatArray,
+    ) -> tuple[Any, int]:
+        """The general path (any voxel size): the kept points as arrays."""
+        r0, _, c0, _ = window
+        flat_keep = keep.reshape(-1)
+        res = self.grid.resolution_m
+        zk = np.compress(flat_keep, pz.reshape(-1))
+        ck = np.compress(flat_keep, pc.reshape(-1))
+        rk = np.compress(flat_keep, pr.reshape(-1))
+        rows = rk.astype(np.int64) + r0
+        cols = ck.astype(np.int64) + c0
+        touched = self.traversable.integrate_cells(rows, cols, zk)
+        index = (np.cumsum(flat_keep) - 1).reshape(keep.shape)
+        det_points = [
+            np.zeros(0, np.int64) if c is None else index[c[0] : c[1], c[2] : c[3]][c[4]]
+            for c in crops
+        ]
+        x_local = (ck.astype(np.float64) + c0) * res
+        y_local = (rk.astype(np.float64) + r0) * res
+        self.objects.integrate_local(x_local, y_local, zk, rows, cols, det_points, labels, deltas)
+        used = sum(1 for v, d in zip(det_points, deltas, strict=True) if v.size and d > 0)
+        return touched, used
+
+    def _detection_crops(
         self,
         detections: Detections,
         k: CameraIntrinsics,
         valid: BoolArray,
-        depth: Any,
         keep: BoolArray,
+        depth: Any,
         h: int,
         w: int,
-    ) -> tuple[list[Any], list[str], FloatArray]:
-        """Per detection: indices of its kept points, label, and delta."""
+    ) -> tuple[list[tuple[int, int, int, int, BoolArray] | None], FloatArray]:
+        """Per detection: its pixel crop ``(r0, r1, c0, c1)`` and kept-pixel mask, and delta.
+
+        ``None`` for a detection without valid depth; delta uses the median valid depth of the
+        mask (``f_dist``) and the box (``f_fov``).
+        """
         n = len(detections)
         if n == 0:
-            return [], [], np.zeros(0)
+            return [], np.zeros(0)
         maps = self.config.maps
         s = self._stride
-        row_start: Any = None
         medians = np.full(n, np.nan)
-        det_points: list[Any] = []
+        crops: list[tuple[int, int, int, int, BoolArray] | None] = []
         for i in range(n):
             if detections.masks is not None:
                 mask = detections.masks[i, ::s, ::s]
                 rows_hit = np.flatnonzero(mask.any(axis=1))
                 if rows_hit.size == 0:
-                    det_points.append(np.zeros(0, dtype=np.int64))
+                    crops.append(None)
                     continue
                 r0, r1 = int(rows_hit[0]), int(rows_hit[-1]) + 1
                 cols_hit = np.flatnonzero(mask[r0:r1].any(axis=0))
@@ -371,28 +476,15 @@ class FloorMap:
                 c1 = min(valid.shape[1], math.floor(min(x_max, w - 1) / s) + 1)
                 seen = valid[r0:r1, c0:c1].copy()
             if not seen.any():
-                det_points.append(np.zeros(0, dtype=np.int64))
+                crops.append(None)
                 continue
-            medians[i] = float(np.median(depth[r0:r1, c0:c1][seen]))
-            if row_start is None:  # index of the first kept pixel of each row
-                counts = np.count_nonzero(keep, axis=1)
-                row_start = np.cumsum(counts) - counts
-            # index among kept points = kept pixels before the row + before the crop + in it
-            kept_crop = keep[r0:r1, c0:c1]
-            before = np.count_nonzero(keep[r0:r1, :c0], axis=1) + row_start[r0:r1] - 1
-            rank = np.cumsum(kept_crop, axis=1, dtype=np.int64)
-            rank += before[:, None]
-            seen &= kept_crop
-            det_points.append(rank[seen])
-        f_fov = fov_factor(
-            detections.boxes_xyxy,
-            k,
-            full_rho=maps.fov_full_rho,
-            edge_factor=maps.fov_edge_factor,
-        )
-        f_dist = distance_factor(medians, full_m=maps.dist_full_m, zero_m=maps.dist_zero_m)
-        deltas = detection_confidence(detections.scores, f_fov, f_dist)
-        return det_points, list(detections.labels), deltas
+            medians[i] = _median(depth[r0:r1, c0:c1][seen], self._max_depth)
+            seen &= keep[r0:r1, c0:c1]
+            crops.append((r0, r1, c0, c1, seen))
+        f_fov = _fov_factor(detections.boxes_xyxy, k, maps.fov_full_rho, maps.fov_edge_factor)
+        f_dist = _distance_factor(medians, *maps.dist_full_m, *maps.dist_zero_m)
+        deltas: FloatArray = np.clip(detections.scores * f_fov * f_dist, 0.0, 1.0)
+        return crops, deltas
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | Path) -> Path:
@@ -462,6 +554,33 @@ class FloorMap:
         fmap.semantic.set_state(groups["semantic"])
         fmap.objects.set_state(groups["objects"], meta["objects"])
         return fmap
+
+
+def _median(values: Any, top: float) -> float:
+    """``np.median`` of float32 values in ``[0, top]``, by selection in one bucket.
+
+    Large inputs are bucketed by ``floor(v * scale)`` (monotonic in v, so bucket order is value
+    order) and only the bucket holding a middle rank is partitioned. Same result as
+    ``np.median``: the middle value, or the float32 mean of the two middle values.
+    """
+    n = values.size
+    ranks = [n // 2] if n % 2 else [n // 2 - 1, n // 2]
+    if n < 2048:
+        part = np.partition(values, ranks)
+        picked = [part[r] for r in ranks]
+    else:
+        n_buckets = 1024
+        q = (values * np.float32((n_buckets - 1) / max(top, 1e-9))).astype(np.intp)
+        cum = np.cumsum(np.bincount(q, minlength=n_buckets))
+        picked = []
+        for r in ranks:
+            b = int(np.searchsorted(cum, r, side="right"))
+            below = int(cum[b - 1]) if b else 0
+            picked.append(np.partition(values[q == b], r - below)[r - below])
+    if len(picked) == 1:
+        return float(picked[0])
+    two = np.float32(picked[0]) + np.float32(picked[1])
+    return float(two / np.float32(2.0))
 
 
 _EMPTY_POINTS = (

@@ -100,6 +100,13 @@ def fov_factor(
         )
     full = check_in_range(full_rho, "full_rho", 0.0, 1.0)
     edge = check_in_range(edge_factor, "edge_factor", 0.0, 1.0)
+    return _fov_factor(boxes, intrinsics, full, edge)
+
+
+def _fov_factor(
+    boxes: FloatArray, intrinsics: CameraIntrinsics, full: float, edge: float
+) -> FloatArray:
+    """:func:`fov_factor` on checked inputs."""
     u = 0.5 * (boxes[:, 0] + boxes[:, 2])
     v = 0.5 * (boxes[:, 1] + boxes[:, 3])
     rho = np.maximum(
@@ -150,6 +157,11 @@ def distance_factor(
         raise InvalidInputError(
             f"need zero_m[0] <= full_m[0] < full_m[1] <= zero_m[1], got {full_m} and {zero_m}"
         )
+    return _distance_factor(d, lo, hi, zlo, zhi)
+
+
+def _distance_factor(d: FloatArray, lo: float, hi: float, zlo: float, zhi: float) -> FloatArray:
+    """:func:`distance_factor` on checked inputs."""
     with np.errstate(invalid="ignore", divide="ignore"):
         rise = np.where(lo > zlo, (d - zlo) / (lo - zlo if lo > zlo else 1.0), 1.0)
         fall = np.where(zhi > hi, (zhi - d) / (zhi - hi if zhi > hi else 1.0), 1.0)
@@ -434,7 +446,6 @@ class ObjectMap:
         size = (r1 - r0 + 1) * wc * zv
         local: IntArray | None = None
         inverse: IntArray | None = None
-        occupied: Any = None
         if size <= _MAX_LOCAL_BINS:
             local = ws.get("local", n, np.int64)
             np.multiply(local_cell, zv, out=local)
@@ -450,26 +461,93 @@ class ObjectMap:
             col_local = local_cell
             gkeys = ((col_local // wc + r0) * self._cv + (col_local % wc + c0)) * zv + izi
             keys, inverse = unique_inverse(gkeys)
-        self._obs.add(keys, {"n": np.ones(keys.size, dtype=np.int32)})
-        active = [i for i, p in enumerate(det_points) if p.size and deltas[i] > 0.0]
-        if not active:
-            return
+        active = {i for i, p in enumerate(det_points) if p.size and deltas[i] > 0.0}
         lut: IntArray | None = None
-        if occupied is not None and local is not None:
+        if local is not None and active:
             lut = ws.get("lut", size, np.int64)
             lut[u] = np.arange(u.size)
+        det_vids: list[IntArray] = []
+        for i, pts in enumerate(det_points):
+            if i not in active:
+                det_vids.append(np.zeros(0, dtype=np.int64))
+            elif lut is not None and local is not None:
+                det_vids.append(lut[local[pts]])
+            else:
+                assert inverse is not None
+                det_vids.append(inverse[pts])
+        self._add_frame(keys, det_vids, labels, deltas)
+
+    def integrate_voxels(
+        self,
+        voxels: Any,
+        *,
+        window: tuple[int, int, int, int],
+        layers: int,
+        det_voxels: Sequence[Any],
+        labels: Sequence[str],
+        deltas: FloatArray,
+    ) -> None:
+        """Add one frame given as window-local voxel indices (FloorMap's path; aligned voxels).
+
+        Parameters
+        ----------
+        voxels : numpy.ndarray of shape (N,), int
+            ``local_cell * layers + iz`` of every point of the frame, with
+            ``local_cell = (row - r0) * (c1 - c0 + 1) + (col - c0)`` and the voxel layer
+            ``iz`` in ``[0, ZV)`` (``layers >= ZV`` may pad the layout).
+        window : tuple of int, keyword-only
+            ``(r0, r1, c0, c1)`` inclusive cell bounds of the layout.
+        layers : int, keyword-only
+            Layers per cell in the layout.
+        det_voxels : sequence of D int arrays, keyword-only
+            The same indices for each detection's points (each a subset of ``voxels``' values).
+        labels : sequence of D str, keyword-only
+        deltas : numpy.ndarray of shape (D,), keyword-only
+        """
+        self._frame += 1
+        self._bev = None
+        if voxels.size == 0:
+            return
+        r0, r1, c0, c1 = window
+        wc = c1 - c0 + 1
+        size = (r1 - r0 + 1) * wc * layers
+        occupied = self._ws.get("occupied", size, bool)
+        occupied[:] = False
+        occupied[voxels] = True
+        u = np.flatnonzero(occupied)
+        col_local = u // layers
+        lz = u - col_local * layers
+        keys = ((col_local // wc + r0) * self._cv + (col_local % wc + c0)) * self._zv + lz
+        active = [i for i, p in enumerate(det_voxels) if p.size and deltas[i] > 0.0]
+        det_vids: list[IntArray] = [np.zeros(0, dtype=np.int64)] * len(det_voxels)
+        if active:
+            lut = self._ws.get("lut", size, np.int64)
+            lut[u] = np.arange(u.size)
+            for i in active:
+                det_vids[i] = lut[det_voxels[i]]
+        self._add_frame(keys, det_vids, labels, deltas)
+
+    def _add_frame(
+        self,
+        keys: IntArray,
+        det_vids: Sequence[IntArray],
+        labels: Sequence[str],
+        deltas: FloatArray,
+    ) -> None:
+        """Count one observation of the frame's voxels ``keys`` (sorted, unique) and add the
+        detections' evidence; ``det_vids[i]`` indexes ``keys`` with detection i's points."""
+        self._obs.add(keys, {"n": np.ones(keys.size, dtype=np.int32)})
         per_class: dict[int, FloatArray] = {}
-        for i in active:
-            pts = det_points[i]
-            if lut is not None and local is not None:
-                vox = lut[local[pts]]
-            elif inverse is not None:
-                vox = inverse[pts]
+        for i, vox in enumerate(det_vids):
+            if vox.size == 0 or not deltas[i] > 0.0:
+                continue
             c = self._class_of(labels[i])
             best = per_class.get(c)
             if best is None:
                 best = per_class[c] = np.zeros(keys.size)
-            best[vox] = np.maximum(best[vox], deltas[i])
+            np.maximum.at(best, vox, deltas[i])
+        if not per_class:
+            return
         for c in sorted(per_class):
             nz = np.flatnonzero(per_class[c])
             vkeys = keys[nz]
@@ -625,6 +703,11 @@ class ObjectMap:
     def voxels_aligned(self) -> bool:
         """Whether voxel columns coincide with grid cells (voxel size == resolution)."""
         return bool(self._aligned)
+
+    @property
+    def n_layers(self) -> int:
+        """Voxel layers in the height band (``ceil(band width / voxel_size_m)``)."""
+        return int(self._zv)
 
     @property
     def n_observed_voxels(self) -> int:

@@ -470,9 +470,6 @@ class TraversableMap:
         numpy.ndarray of shape (T,), int64
             Sorted flat indices of the cells that received points.
         """
-        r0, r1, c0, c1 = window
-        wc = c1 - c0 + 1
-        n_win = (r1 - r0 + 1) * wc
         nb = self.n_bins
         n = local_cell.size
         ws = self._ws
@@ -488,15 +485,62 @@ class TraversableMap:
             np.copyto(tmp, zb, casting="unsafe")
             np.minimum(tmp, nb - 1, out=tmp)
             bins += tmp
+        return self.integrate_bins(bins, z64, n_bins=nb, window=window)
+
+    def integrate_bins(
+        self,
+        bins: IntArray,
+        z_rel: Any,
+        *,
+        n_bins: int,
+        window: tuple[int, int, int, int],
+        z_max: Any = None,
+        count: Any = None,
+        z_sum: Any = None,
+    ) -> IntArray:
+        """Add points, or runs of points, assigned to height bins of their cells (FloorMap's path).
+
+        Any binning works as long as the points of one bin span at most the overhead gap (they
+        are then never split by a gap larger than it), so the result is the same segmentation
+        whatever the bins: FloorMap bins by its voxel layers.
+
+        Parameters
+        ----------
+        bins : numpy.ndarray of shape (N,), int
+            ``local_cell * n_bins + b`` with ``local_cell = (row - r0) * (c1 - c0 + 1) +
+            (col - c0)`` and the bin ``b`` in ``[0, n_bins)``.
+        z_rel : numpy.ndarray of shape (N,), float32 or float64
+            Heights above the base height, inside the band; for runs, their lowest height
+            (min and max are taken in this dtype; float32 is exact for the stored float32
+            segment bounds).
+        n_bins : int, keyword-only
+            Bins per cell.
+        window : tuple of int, keyword-only
+            ``(r0, r1, c0, c1)`` inclusive cell bounds of the layout.
+        z_max, count, z_sum : numpy.ndarray of shape (N,), optional, keyword-only
+            For runs of points: highest height, number of points and sum of heights (float64)
+            of each run (all three or none).
+
+        Returns
+        -------
+        numpy.ndarray of shape (T,), int64
+            Sorted flat indices of the cells that received points.
+        """
+        r0, r1, c0, c1 = window
+        wc = c1 - c0 + 1
+        n_win = (r1 - r0 + 1) * wc
+        nb = int(n_bins)
         size = n_win * nb
-        cnt = np.bincount(bins, minlength=size)
-        zs = np.bincount(bins, weights=z64, minlength=size)
-        mn = np.full(size, np.inf)
-        mx = np.full(size, -np.inf)
-        np.minimum.at(mn, bins, z64)
-        np.maximum.at(mx, bins, z64)
+        cnt = np.bincount(bins, weights=count, minlength=size)
+        zs = np.bincount(bins, weights=z_rel if z_sum is None else z_sum, minlength=size)
+        mn = np.full(size, np.inf, dtype=z_rel.dtype)
+        mx = np.full(size, -np.inf, dtype=z_rel.dtype)
+        np.minimum.at(mn, bins, z_rel)
+        np.maximum.at(mx, bins, z_rel if z_max is None else z_max)
         cnt2 = cnt.reshape(n_win, nb)
         touched_local = np.flatnonzero(cnt2.any(axis=1))
+        if touched_local.size == 0:
+            return np.zeros(0, dtype=np.int64)
         t_rows = touched_local // wc + r0
         t_cols = touched_local % wc + c0
         flat: IntArray = t_rows * self.grid.shape[1] + t_cols
@@ -507,7 +551,8 @@ class TraversableMap:
             cnt2[touched_local].astype(np.float64),
             zs.reshape(n_win, nb)[touched_local],
         )
-        self._refresh((r0, r1, c0, c1))
+        # rows come sorted; the columns' range needs a min / max
+        self._refresh((int(t_rows[0]), int(t_rows[-1]), int(t_cols.min()), int(t_cols.max())))
         return flat
 
     def _merge(self, flat: IntArray, mn: Any, mx: Any, cnt: Any, zs: Any) -> None:
