@@ -97,6 +97,8 @@ class _GridGraph:
     free: BoolArray  # the grid inside the free cells' bounding box (a private copy)
     node_rc: FloatArray  # (2, M) row and column of each node, as floats for the heuristic
     offset: tuple[int, int]  # (row, col) of the bounding box's corner
+    edge_dir: NDArray[np.uint8]  # (E,) index into _STEPS of each stored edge (CSR order)
+    degree: NDArray[np.int32]  # (M,) number of edges of each node
     _labels: IntArray | None = field(default=None, repr=False)
     _work: csr_array | None = field(default=None, repr=False)
     lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
@@ -188,6 +190,8 @@ def _build_graph(free: BoolArray) -> _GridGraph:
         sub.copy(),
         node_rc,
         (r0, c0),
+        k_idx.astype(np.uint8),
+        counts,
     )
 
 
@@ -659,19 +663,13 @@ def astar(
     labels = graph.labels
     if labels[s] != labels[g]:
         raise NoPathError(f"no path from {start} to {goal}: they are not connected")
-    # Reduced costs w - h(u) + h(v) >= 0 with the octile heuristic h (to the goal).
-    dr = np.abs(graph.node_rc[0] - goal[0])
-    dc = np.abs(graph.node_rc[1] - goal[1])
-    h = np.maximum(dr, dc)
-    h += (SQRT2 - 1.0) * np.minimum(dr, dc)
+    h_start = float(octile_distance(start, goal))
     with graph.lock:
         work = graph.work
-        np.subtract(h[graph.csr.indices], h[graph.edge_src], out=work.data)
-        work.data += graph.csr.data
-        np.maximum(work.data, 0.0, out=work.data)  # rounding only: h is consistent
+        work.data = _reduced_costs(graph, goal)
         # The reduced distance to the goal is the path's excess over h(start); grow the cut-off
         # until the goal is settled (the goal is connected, so this terminates).
-        limit = 0.15 * float(h[s]) + 8.0
+        limit = 0.15 * h_start + 8.0
         n_nodes = graph.flat_of_node.size
         while True:
             lim = limit if limit < 4.0 * n_nodes else np.inf
@@ -681,6 +679,62 @@ def astar(
             limit *= 2.0
     nodes = _walk_predecessors(pred, g)
     return _nodes_to_path(graph, nodes, res)
+
+
+def _cone_table() -> FloatArray:
+    """Reduced cost of each step direction in each of the octile heuristic's 8 linear cones.
+
+    Cone code: bit 0 ``dr < 0``, bit 1 ``dc < 0``, bit 2 ``|dr| < |dc|`` for the cell's offset
+    ``(dr, dc)`` from the goal; there ``h = s_r dr + k s_c dc`` (or ``k s_r dr + s_c dc``) with
+    ``k = sqrt(2) - 1``, so a step's ``h(v) - h(u)`` is a constant of the cone.
+    """
+    table = np.empty((8, 8))
+    k = SQRT2 - 1.0
+    for cone in range(8):
+        sr = -1.0 if cone & 1 else 1.0
+        sc = -1.0 if cone & 2 else 1.0
+        for d, (dr, dc) in enumerate(_STEPS):
+            dh = k * sr * dr + sc * dc if cone & 4 else sr * dr + k * sc * dc
+            table[cone, d] = max(_STEP_WEIGHTS[d] + dh, 0.0)  # >= 0 up to rounding
+    return table.ravel()
+
+
+_CONE_TABLE = _cone_table()
+
+
+def _reduced_costs(graph: _GridGraph, goal: tuple[int, int]) -> FloatArray:
+    """``w(u, v) - h(u) + h(v)`` (>= 0) for every edge, with the octile heuristic to ``goal``.
+
+    Most nodes and all their neighbours lie in one linear cone of ``h``, where the reduced cost
+    depends on the step direction only (a table look-up per edge, no gathers of ``h``); the
+    nodes near the cone boundaries (the goal's row, column and diagonals) are computed exactly.
+    """
+    a = graph.node_rc[0] - goal[0]
+    b = graph.node_rc[1] - goal[1]
+    abs_a = np.abs(a)
+    abs_b = np.abs(b)
+    cone = (a < 0).view(np.uint8) | ((b < 0).view(np.uint8) << 1)
+    cone |= (abs_a < abs_b).view(np.uint8) << 2
+    cone <<= 3
+    code = cone[graph.edge_src]
+    code += graph.edge_dir
+    out: FloatArray = _CONE_TABLE[code]
+    # A node whose 8 neighbours may leave its cone: on or next to a boundary line.
+    near = np.flatnonzero((abs_a < 1.0) | (abs_b < 1.0) | (np.abs(abs_a - abs_b) < 2.0))
+    if near.size == 0:
+        return out
+    indptr = graph.csr.indptr
+    starts = indptr[near].astype(np.int64)
+    lengths = indptr[near + 1] - starts
+    total = int(lengths.sum())
+    first = np.cumsum(lengths) - lengths
+    edges = np.arange(total, dtype=np.int64) + np.repeat(starts - first, lengths)
+    u = np.repeat(near, lengths)
+    v = graph.csr.indices[edges]
+    h_u = octile_distance(graph.node_rc[:, u].T, np.asarray(goal, dtype=np.float64))
+    h_v = octile_distance(graph.node_rc[:, v].T, np.asarray(goal, dtype=np.float64))
+    out[edges] = np.maximum(graph.csr.data[edges] - h_u + h_v, 0.0)
+    return out
 
 
 def _astar_with_numba(
