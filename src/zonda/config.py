@@ -443,6 +443,13 @@ class AgentConfig(_Section):
         description="Added to the robot radius when eroding obstacles for planning: half a "
         "0.1 m cell plus clearance for 30-degree discrete turns (m).",
     )
+    tight_planning_steps: int = Field(
+        30,
+        ge=1,
+        description="When no frontier or path exists with planning_margin_m, plan with the "
+        "robot radius alone for this many steps (a door seen at an angle can close under the "
+        "margin).",
+    )
 
 
 class ZondaConfig(_Section):

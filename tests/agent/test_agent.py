@@ -776,3 +776,25 @@ def test_explore_budget_without_known_stairs_keeps_exploring() -> None:
 def test_explore_budget_is_validated() -> None:
     with pytest.raises(InvalidInputError, match=r"floors.explore_budget_steps"):
         ZondaConfig().with_updates({"floors": {"explore_budget_steps": 0}})
+
+
+def test_planning_falls_back_to_the_robot_radius_when_the_margin_closes_every_door() -> None:
+    """A 0.45 m margin (0.63 m inflation) closes 1 m doors: without the fallback the floor
+    counts as explored within a few steps; with it the robot keeps exploring."""
+    ep = dataclasses.replace(episode(), target="unicorn")  # never detected: explore only
+    cfg = NO_VERIFY.with_updates({"agent": {"planning_margin_m": 0.45}})
+    env = SimEnv(SIM)
+    agent = sim_agent(env, ep, cfg)
+    actions = drive(env, agent, ep, 60)
+    st = agent.state()
+    assert DiscreteAction.STOP not in actions and st.mode is Mode.EXPLORE
+    fallbacks = [e for e in st.events if e.kind == "plan"]
+    assert fallbacks and "robot radius" in fallbacks[0].message
+    assert sum(a is DiscreteAction.MOVE_FORWARD for a in actions) >= 15
+
+    env = SimEnv(SIM)
+    without = sim_agent(env, ep, cfg)
+    without._use_tight = lambda: False  # type: ignore[method-assign]
+    actions = drive(env, without, ep, 60)
+    assert actions[-1] is DiscreteAction.STOP
+    assert (without.state().stop_reason or "").startswith("gave up")

@@ -117,6 +117,11 @@ def test_stuck_detector_marks_the_cell_ahead_once_per_stuck_step() -> None:
     det.reset()
     assert det.count == 0 and det.blocked.sum() == 0
     assert is_stuck(before, (0.43, 0.55, 0.0), 1) and not is_stuck(before, (0.5, 0.55, 0.0), 1)
+    # sliding along a wall: 0.08 m sideways, 0.01 m forward is stuck; backwards too
+    assert is_stuck(before, (0.43, 0.63, 0.0), 1)
+    assert is_stuck((0.5, 0.5, math.pi / 2), (0.58, 0.51, 0.0), 1)
+    assert is_stuck(before, (0.30, 0.55, 0.0), 1)
+    assert not is_stuck((0.5, 0.5, math.pi / 2), (0.52, 0.6, 0.0), 1)
 
 
 def test_discrete_rejects_bad_input() -> None:

@@ -181,7 +181,9 @@ class ZondaAgent:
         self._given_up_candidates: set[int] = set()
         self._blocked: dict[int, BoolArray] = {}
         self._near: dict[int, BoolArray] = {}
-        self._mask_cache: tuple[int, int, BoolArray] | None = None
+        self._mask_cache: dict[bool, tuple[tuple[int, int, bool], BoolArray]] = {}
+        self._tight = False
+        self._tight_left = 0
         self._goal: tuple[int, int] | None = None
         self._path: IntArray | None = None
         self._path_goal: tuple[int, int] | None = None
@@ -284,6 +286,8 @@ class ZondaAgent:
         self._step += 1
         self._timing = {}
         t_start = self._clock()
+        self._tight = self._tight_left > 0
+        self._tight_left = max(0, self._tight_left - 1)
         if self._mode is Mode.STOP:
             return DiscreteAction.STOP
         pose = observation.base2world
@@ -442,7 +446,7 @@ class ZondaAgent:
                 self._blocked_mask(self._map)[ahead_rc] = True
             self._event(
                 "stuck",
-                f"forward step moved {moved:.3f} m: marked the cell ahead",
+                f"forward step moved {moved:.3f} m, too little forward: marked the cell ahead",
                 person_near=person_near,
             )
             self._clear_path()
@@ -752,12 +756,15 @@ class ZondaAgent:
             if action is not None:
                 return action
         self._plan_age = 0
-        for _ in range(4):
+        for _ in range(5):
             plan = self._planner.plan(
                 mask, self._observed(fmap), fmap.semantic.normalized(), robot_rc
             )
             self._plan = plan
             if plan.goal_rc is None:
+                if self._use_tight():  # no frontier with the margin: try without it
+                    mask = self._plan_mask(fmap, dynamic=False)
+                    continue
                 return self._floor_exhausted(obs, fmap, plan.reason)
             action = self._navigate(obs, fmap, plan.goal_rc)
             if action is not None:
@@ -874,18 +881,19 @@ class ZondaAgent:
         Stairs stay plannable: excluding them from exploration (tried) leaves them seen only
         from afar, their label confidence stays under ``delta_stair`` and the cross-floor
         planner then finds no usable stairs."""
-        key = (id(fmap), self._step)
-        if self._mask_cache is not None and self._mask_cache[:2] == key:
-            return self._mask_cache[2]
+        key = (id(fmap), self._step, self._tight)
+        cached = self._mask_cache.get(self._tight)
+        if cached is not None and cached[0] == key:
+            return cached[1]
         trav = fmap.traversable
         near = self._layer(self._near, fmap) & ~trav.observed
         mask = planning_mask(
             trav.traversable | near,
             trav.obstacle | self._blocked_mask(fmap),
-            robot_radius_m=self._inflation,
+            robot_radius_m=self._radius if self._tight else self._inflation,
             resolution_m=self._res,
         )
-        self._mask_cache = (key[0], key[1], mask)
+        self._mask_cache[self._tight] = (key, mask)
         return mask
 
     def _plan_mask(self, fmap: FloorMap, *, dynamic: bool) -> BoolArray:
@@ -949,7 +957,24 @@ class ZondaAgent:
                 self._wait_steps = 0
             cells: IntArray = path.cells
             return cells
+        if self._use_tight():  # no path with the margin: try without it
+            return self._find_path(fmap, robot_rc, goal_rc)
         return None
+
+    def _use_tight(self) -> bool:
+        """Plan with the robot radius alone (no ``planning_margin_m``) for the next
+        ``agent.tight_planning_steps`` steps; False when that is already the case.
+
+        The margin keeps paths off walls, but around a door jamb seen at an angle, or a door
+        narrowed by cells marked after stuck steps, it can close the only passage: a floor would
+        then count as explored, and a goal as unreachable, while the robot still fits.
+        """
+        if self._tight:
+            return False
+        self._tight = True
+        self._tight_left = self.config.agent.tight_planning_steps
+        self._event("plan", "no plan with the planning margin: planning with the robot radius")
+        return True
 
     def _navigate(
         self, obs: Observation, fmap: FloorMap, goal_rc: tuple[int, int]

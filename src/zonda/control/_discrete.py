@@ -314,14 +314,21 @@ def is_stuck(
     *,
     threshold_m: float = 0.05,
 ) -> bool:
-    """A MOVE_FORWARD that moved the robot less than ``threshold_m`` (other actions: False).
+    """A MOVE_FORWARD that moved the robot less than ``threshold_m`` forward (other actions:
+    False).
+
+    The motion counted is the displacement along the heading before the step: a robot that
+    slides along a wall it bumped into (as Habitat's sliding and many base controllers do)
+    moves sideways a few centimetres per step without getting anywhere, and counts as stuck.
 
     Examples
     --------
     >>> is_stuck((0.0, 0.0, 0.0), (0.01, 0.0, 0.0), DiscreteAction.MOVE_FORWARD)
     True
+    >>> is_stuck((0.0, 0.0, 0.0), (0.01, 0.08, 0.0), DiscreteAction.MOVE_FORWARD)  # a slide
+    True
     """
-    xb, yb, _ = _planar_pose(pose_before)
+    xb, yb, yaw = _planar_pose(pose_before)
     xa, ya, _ = _planar_pose(pose_after)
     thr = check_positive(threshold_m, "threshold_m", allow_zero=True)
     try:
@@ -330,7 +337,7 @@ def is_stuck(
         raise InvalidInputError(f"action must be a DiscreteAction (0-3), got {action!r}") from None
     if act is not DiscreteAction.MOVE_FORWARD:
         return False
-    return math.hypot(xa - xb, ya - yb) < thr
+    return (xa - xb) * math.cos(yaw) + (ya - yb) * math.sin(yaw) < thr
 
 
 class StuckDetector:
