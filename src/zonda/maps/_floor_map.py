@@ -379,8 +379,11 @@ class FloorMap:
         good = run_v >= 0
         with np.errstate(invalid="ignore"):
             z_sum = np.add.reduceat(flat_z, starts, dtype=np.float64)[good]
-            z_min = np.minimum.reduceat(flat_z, starts)[good]
-            z_max = np.maximum.reduceat(flat_z, starts)[good]
+        # min / max on order-preserving int32 keys of the float32 bits (exact, and integer
+        # reductions are faster)
+        key = _ordered_bits(flat_z, ws.get("zkey", flat_z.size, np.int32))
+        z_min = _ordered_bits(np.minimum.reduceat(key, starts)[good]).view(np.float32)
+        z_max = _ordered_bits(np.maximum.reduceat(key, starts)[good]).view(np.float32)
         count = np.diff(np.append(starts, flat_v.size))[good].astype(np.float64)
         run_v = run_v[good].astype(np.int64)
         touched = self.traversable.integrate_bins(
@@ -554,6 +557,21 @@ class FloorMap:
         fmap.semantic.set_state(groups["semantic"])
         fmap.objects.set_state(groups["objects"], meta["objects"])
         return fmap
+
+
+def _ordered_bits(values: Any, out: Any = None) -> Any:
+    """Order-preserving int32 keys of float32 values, and back (the map is an involution).
+
+    Non-negative floats keep their bits; negative ones flip all but the sign bit, so signed
+    integer order is float order (``-0.0`` sorts just below ``+0.0``).
+    """
+    bits = values.view(np.int32)
+    if out is None:
+        out = np.empty(bits.shape, dtype=np.int32)
+    np.right_shift(bits, 31, out=out)
+    out &= 0x7FFFFFFF
+    out ^= bits
+    return out
 
 
 def _median(values: Any, top: float) -> float:
