@@ -11,10 +11,15 @@ one, so its paths are not octile-optimal; its octile length is printed next to o
 ``astar_path`` on the same octile graph is the like-for-like (pure Python) baseline; it runs on the
 Moving AI maps only (the random grids would take minutes).
 
-"cold" includes building the CSR graph of the grid; "warm" reuses the graph cached for the same
-grid content (as the agent does when it runs geodesics and A* on one map in one step).
+Two zonda backends, the same exact result: ``scipy`` (default without numba; SciPy's Dijkstra on
+the reduced costs of a cached CSR graph; "cold" includes building the graph, "warm" reuses the
+graph cached for the same grid content, as the agent does when it runs geodesics and A* on one
+map in one step) and ``numba`` (optional ``pip install numba``; A* compiled on the grid itself,
+no graph; ``backend="auto"`` takes it when numba is installed). The timed calls of the compared
+implementations are interleaved repeat by repeat, so load from other jobs hits them alike.
 
-Run: ``python benchmarks/bench_astar.py [repeats]`` (needs the ``bench`` extra for pyastar2d).
+Run: ``python benchmarks/bench_astar.py [repeats]`` (needs the ``bench`` extra for pyastar2d and
+``numba`` for the second backend).
 """
 
 from __future__ import annotations
@@ -39,6 +44,17 @@ def median_time(fn, repeats: int) -> float:
         fn()
         times.append(time.perf_counter() - t0)
     return statistics.median(times)
+
+
+def median_times(fns: dict, repeats: int) -> dict[str, float]:
+    """Median wall time of each function, the functions interleaved within every repeat."""
+    times: dict[str, list[float]] = {name: [] for name in fns}
+    for _ in range(repeats):
+        for name, fn in fns.items():
+            t0 = time.perf_counter()
+            fn()
+            times[name].append(time.perf_counter() - t0)
+    return {name: statistics.median(t) for name, t in times.items()}
 
 
 def import_time() -> float:
@@ -82,37 +98,54 @@ def main() -> None:
         print("pyastar2d not installed (pip install pyastar2d): its columns are skipped")
     import networkx as nx
 
+    has_numba = _grid._numba_available()
     print(f"import zonda.control: {import_time() * 1000:.0f} ms (fresh interpreter)")
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    if has_numba:
+        t0 = time.perf_counter()
+        astar(np.ones((3, 3), dtype=bool), (0, 0), (2, 2), backend="numba")
+        print(
+            f"numba backend: first call {(time.perf_counter() - t0) * 1e3:.0f} ms (import numba "
+            "and compile, or load numba's on-disk cache)"
+        )
+    else:
+        print("numba not installed (pip install numba): its columns are skipped")
     print()
+
+    def solve_all(grid: np.ndarray, solvable: list, backend: str) -> list[float]:
+        out = []
+        for s in solvable:
+            try:
+                out.append(astar(grid, s.start_rc, s.goal_rc, backend=backend).length_m)
+            except NoPathError:
+                out.append(math.inf)
+        return out
 
     shared = Path(__file__).resolve().parents[2] / "shared" / "data" / "movingai_grids"
     print("Moving AI maps: every scenario, total time over all of them (median of repeats)")
     print(
-        f"{'map':10s} {'n':>5s} {'zonda ms':>9s} {'pyastar ms':>10s} {'ratio':>6s} "
-        f"{'nx ms':>8s} {'nx/zonda':>8s} {'max rel err':>11s} {'pya longer':>10s}"
+        f"{'map':10s} {'n':>5s} {'scipy ms':>9s} {'numba ms':>9s} {'pyastar ms':>10s} "
+        f"{'scipy/pya':>9s} {'numba/pya':>9s} {'nx ms':>8s} {'max rel err':>11s} "
+        f"{'pya longer':>10s}"
     )
     for map_path in sorted(shared.glob("*.map")):
         grid = load_movingai_map(map_path)
         scen = [s for s in load_movingai_scenarios(map_path.with_suffix(".map.scen"))]
         solvable = [s for s in scen if s.optimal_length > 0 or s.start_rc == s.goal_rc]
-
-        def run_zonda(grid: np.ndarray = grid, solvable: list = solvable) -> list[float]:
-            out = []
-            for s in solvable:
-                try:
-                    out.append(astar(grid, s.start_rc, s.goal_rc).length_m)
-                except NoPathError:
-                    out.append(math.inf)
-            return out
-
-        lengths = run_zonda()
-        t_z = median_time(run_zonda, repeats)
-        rel = max(
-            abs(a - s.optimal_length) / max(s.optimal_length, 1e-9)
-            for a, s in zip(lengths, solvable, strict=True)
-        )
-        t_p = math.nan
+        fns = {"scipy": lambda g=grid, s=solvable: solve_all(g, s, "scipy")}
+        if has_numba:
+            fns["numba"] = lambda g=grid, s=solvable: solve_all(g, s, "numba")
+        rel = 0.0
+        lengths: list[float] = []
+        for fn in fns.values():
+            lengths = fn()
+            rel = max(
+                rel,
+                *(
+                    abs(a - s.optimal_length) / max(s.optimal_length, 1e-9)
+                    for a, s in zip(lengths, solvable, strict=True)
+                ),
+            )
         longer = math.nan
         if pyastar2d is not None:
             weights = np.where(grid, 1.0, np.inf).astype(np.float32)
@@ -127,13 +160,15 @@ def main() -> None:
                 ]
 
             paths = run_pya()
-            t_p = median_time(run_pya, repeats)
+            fns["pya"] = run_pya
             theirs = [path_length_m(p) if p is not None else math.inf for p in paths]
             longer = statistics.mean(
                 t / a - 1.0
                 for t, a in zip(theirs, lengths, strict=True)
                 if a > 0 and math.isfinite(t)
             )
+        t = median_times(fns, repeats)
+        t_s, t_n, t_p = t["scipy"], t.get("numba", math.nan), t.get("pya", math.nan)
         g = octile_graph(grid)
         sample = solvable[:: max(1, len(solvable) // 40)]
 
@@ -153,18 +188,20 @@ def main() -> None:
 
         t_nx = median_time(run_nx, 1) * len(solvable) / len(sample)
         print(
-            f"{map_path.stem:10s} {len(solvable):5d} {t_z * 1e3:9.1f} {t_p * 1e3:10.1f} "
-            f"{t_z / t_p:6.1f} {t_nx * 1e3:8.0f} {t_nx / t_z:8.1f} {rel:11.1e} {longer * 100:9.2f}%"
+            f"{map_path.stem:10s} {len(solvable):5d} {t_s * 1e3:9.1f} {t_n * 1e3:9.1f} "
+            f"{t_p * 1e3:10.1f} {t_s / t_p:9.1f} {t_n / t_p:9.1f} {t_nx * 1e3:8.0f} {rel:11.1e} "
+            f"{longer * 100:9.2f}%"
         )
     print("  (pyastar2d columns: corner-cutting, unit-cost diagonals; 'pya longer' = mean octile")
-    print("   length excess of its paths over the exact ones. nx = networkx astar, same metric,")
-    print("   timed on a sample of scenarios and scaled to all.)")
+    print("   length excess of its paths over the exact ones. nx = networkx astar, same metric as")
+    print("   zonda, timed on a sample of scenarios and scaled to all; max rel err = largest")
+    print("   relative difference of either zonda backend from the published optimal lengths.)")
     print()
 
     print("Random 20 % obstacle grids, corner to corner (median of repeats)")
     print(
-        f"{'size':>9s} {'cold ms':>8s} {'warm ms':>8s} {'pyastar ms':>10s} {'cold/pya':>8s} "
-        f"{'warm/pya':>8s} {'zonda len':>10s} {'pya len':>9s}"
+        f"{'size':>9s} {'scipy cold':>10s} {'scipy warm':>10s} {'numba':>7s} {'pyastar':>7s} "
+        f"{'cold/pya':>8s} {'warm/pya':>8s} {'numba/pya':>9s} {'zonda len':>10s} {'pya len':>8s}"
     )
     for n in (500, 1000):
         rng = np.random.default_rng(7)
@@ -174,33 +211,42 @@ def main() -> None:
 
         def cold(free: np.ndarray = free) -> None:
             _grid._graph_cache.clear()
-            astar(free, (0, 0), (free.shape[0] - 1, free.shape[1] - 1))
+            astar(free, (0, 0), (free.shape[0] - 1, free.shape[1] - 1), backend="scipy")
 
         def warm(free: np.ndarray = free) -> None:
-            astar(free, (0, 0), (free.shape[0] - 1, free.shape[1] - 1))
+            astar(free, (0, 0), (free.shape[0] - 1, free.shape[1] - 1), backend="scipy")
+
+        def compiled(free: np.ndarray = free) -> None:
+            astar(free, (0, 0), (free.shape[0] - 1, free.shape[1] - 1), backend="numba")
 
         t_cold = median_time(cold, repeats)
-        astar(free, start, goal)
-        t_warm = median_time(warm, repeats)
-        ours = astar(free, start, goal).length_m
-        t_p = math.nan
+        ours = astar(free, start, goal, backend="scipy").length_m
+        fns = {"warm": warm}
+        if has_numba:
+            assert astar(free, start, goal, backend="numba").length_m == ours
+            fns["numba"] = compiled
         theirs = math.nan
         if pyastar2d is not None:
             weights = np.where(free, 1.0, np.inf).astype(np.float32)
             p = pyastar2d.astar_path(weights, start, goal, allow_diagonal=True)
             theirs = path_length_m(p) if p is not None else math.inf
-            t_p = median_time(
-                lambda w=weights, a=start, b=goal: pyastar2d.astar_path(
-                    w, a, b, allow_diagonal=True
-                ),
-                repeats,
+            fns["pya"] = lambda w=weights, a=start, b=goal: pyastar2d.astar_path(
+                w, a, b, allow_diagonal=True
             )
+        t = median_times(fns, repeats)
+        t_warm, t_n, t_p = t["warm"], t.get("numba", math.nan), t.get("pya", math.nan)
         print(
-            f"{n:4d}x{n:<4d} {t_cold * 1e3:8.1f} {t_warm * 1e3:8.1f} {t_p * 1e3:10.1f} "
-            f"{t_cold / t_p:8.1f} {t_warm / t_p:8.1f} {ours:10.2f} {theirs:9.2f}"
+            f"{n:4d}x{n:<4d} {t_cold * 1e3:10.1f} {t_warm * 1e3:10.1f} {t_n * 1e3:7.1f} "
+            f"{t_p * 1e3:7.1f} {t_cold / t_p:8.1f} {t_warm / t_p:8.1f} {t_n / t_p:9.1f} "
+            f"{ours:10.2f} {theirs:8.2f}"
         )
-    print("  (zonda len is the exact octile optimum; pya len is the octile length of pyastar2d's")
-    print("   path, which may cut corners: it is not a valid path under zonda's metric.)")
+    print(
+        "  (ms. zonda len is the exact octile optimum, the same for both backends; pya len is the"
+    )
+    print("   octile length of pyastar2d's path, which may cut corners: it is not a valid path")
+    print("   under zonda's metric, and its search is easier: with unit-cost diagonals many paths")
+    print("   tie at the Chebyshev heuristic, while the exact search must expand every cell with")
+    print("   g + h below the optimum, about 285 000 cells on the 1000 x 1000 grid.)")
 
 
 if __name__ == "__main__":
