@@ -302,6 +302,24 @@ def test_backends_agree_on_a_large_random_grid(backend_name: str) -> None:
         _assert_valid_path(path, free)
 
 
+@pytest.mark.parametrize(
+    "backend_name", ["python-kernel", pytest.param("numba", marks=NEEDS_NUMBA)]
+)
+def test_numba_search_restarts_when_its_open_list_runs_full(backend_name: str) -> None:
+    rng = np.random.default_rng(5)
+    free = rng.random((30, 40)) >= 0.2
+    start = tuple(np.argwhere(free)[0])
+    dist = geodesic_distances(free, start, resolution_m=1.0)
+    goal = np.unravel_index(np.argmax(np.where(np.isfinite(dist), dist, -1.0)), dist.shape)
+    with _backend(backend_name):
+        full = _grid._astar_numba(free, start, goal)
+        assert path_length_m(full) == pytest.approx(dist[goal], rel=1e-12)
+        for capacity in (1, 3, 17):
+            assert _grid._astar_numba(free, start, goal, capacity=capacity).tolist() == (
+                full.tolist()
+            )
+
+
 def test_astar_backend_choice_errors() -> None:
     grid = np.ones((3, 3), dtype=bool)
     with pytest.raises(InvalidInputError, match="backend must be one of"):

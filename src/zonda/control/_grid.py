@@ -238,6 +238,10 @@ def _astar_kernel(
     state: NDArray[np.uint8],
     g: FloatArray,
     pred: NDArray[np.int32] | IntArray,
+    heap_f: FloatArray,
+    heap_g: FloatArray,
+    heap_n: IntArray,
+    stack: IntArray,
     start: int,
     goal: int,
     width: int,
@@ -255,18 +259,17 @@ def _astar_kernel(
     a stack that is served before the heap: it is a minimum too, so the order stays valid. True
     differences between two ``f`` values are sums ``a + b * sqrt(2)`` of integers, never below
     about ``1 / (2.5 * path steps)``, so the 1e-9 tie tolerance only absorbs rounding.
-    Returns the padded flat indices of the path from start to goal (empty: unreachable).
+    ``heap_f``, ``heap_g``, ``heap_n`` (the open list) and ``stack`` are preallocated buffers
+    (never reassigned here: a growing array would cost reference counting in the hot loop).
+    Returns the padded flat indices of the path from start to goal; empty when the goal is
+    unreachable, ``[-1]`` when a buffer ran full (the caller retries with larger ones).
     """
     offs = row_step * width + col_step
     gr = goal // width
     gc = goal - gr * width
     k = SQRT2 - 1.0
-    cap = 4096
-    heap_f = np.empty(cap)
-    heap_g = np.empty(cap)
-    heap_n = np.empty(cap, dtype=np.int64)
-    scap = 1024
-    stack = np.empty(scap, dtype=np.int64)
+    cap = heap_n.size
+    scap = stack.size
     ssize = 0
     g[start] = 0.0
     state[start] = 3
@@ -357,24 +360,12 @@ def _astar_kernel(
             fv = nv + (max(dr, dc) + k * min(dr, dc))
             if fv <= f0 + 1e-9:
                 if ssize == scap:
-                    scap *= 2
-                    grown = np.empty(scap, dtype=np.int64)
-                    grown[:ssize] = stack[:ssize]
-                    stack = grown
+                    return np.full(1, -1, dtype=np.int64)
                 stack[ssize] = v
                 ssize += 1
                 continue
             if size == cap:
-                cap *= 2
-                grown_f = np.empty(cap)
-                grown_f[:size] = heap_f[:size]
-                heap_f = grown_f
-                grown_g = np.empty(cap)
-                grown_g[:size] = heap_g[:size]
-                heap_g = grown_g
-                grown_n = np.empty(cap, dtype=np.int64)
-                grown_n[:size] = heap_n[:size]
-                heap_n = grown_n
+                return np.full(1, -1, dtype=np.int64)
             i = size
             size += 1
             while i > 0:  # sift the new entry up
@@ -420,24 +411,46 @@ def _compiled_kernel() -> Callable[..., IntArray]:
         return _numba_kernel[0]
 
 
-def _astar_numba(grid: BoolArray, start: tuple[int, int], goal: tuple[int, int]) -> IntArray:
-    """``(N, 2)`` cells of an exact path with the compiled kernel; empty when unreachable."""
+def _astar_numba(
+    grid: BoolArray,
+    start: tuple[int, int],
+    goal: tuple[int, int],
+    *,
+    capacity: int | None = None,
+) -> IntArray:
+    """``(N, 2)`` cells of an exact path with the compiled kernel; empty when unreachable.
+
+    ``capacity`` (tests only) overrides the first open-list size.
+    """
     rows, cols = grid.shape
     width = cols + 2
-    state = np.zeros((rows + 2, width), dtype=np.uint8)
-    state[1:-1, 1:-1] = grid
     kernel = _compiled_kernel()
-    n = state.size
-    flat = kernel(
-        state.ravel(),
-        np.empty(n),
-        np.empty(n, dtype=np.int32 if n < 2**31 else np.int64),
-        (start[0] + 1) * width + start[1] + 1,
-        (goal[0] + 1) * width + goal[1] + 1,
-        width,
-        _ROW_STEP,
-        _COL_STEP,
-    )
+    n = (rows + 2) * width
+    # The buffers are allocated, not written: only the pages the search touches cost anything.
+    # The open list rarely holds more than a small fraction of the cells; when a buffer runs
+    # full the search restarts with buffers for 8 pushes per cell, which always suffice (a cell
+    # is pushed only when one of its 8 neighbours, each expanded once, improves it).
+    cap = n + 64 if capacity is None else capacity
+    while True:
+        state = np.zeros((rows + 2, width), dtype=np.uint8)
+        state[1:-1, 1:-1] = grid
+        flat = kernel(
+            state.ravel(),
+            np.empty(n),
+            np.empty(n, dtype=np.int32 if n < 2**31 else np.int64),
+            np.empty(cap),
+            np.empty(cap),
+            np.empty(cap, dtype=np.int64),
+            np.empty(cap, dtype=np.int64),
+            (start[0] + 1) * width + start[1] + 1,
+            (goal[0] + 1) * width + goal[1] + 1,
+            width,
+            _ROW_STEP,
+            _COL_STEP,
+        )
+        if flat.shape[0] != 1 or flat[0] >= 0:
+            break
+        cap = 8 * n + 64
     r, c = np.divmod(flat, width)
     cells: IntArray = np.stack([r - 1, c - 1], axis=1)
     return cells
