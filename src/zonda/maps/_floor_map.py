@@ -34,7 +34,7 @@ from zonda.types import CameraIntrinsics, Detections, Observation
 __all__ = ["FloorMap"]
 
 _FORMAT = "zonda.maps.FloorMap/1"
-_MAX_LOCAL_VOXELS = 8_000_000
+_MAX_LOCAL_VOXELS = 8_000_000  # < 2**24: exact in float32
 
 
 class FloorMap:
@@ -251,17 +251,20 @@ class FloorMap:
                 a = (rot[axis, 1] * ry + rot[axis, 2]) * scale
                 b = rot[axis, 0] * rx * scale
                 offset = shift[axis] * scale
-                if axis < 2:
+                reach_lo = self._max_depth * (float(a.min()) + float(b.min()))
+                reach_hi = self._max_depth * (float(a.max()) + float(b.max()))
+                lo, hi = offset + min(0.0, reach_lo), offset + max(0.0, reach_hi)
+                if axis == 2:
+                    z_range = (lo - 1e-3, hi + 1e-3)  # with a margin for float32 rounding
+                else:
                     n_cells = cols_n if axis == 0 else rows_n
-                    reach_lo = self._max_depth * (float(a.min()) + float(b.min()))
-                    reach_hi = self._max_depth * (float(a.max()) + float(b.max()))
-                    lo, hi = offset + min(0.0, reach_lo), offset + max(0.0, reach_hi)
                     inside_all &= lo >= 1.0 and hi < n_cells - 1.0
                     first = max(0, math.floor(lo) - 1)
                     window_f.append((first, min(n_cells - 1, math.floor(hi) + 1)))
                     offset -= first
                 p = ws.get(name, shape, np.float32)
-                np.add.outer(a.astype(np.float32), b.astype(np.float32), out=p)
+                np.copyto(p, b.astype(np.float32)[None, :])  # the outer sum a[:, None] + b
+                p += a.astype(np.float32)[:, None]
                 p *= depth
                 p += np.float32(offset)
                 coords.append(p)
@@ -269,11 +272,14 @@ class FloorMap:
             (c0, c1), (r0, r1) = window_f
             window = (r0, r1, c0, c1)
             keep = ws.get("keep", shape, bool)
+            np.copyto(keep, valid)
             low, high = self.traversable.height_band_m
-            np.greater_equal(pz, np.float32(low), out=keep)
-            np.less_equal(pz, np.float32(high), out=tmp)
-            keep &= tmp
-            keep &= valid
+            if z_range[0] < low:  # (the checks the frustum cannot fail are skipped)
+                np.greater_equal(pz, np.float32(low), out=tmp)
+                keep &= tmp
+            if z_range[1] > high:
+                np.less_equal(pz, np.float32(high), out=tmp)
+                keep &= tmp
             n_grid = n_valid
             if not inside_all:
                 in_grid = ws.get("in_grid", shape, bool)
@@ -305,11 +311,11 @@ class FloorMap:
         layers = self._bin_layers * math.ceil(self.objects.n_layers / max(self._bin_layers, 1))
         if self._bin_layers and n_win * layers <= _MAX_LOCAL_VOXELS:
             touched, det_used = self._integrate_voxels(
-                pc, pr, pz, keep, n_used, window, layers, crops, labels, deltas
+                pc, pr, pz, keep, window, layers, crops, labels, deltas
             )
         else:
             touched, det_used = self._integrate_points(
-                pc, pr, pz, keep, n_used, window, crops, labels, deltas
+                pc, pr, pz, keep, window, crops, labels, deltas
             )
         cells_in_view = 0
         if sim is not None and touched.size:
@@ -332,7 +338,6 @@ class FloorMap:
         pr: Any,
         pz: Any,
         keep: BoolArray,
-        n_used: int,
         window: tuple[int, int, int, int],
         layers: int,
         crops: list[tuple[int, int, int, int, BoolArray] | None],
@@ -341,34 +346,36 @@ class FloorMap:
     ) -> tuple[Any, int]:
         """The fast path (voxels aligned with cells): one pass of window-local voxel indices.
 
-        Every pixel gets ``v = local_cell * layers + iz`` (int32); the kept ones feed the object
-        map's voxel observations and, as ``v // bin_layers``, the traversable map's height bins
+        Every kept pixel gets ``v + 1`` with ``v = local_cell * layers + iz`` (int32, 0 for the
+        other pixels); runs of equal values along the image rows (one voxel seen by neighbouring
+        pixels) are reduced first (count, sum, min, max); the runs feed the object map's voxel
+        observations and, as ``v // bin_layers``, the traversable map's height bins
         (``bin_layers`` voxel layers, less than the overhead gap tall); detections read ``v`` of
-        their pixels.
+        their pixels. Overwrites ``pc`` and ``pr``.
         """
         ws = self._ws
         shape = pz.shape
         _, _, c0, c1 = window
         wc = c1 - c0 + 1
-        vox = ws.get("vox", shape, np.int32)
-        lay = ws.get("layer", shape, np.int32)
+        vs = self.objects.voxel_size_m
         zf = ws.get("zf", shape, np.float32)
+        vox = ws.get("vox", shape, np.int32)
+        # float32 holds these integers exactly (the layout has fewer than 2**24 entries)
         with np.errstate(invalid="ignore", over="ignore"):
+            np.trunc(pr, out=pr)
+            pr *= np.float32(wc * layers)
+            np.trunc(pc, out=pc)
+            pc *= np.float32(layers)
+            pr += pc
+            np.multiply(pz, np.float32(1.0 / vs), out=zf)
+            zf += np.float32(1.0 - self.objects.height_band_m[0] / vs)  # layer + 1
+            # rounding may put z == low just below layer 0 (and z == the band's top is one
+            # past the last layer)
+            np.clip(zf, np.float32(1.0), np.float32(self.objects.n_layers + 0.5), out=zf)
+            np.trunc(zf, out=zf)
+            pr += zf
             np.copyto(vox, pr, casting="unsafe")
-            vox *= wc
-            np.copyto(lay, pc, casting="unsafe")
-            vox += lay
-            vox *= layers
-            np.subtract(pz, np.float32(self.objects.height_band_m[0]), out=zf)
-            zf *= np.float32(1.0 / self.objects.voxel_size_m)
-            np.copyto(lay, zf, casting="unsafe")
-        np.minimum(lay, self.objects.n_layers - 1, out=lay)  # z == top of the band
-        vox += lay
-        # pixels that are not kept get -1; runs of equal indices along the image rows (one
-        # voxel seen by neighbouring pixels) are reduced first, so the scatters see runs
-        vox += 1
         vox *= keep
-        vox -= 1
         flat_v = vox.reshape(-1)
         flat_z = pz.reshape(-1)
         change = ws.get("change", flat_v.size, bool)
@@ -376,7 +383,7 @@ class FloorMap:
         np.not_equal(flat_v[1:], flat_v[:-1], out=change[1:])
         starts = np.flatnonzero(change)
         run_v = flat_v[starts]
-        good = run_v >= 0
+        good = run_v > 0
         with np.errstate(invalid="ignore"):
             z_sum = np.add.reduceat(flat_z, starts, dtype=np.float64)[good]
         # min / max on order-preserving int32 keys of the float32 bits (exact, and integer
@@ -386,6 +393,7 @@ class FloorMap:
         z_max = _ordered_bits(np.maximum.reduceat(key, starts)[good]).view(np.float32)
         count = np.diff(np.append(starts, flat_v.size))[good].astype(np.float64)
         run_v = run_v[good].astype(np.int64)
+        run_v -= 1
         touched = self.traversable.integrate_bins(
             run_v // self._bin_layers,
             z_min,
@@ -396,7 +404,7 @@ class FloorMap:
             z_sum=z_sum,
         )
         det_voxels = [
-            np.zeros(0, np.int32) if c is None else vox[c[0] : c[1], c[2] : c[3]][c[4]]
+            np.zeros(0, np.int32) if c is None else vox[c[0] : c[1], c[2] : c[3]][c[4]] - 1
             for c in crops
         ]
         self.objects.integrate_voxels(
@@ -411,7 +419,6 @@ class FloorMap:
         pr: Any,
         pz: Any,
         keep: BoolArray,
-        n_used: int,
         window: tuple[int, int, int, int],
         crops: list[tuple[int, int, int, int, BoolArray] | None],
         labels: list[str],

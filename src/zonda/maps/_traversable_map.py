@@ -556,8 +556,41 @@ class TraversableMap:
         return flat
 
     def _merge(self, flat: IntArray, mn: Any, mx: Any, cnt: Any, zs: Any) -> None:
-        # only the columns in use: stored segments are packed low, frame bins may be empty
         stored = self._count[flat]
+        # the common case first: one frame bin and at most one stored segment that it joins
+        # (floor cells); the same result as merge_column_segments, computed directly
+        simple = np.count_nonzero(cnt, axis=1) == 1
+        if self.n_slots > 1:
+            simple &= stored[:, 1] == 0
+        rest = np.arange(flat.size)
+        if simple.any():
+            idx = np.flatnonzero(simple)
+            f = flat[idx]
+            fmin = mn[idx].min(axis=1).astype(np.float64)
+            fmax = mx[idx].max(axis=1).astype(np.float64)
+            smin = self._zmin[f, 0].astype(np.float64)
+            smax = self._zmax[f, 0].astype(np.float64)
+            with np.errstate(invalid="ignore"):  # inf - inf where nothing is stored
+                gap = np.where(smin <= fmin, fmin - smax, smin - fmax)
+            join = (stored[idx, 0] == 0) | (gap <= self.overhead_gap_m)
+            j, fj = idx[join], f[join]
+            self._zmin[fj, 0] = np.minimum(smin[join], fmin[join])
+            self._zmax[fj, 0] = np.maximum(smax[join], fmax[join])
+            self._count[fj, 0] += cnt[j].sum(axis=1).astype(np.int32)
+            self._zsum[fj, 0] += zs[j].sum(axis=1)
+            simple[idx[~join]] = False
+            rest = np.flatnonzero(~simple)
+        if rest.size:
+            self._merge_general(flat[rest], stored[rest], mn[rest], mx[rest], cnt[rest], zs[rest])
+        cols = self.grid.shape[1]
+        r, c = flat // cols, flat % cols
+        self._ground[r, c] = self.base_height_m + self._zsum[flat, 0] / self._count[flat, 0]
+        self._observed[r, c] = True
+
+    def _merge_general(
+        self, flat: IntArray, stored: Any, mn: Any, mx: Any, cnt: Any, zs: Any
+    ) -> None:
+        # only the columns in use: stored segments are packed low, frame bins may be empty
         slots = int(np.count_nonzero(stored.any(axis=0)))
         used = cnt.any(axis=0)
         if not used.all():
@@ -573,10 +606,6 @@ class TraversableMap:
         self._zmax[flat] = smax
         self._count[flat] = scount
         self._zsum[flat] = ssum
-        cols = self.grid.shape[1]
-        r, c = flat // cols, flat % cols
-        self._ground[r, c] = self.base_height_m + ssum[:, 0] / scount[:, 0]
-        self._observed[r, c] = True
 
     def _refresh(self, window: tuple[int, int, int, int]) -> None:
         """Recompute dh and the masks for the window grown by one cell."""
