@@ -404,7 +404,9 @@ class FloorMap:
             z_sum=z_sum,
         )
         det_voxels = [
-            np.zeros(0, np.int32) if c is None else vox[c[0] : c[1], c[2] : c[3]][c[4]] - 1
+            np.zeros(0, np.int32)
+            if c is None
+            else _drop_repeats(vox[c[0] : c[1], c[2] : c[3]][c[4]])
             for c in crops
         ]
         self.objects.integrate_voxels(
@@ -564,6 +566,16 @@ class FloorMap:
         fmap.semantic.set_state(groups["semantic"])
         fmap.objects.set_state(groups["objects"], meta["objects"])
         return fmap
+
+
+def _drop_repeats(values: Any) -> Any:
+    """``values - 1`` without consecutive repeats (a mask's pixels along a row share voxels)."""
+    if values.size > 1:
+        new = np.empty(values.size, dtype=bool)
+        new[0] = True
+        np.not_equal(values[1:], values[:-1], out=new[1:])
+        values = values[new]
+    return values - 1
 
 
 def _ordered_bits(values: Any, out: Any = None) -> Any:

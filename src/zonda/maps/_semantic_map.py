@@ -65,6 +65,11 @@ def fov_weight(theta_rad: ArrayLike, hfov_rad: float) -> FloatArray:
     hfov = check_finite_scalar(hfov_rad, "hfov_rad")
     if not 0.0 < hfov < math.pi:
         raise InvalidInputError(f"hfov_rad must be in (0, pi), got {hfov}")
+    return _fov_weight(theta, hfov)
+
+
+def _fov_weight(theta: FloatArray, hfov: float) -> FloatArray:
+    """:func:`fov_weight` on checked inputs."""
     ratio = np.abs(theta) / (hfov / 2.0)
     w = np.cos(np.minimum(ratio, 1.0) * (math.pi / 2.0)) ** 2
     out: FloatArray = np.where(ratio >= 1.0, 0.0, w)
@@ -104,17 +109,17 @@ def _visible_flat(
     cc = int(np.clip(math.floor(cam_col), 0, cols - 1))
     r0, r1 = min(int(hr.min()), cr), max(int(hr.max()), cr)
     c0, c1 = min(int(hc.min()), cc), max(int(hc.max()), cc)
-    gr, gc = np.mgrid[r0 : r1 + 1, c0 : c1 + 1]
-    gr, gc = gr.ravel(), gc.ravel()
+    gr = np.arange(r0, r1 + 1)[:, None]
+    gc = np.arange(c0, c1 + 1)[None, :]
     gdx = (gc + 0.5 - cam_col) * res
     gdy = (gr + 0.5 - cam_row) * res
-    gdist = np.hypot(gdx, gdy)
-    gbear = _wrap(np.arctan2(gdy, gdx) - yaw_rad)
+    gdist = np.hypot(gdx, gdy).ravel()  # the box's cells in row-major order
+    gbear = _wrap(np.arctan2(gdy, gdx) - yaw_rad).ravel()
     gbin = np.floor((gbear - b_lo) / width)
     inside = (gbin >= 0) & (gbin < n_bins)
     gbin_i = np.where(inside, gbin, 0).astype(np.int64)
     seen = inside & (gdist <= reach[gbin_i] + 1e-9)
-    flat = gr * cols + gc
+    flat = (gr * cols + gc).ravel()
     seen[np.searchsorted(flat, hit_flat)] = True
     if 0.0 <= cam_row < rows and 0.0 <= cam_col < cols:  # the camera's own cell
         own = (cr - r0) * (c1 - c0 + 1) + (cc - c0)
@@ -327,7 +332,7 @@ class SemanticMap:
         if hit_flat.size == 0:
             return 0
         flat, theta = _visible_flat(hit_flat, self.grid, camera_xy, yaw_rad)
-        self._update_flat(flat, fov_weight(theta, hfov_rad) * similarity)
+        self._update_flat(flat, _fov_weight(theta, hfov_rad) * similarity)
         return int(flat.size)
 
     def normalized(self) -> FloatArray:

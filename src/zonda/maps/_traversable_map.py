@@ -538,36 +538,38 @@ class TraversableMap:
         np.minimum.at(mn, bins, z_rel)
         np.maximum.at(mx, bins, z_rel if z_max is None else z_max)
         cnt2 = cnt.reshape(n_win, nb)
-        touched_local = np.flatnonzero(cnt2.any(axis=1))
+        touched_local = np.flatnonzero(cnt2 @ np.ones(nb, dtype=cnt2.dtype))  # counts >= 0
         if touched_local.size == 0:
             return np.zeros(0, dtype=np.int64)
         t_rows = touched_local // wc + r0
         t_cols = touched_local % wc + c0
         flat: IntArray = t_rows * self.grid.shape[1] + t_cols
+        # bins along the first axis (W, T): reductions over the bins are then row operations
         self._merge(
             flat,
-            mn.reshape(n_win, nb)[touched_local],
-            mx.reshape(n_win, nb)[touched_local],
-            cnt2[touched_local].astype(np.float64),
-            zs.reshape(n_win, nb)[touched_local],
+            mn.reshape(n_win, nb).T[:, touched_local],
+            mx.reshape(n_win, nb).T[:, touched_local],
+            cnt2.T[:, touched_local].astype(np.float64),
+            zs.reshape(n_win, nb).T[:, touched_local],
         )
         # rows come sorted; the columns' range needs a min / max
         self._refresh((int(t_rows[0]), int(t_rows[-1]), int(t_cols.min()), int(t_cols.max())))
         return flat
 
     def _merge(self, flat: IntArray, mn: Any, mx: Any, cnt: Any, zs: Any) -> None:
+        """Merge the frame's bins (W, T arrays: bin, touched cell) into the stored segments."""
         stored = self._count[flat]
         # the common case first: one frame bin and at most one stored segment that it joins
         # (floor cells); the same result as merge_column_segments, computed directly
-        simple = np.count_nonzero(cnt, axis=1) == 1
+        simple = np.add.reduce(cnt > 0, axis=0, dtype=np.int64) == 1
         if self.n_slots > 1:
             simple &= stored[:, 1] == 0
         rest = np.arange(flat.size)
         if simple.any():
             idx = np.flatnonzero(simple)
             f = flat[idx]
-            fmin = mn[idx].min(axis=1).astype(np.float64)
-            fmax = mx[idx].max(axis=1).astype(np.float64)
+            fmin = mn[:, idx].min(axis=0).astype(np.float64)
+            fmax = mx[:, idx].max(axis=0).astype(np.float64)
             smin = self._zmin[f, 0].astype(np.float64)
             smax = self._zmax[f, 0].astype(np.float64)
             with np.errstate(invalid="ignore"):  # inf - inf where nothing is stored
@@ -576,12 +578,19 @@ class TraversableMap:
             j, fj = idx[join], f[join]
             self._zmin[fj, 0] = np.minimum(smin[join], fmin[join])
             self._zmax[fj, 0] = np.maximum(smax[join], fmax[join])
-            self._count[fj, 0] += cnt[j].sum(axis=1).astype(np.int32)
-            self._zsum[fj, 0] += zs[j].sum(axis=1)
+            self._count[fj, 0] += cnt[:, j].sum(axis=0).astype(np.int32)
+            self._zsum[fj, 0] += zs[:, j].sum(axis=0)
             simple[idx[~join]] = False
             rest = np.flatnonzero(~simple)
         if rest.size:
-            self._merge_general(flat[rest], stored[rest], mn[rest], mx[rest], cnt[rest], zs[rest])
+            self._merge_general(
+                flat[rest],
+                stored[rest],
+                mn[:, rest].T,
+                mx[:, rest].T,
+                cnt[:, rest].T,
+                zs[:, rest].T,
+            )
         cols = self.grid.shape[1]
         r, c = flat // cols, flat % cols
         self._ground[r, c] = self.base_height_m + self._zsum[flat, 0] / self._count[flat, 0]
