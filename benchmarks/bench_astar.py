@@ -46,15 +46,27 @@ def median_time(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
-def median_times(fns: dict, repeats: int) -> dict[str, float]:
-    """Median wall time of each function, the functions interleaved within every repeat."""
+def median_times(fns: dict, repeats: int) -> tuple[dict[str, float], dict[str, float]]:
+    """Median wall time of each function, the functions interleaved within every repeat.
+
+    Also the median over repeats of each function's time divided by pyastar2d's in the same
+    repeat (``"pya"``, when present): load from other jobs changes from one moment to the next,
+    and a per-repeat ratio compares calls made moments apart.
+    """
     times: dict[str, list[float]] = {name: [] for name in fns}
     for _ in range(repeats):
         for name, fn in fns.items():
             t0 = time.perf_counter()
             fn()
             times[name].append(time.perf_counter() - t0)
-    return {name: statistics.median(t) for name, t in times.items()}
+    medians = {name: statistics.median(t) for name, t in times.items()}
+    ratios = {
+        name: statistics.median(a / b for a, b in zip(t, times["pya"], strict=True))
+        if "pya" in times
+        else math.nan
+        for name, t in times.items()
+    }
+    return medians, ratios
 
 
 def import_time() -> float:
@@ -167,7 +179,7 @@ def main() -> None:
                 for t, a in zip(theirs, lengths, strict=True)
                 if a > 0 and math.isfinite(t)
             )
-        t = median_times(fns, repeats)
+        t, ratio = median_times(fns, repeats)
         t_s, t_n, t_p = t["scipy"], t.get("numba", math.nan), t.get("pya", math.nan)
         g = octile_graph(grid)
         sample = solvable[:: max(1, len(solvable) // 40)]
@@ -189,13 +201,15 @@ def main() -> None:
         t_nx = median_time(run_nx, 1) * len(solvable) / len(sample)
         print(
             f"{map_path.stem:10s} {len(solvable):5d} {t_s * 1e3:9.1f} {t_n * 1e3:9.1f} "
-            f"{t_p * 1e3:10.1f} {t_s / t_p:9.1f} {t_n / t_p:9.1f} {t_nx * 1e3:8.0f} {rel:11.1e} "
+            f"{t_p * 1e3:10.1f} {ratio['scipy']:9.1f} {ratio.get('numba', math.nan):9.1f} "
+            f"{t_nx * 1e3:8.0f} {rel:11.1e} "
             f"{longer * 100:9.2f}%"
         )
-    print("  (pyastar2d columns: corner-cutting, unit-cost diagonals; 'pya longer' = mean octile")
-    print("   length excess of its paths over the exact ones. nx = networkx astar, same metric as")
-    print("   zonda, timed on a sample of scenarios and scaled to all; max rel err = largest")
-    print("   relative difference of either zonda backend from the published optimal lengths.)")
+    print("  (ratios: medians of per-repeat ratios. pyastar2d: corner-cutting, unit-cost")
+    print("   diagonals; 'pya longer' = mean octile length excess of its paths over the exact")
+    print("   ones. nx = networkx astar, same metric as zonda, timed on a sample of scenarios and")
+    print("   scaled to all; max rel err = largest relative difference of either zonda backend")
+    print("   from the published optimal lengths.)")
     print()
 
     print("Random 20 % obstacle grids, corner to corner (median of repeats)")
@@ -233,17 +247,19 @@ def main() -> None:
             fns["pya"] = lambda w=weights, a=start, b=goal: pyastar2d.astar_path(
                 w, a, b, allow_diagonal=True
             )
-        t = median_times(fns, repeats)
+        t, ratio = median_times(fns, repeats)
         t_warm, t_n, t_p = t["warm"], t.get("numba", math.nan), t.get("pya", math.nan)
         print(
             f"{n:4d}x{n:<4d} {t_cold * 1e3:10.1f} {t_warm * 1e3:10.1f} {t_n * 1e3:7.1f} "
-            f"{t_p * 1e3:7.1f} {t_cold / t_p:8.1f} {t_warm / t_p:8.1f} {t_n / t_p:9.1f} "
+            f"{t_p * 1e3:7.1f} {t_cold / t_p:8.1f} {ratio['warm']:8.1f} "
+            f"{ratio.get('numba', math.nan):9.1f} "
             f"{ours:10.2f} {theirs:8.2f}"
         )
+    print("  (ms; warm/pya and numba/pya are medians of per-repeat ratios, cold/pya a ratio of")
     print(
-        "  (ms. zonda len is the exact octile optimum, the same for both backends; pya len is the"
+        "   medians. zonda len is the exact octile optimum, the same for both backends; pya len is"
     )
-    print("   octile length of pyastar2d's path, which may cut corners: it is not a valid path")
+    print("   the octile length of pyastar2d's path, which may cut corners: it is not a valid path")
     print("   under zonda's metric, and its search is easier: with unit-cost diagonals many paths")
     print("   tie at the Chebyshev heuristic, while the exact search must expand every cell with")
     print("   g + h below the optimum, about 285 000 cells on the 1000 x 1000 grid.)")
