@@ -385,3 +385,62 @@ def test_depth_stride_uses_every_nth_pixel(scenes):
     assert stats.points_valid == int(((sub >= 0.5) & (sub <= 5.0)).sum())
     assert stats.detections_used == 1
     assert fmap.objects.label_mask("sofa").any() and fmap.traversable.obstacle.any()
+
+
+def test_voxel_pass_agrees_with_the_point_path(scenes):
+    """The per-frame voxel-index pass (aligned voxels) against the general per-point path.
+
+    Both read the same float32 back-projection, so cells agree exactly; voxel layers are
+    computed in different float arithmetic, so box faces are kept off layer borders.
+    """
+    boxes = [(2.03, -0.33, 0.0, 2.63, 0.27, 0.53), (1.53, 0.83, 0.73, 2.47, 1.57, 0.77)]
+    # base 0.013 m: the floor (z = 0) is not on a voxel layer border
+    fast = FloorMap.create((0.0, 0.0), 0.013, CFG)
+    slow = FloorMap.create((0.0, 0.0), 0.013, CFG)
+    slow._bin_layers = 0  # force the general path
+    for i, (yaw, pitch) in enumerate([(0.2, 0.1), (-0.1, 0.35), (0.35, 0.2)]):
+        obs, inst = _obs(scenes, yaw=yaw, boxes=boxes, ceiling=2.53, pitch=pitch)
+        masks = np.stack([inst == 0, inst == 1])
+        boxes_px = [[0, 0, 159, 119], [0, 0, 159, 119]]
+        det = Detections(["sofa", "table"], [0.9, 0.7], boxes_px, masks)
+        exclude = np.zeros(inst.shape, bool)
+        exclude[:, 70 + 10 * i : 80 + 10 * i] = True
+        a = fast.integrate(obs, det, 0.4, exclude_mask=exclude)
+        b = slow.integrate(obs, det, 0.4, exclude_mask=exclude)
+        assert a == b
+    ta, tb = fast.traversable, slow.traversable
+    for name in ("observed", "traversable", "obstacle"):
+        assert np.array_equal(getattr(ta, name), getattr(tb, name))
+    assert np.allclose(ta.ground_height, tb.ground_height, atol=1e-9, equal_nan=True)
+    for name in ("zmin", "zmax", "count"):
+        assert np.array_equal(ta.state()[name], tb.state()[name])
+    assert np.array_equal(fast.semantic.score, slow.semantic.score)
+    ca, la, va = fast.objects.voxel_confidence()
+    cb, lb, vb = slow.objects.voxel_confidence()
+    assert len(la) > 20 and la == lb and np.array_equal(ca, cb) and np.array_equal(va, vb)
+    assert fast.objects.n_observed_voxels == slow.objects.n_observed_voxels
+
+
+@given(
+    st.integers(1, 6000),
+    st.integers(1, 50),
+    st.integers(0, 2**32 - 1),
+)
+def test_bucketed_median_equals_numpy_median(n, distinct, seed):
+    from zonda.maps._floor_map import _median
+
+    rng = np.random.default_rng(seed)
+    values = rng.choice(rng.uniform(0.5, 5.0, distinct), n).astype(np.float32)
+    assert _median(values, 5.0) == float(np.median(values))
+
+
+def test_ordered_bits_sort_like_the_floats_and_map_back():
+    from zonda.maps._floor_map import _ordered_bits
+
+    rng = np.random.default_rng(3)
+    x = np.concatenate([rng.normal(0.0, 2.0, 5000), [1e-40, -1e-40, 3e38, -3e38]])
+    x = x.astype(np.float32)
+    keys = _ordered_bits(x)
+    order = np.argsort(x, kind="stable")
+    assert np.all(np.diff(keys[order].astype(np.int64)) > 0)
+    assert np.array_equal(_ordered_bits(keys).view(np.float32), x)
