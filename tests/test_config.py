@@ -38,7 +38,7 @@ def test_defaults_equal_design_numbers():
     # 4.7 verify
     v = c.verify
     assert (v.a_min, v.k, v.edge_penalty, v.edge_margin_px) == (0.001, 100.0, 0.5, 2.0)
-    assert v.near_far_split_m == 1.5 and v.delta_target == 0.5 and v.approach_distance_m == 0.8
+    assert v.near_far_split_m == 1.5 and v.delta_target == 0.5 and v.approach_distance_m == 0.6
     assert v.mode == "multi_view" and v.fallback == "reject"
     # 4.8 tracking
     t = c.tracking

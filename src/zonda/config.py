@@ -290,11 +290,12 @@ class VerifyConfig(_Section):
         0.5, ge=0.0, le=1.0, description="Instance confidence that makes a candidate."
     )
     approach_distance_m: float = Field(
-        0.8,
+        0.6,
         gt=0.0,
         description="Distance to the mapped footprint from which the robot verifies (m): "
-        "within DESIGN's 1.0 m, with 0.2 m for the mapped footprint's error (success is "
-        "judged at 1.0 m from the true footprint).",
+        "within DESIGN's 1.0 m, leaving 0.4 m for the arrival tolerance (0.25 m) and the mapped "
+        "footprint's error (success is judged at 1.0 m from the true footprint; at 0.8 m, "
+        "stops landed at 1.03 m).",
     )
     time_budget_s: float = Field(30.0, gt=0.0, description="Time budget of one VLM call (s).")
     fallback: Literal["reject", "accept_above"] = Field(
@@ -442,6 +443,12 @@ class AgentConfig(_Section):
         ge=0.0,
         description="Added to the robot radius when eroding obstacles for planning: half a "
         "0.1 m cell plus clearance for 30-degree discrete turns (m).",
+    )
+    frontier_rechecks: int = Field(
+        2,
+        ge=0,
+        description="Times per floor the exploration planner's memory (reached and unreachable "
+        "goals) is cleared to re-check skipped frontiers before the floor counts as explored.",
     )
     tight_planning_steps: int = Field(
         30,

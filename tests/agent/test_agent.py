@@ -798,3 +798,26 @@ def test_planning_falls_back_to_the_robot_radius_when_the_margin_closes_every_do
     actions = drive(env, without, ep, 60)
     assert actions[-1] is DiscreteAction.STOP
     assert (without.state().stop_reason or "").startswith("gave up")
+
+
+@pytest.mark.parametrize("rechecks", [0, 2])
+def test_floor_counts_as_explored_only_after_the_rechecks(rechecks: int) -> None:
+    """An exhausted plan first clears the planner's memory ``frontier_rechecks`` times."""
+    ep = dataclasses.replace(episode(), target="unicorn")
+    cfg = NO_VERIFY.with_updates(
+        {"agent": {"frontier_rechecks": rechecks}, "floors": {"enable_cross_floor": False}}
+    )
+    env = SimEnv(SIM)
+    agent = sim_agent(env, ep, cfg)
+    drive(env, agent, ep, 40, until=lambda a: a.mode is Mode.EXPLORE)
+    planner = agent._planner
+    resets = []
+    planner.plan = lambda *a, **k: planner._exhausted((0, 0), "no reachable frontier")  # type: ignore[method-assign]
+    planner.reset = lambda: resets.append(1)  # type: ignore[method-assign]
+    agent._plan = None  # no goal kept from before
+    obs = env.step(DiscreteAction.TURN_LEFT)[0]
+    assert agent.step(obs) is DiscreteAction.STOP
+    st = agent.state()
+    assert len(resets) == rechecks
+    assert sum("re-checking" in e.message for e in st.events if e.kind == "plan") == rechecks
+    assert (st.stop_reason or "").startswith("gave up: floor explored")

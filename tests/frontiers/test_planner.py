@@ -191,6 +191,22 @@ def test_mark_unreachable_and_reset() -> None:
         planner.mark_unreachable((1.5, 2.0))
 
 
+def test_clear_unreachable_brings_marked_goals_back() -> None:
+    free, observed, _semantic, robot = two_room_map()
+    known = free & observed
+    planner = ExplorationPlanner(resolution_m=RES)
+    goal = planner.plan(known, observed, np.zeros(free.shape), robot).require_goal()
+    planner.mark_unreachable(goal)
+    other = planner.plan(known, observed, np.zeros(free.shape), robot).require_goal()
+    assert other != goal
+    assert planner.clear_unreachable() == 1 and planner.clear_unreachable() == 0
+    planner.reset()  # the hysteresis would keep `other`; a fresh plan compares both again
+    planner.mark_unreachable(other)
+    planner.clear_unreachable()
+    again = planner.plan(known, observed, np.zeros(free.shape), robot)
+    assert again.goal_rc == goal  # the marked goal is eligible again, the best one wins
+
+
 def test_fully_known_floor_is_exhausted_and_falsy() -> None:
     free = np.ones((10, 10), dtype=bool)
     planner = ExplorationPlanner(resolution_m=RES)

@@ -166,6 +166,7 @@ class ZondaAgent:
         self._plan: ExplorationPlan | None = None
         self._plan_age = 0
         self._floor_steps = 0
+        self._rechecks_left = self.config.agent.frontier_rechecks
         self._early_next = 0
         self._early_cross = False
         self._tracker = PedestrianTracker(cfg.tracking)
@@ -756,7 +757,7 @@ class ZondaAgent:
             if action is not None:
                 return action
         self._plan_age = 0
-        for _ in range(5):
+        for _ in range(6):
             plan = self._planner.plan(
                 mask, self._observed(fmap), fmap.semantic.normalized(), robot_rc
             )
@@ -764,6 +765,14 @@ class ZondaAgent:
             if plan.goal_rc is None:
                 if self._use_tight():  # no frontier with the margin: try without it
                     mask = self._plan_mask(fmap, dynamic=False)
+                    continue
+                if self._rechecks_left > 0:
+                    # Before calling the floor explored, look at every frontier once more with
+                    # the planner's memory cleared: a goal reached facing away from its
+                    # frontier, or a door blocked for a while, leaves frontiers it skips.
+                    self._rechecks_left -= 1
+                    self._planner.reset()
+                    self._event("plan", "no frontier left: re-checking the skipped ones")
                     continue
                 return self._floor_exhausted(obs, fmap, plan.reason)
             action = self._navigate(obs, fmap, plan.goal_rc)
@@ -837,6 +846,7 @@ class ZondaAgent:
                 self._planner.reset()
                 self._candidate = None
                 self._floor_steps = 0
+                self._rechecks_left = self.config.agent.frontier_rechecks
                 self._early_next = 0
                 self._early_cross = False
                 self._spin_turns = 0
@@ -973,6 +983,7 @@ class ZondaAgent:
             return False
         self._tight = True
         self._tight_left = self.config.agent.tight_planning_steps
+        self._planner.clear_unreachable()  # unreachable with the margin, maybe not without
         self._event("plan", "no plan with the planning margin: planning with the robot radius")
         return True
 

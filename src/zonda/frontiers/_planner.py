@@ -122,6 +122,7 @@ class _State:
     goal_rc: tuple[int, int] | None = None
     abandoned: list[tuple[int, int]] = field(default_factory=list)
     blocked: list[tuple[int, int]] = field(default_factory=list)
+    unreachable: list[tuple[int, int]] = field(default_factory=list)  # marked by the caller
     block_cells: IntArray | None = None  # frontier cells of the current goal's block
 
 
@@ -186,6 +187,24 @@ class ExplorationPlanner:
         """Forget the goal, the given-up goals and the unreachable marks (e.g. a new floor)."""
         self._state = _State()
 
+    def clear_unreachable(self) -> int:
+        """Forget the cells given to :meth:`mark_unreachable` (reached goals stay skipped);
+        returns how many there were.
+
+        For a caller that now plans on a less conservative mask, where those goals may be
+        reachable after all.
+
+        Examples
+        --------
+        >>> planner = ExplorationPlanner(resolution_m=0.1)
+        >>> planner.mark_unreachable((3, 4)); planner.clear_unreachable()
+        1
+        """
+        marked = set(self._state.unreachable)
+        self._state.blocked = [c for c in self._state.blocked if c not in marked]
+        self._state.unreachable = []
+        return len(marked)
+
     def mark_unreachable(self, cell_rc: ArrayLike) -> None:
         """Skip frontiers within ``unreachable_radius_m`` of ``cell_rc`` from now on.
 
@@ -204,6 +223,7 @@ class ExplorationPlanner:
             )
         cell = (int(raw[0]), int(raw[1]))
         self._state.blocked.append(cell)
+        self._state.unreachable.append(cell)
         goal = self._state.goal_rc
         radius = self.config.unreachable_radius_m / self.resolution_m
         if (
