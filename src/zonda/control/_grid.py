@@ -239,7 +239,6 @@ def _astar_kernel(
     g: FloatArray,
     pred: NDArray[np.int32] | IntArray,
     heap_f: FloatArray,
-    heap_g: FloatArray,
     heap_n: IntArray,
     stack: IntArray,
     start: int,
@@ -253,13 +252,13 @@ def _astar_kernel(
     ``state`` is the padded grid flattened (0 blocked, 1 free; the border is blocked); the
     search marks it 3 where ``g`` (cost so far, uninitialised buffer) holds a value and 2 where
     the cell is expanded; ``pred`` (uninitialised) gets each reached cell's parent. The octile
-    heuristic is consistent, so every node is expanded once, in non-decreasing ``f = g + h``;
-    ties go to the larger ``g``. A successor
+    heuristic is consistent, so every node is expanded once, in non-decreasing ``f = g + h``
+    (ties in any order: comparing ``g`` too was measured 20-30 % slower). A successor
     whose ``f`` equals the current one (a zero reduced cost, common on open ground) is pushed on
     a stack that is served before the heap: it is a minimum too, so the order stays valid. True
     differences between two ``f`` values are sums ``a + b * sqrt(2)`` of integers, never below
     about ``1 / (2.5 * path steps)``, so the 1e-9 tie tolerance only absorbs rounding.
-    ``heap_f``, ``heap_g``, ``heap_n`` (the open list) and ``stack`` are preallocated buffers
+    ``heap_f``, ``heap_n`` (the open list) and ``stack`` are preallocated buffers
     (never reassigned here: a growing array would cost reference counting in the hot loop).
     Returns the padded flat indices of the path from start to goal; empty when the goal is
     unreachable, ``[-1]`` when a buffer ran full (the caller retries with larger ones).
@@ -275,7 +274,6 @@ def _astar_kernel(
     state[start] = 3
     pred[start] = -1
     heap_f[0] = 0.0
-    heap_g[0] = 0.0
     heap_n[0] = start
     size = 1
     f0 = 0.0
@@ -290,7 +288,6 @@ def _astar_kernel(
             size -= 1
             if size > 0:  # sift the last entry down from the root
                 lf = heap_f[size]
-                lg = heap_g[size]
                 ln = heap_n[size]
                 i = 0
                 while True:
@@ -300,18 +297,16 @@ def _astar_kernel(
                     fc = heap_f[c]
                     if c + 1 < size:
                         fd = heap_f[c + 1]
-                        if fd < fc or (fd == fc and heap_g[c + 1] > heap_g[c]):
+                        if fd < fc:
                             c += 1
                             fc = fd
-                    if fc < lf or (fc == lf and heap_g[c] > lg):
+                    if fc < lf:
                         heap_f[i] = fc
-                        heap_g[i] = heap_g[c]
                         heap_n[i] = heap_n[c]
                         i = c
                     else:
                         break
                 heap_f[i] = lf
-                heap_g[i] = lg
                 heap_n[i] = ln
         if state[u] == 2:
             continue  # already expanded (a stale duplicate)
@@ -371,14 +366,12 @@ def _astar_kernel(
             while i > 0:  # sift the new entry up
                 p = (i - 1) >> 1
                 fp = heap_f[p]
-                if fp < fv or (fp == fv and heap_g[p] >= nv):
+                if fp <= fv:
                     break
                 heap_f[i] = fp
-                heap_g[i] = heap_g[p]
                 heap_n[i] = heap_n[p]
                 i = p
             heap_f[i] = fv
-            heap_g[i] = nv
             heap_n[i] = v
     if not found:
         return np.empty(0, dtype=np.int64)
@@ -438,7 +431,6 @@ def _astar_numba(
             state.ravel(),
             np.empty(n),
             np.empty(n, dtype=np.int32 if n < 2**31 else np.int64),
-            np.empty(cap),
             np.empty(cap),
             np.empty(cap, dtype=np.int64),
             np.empty(cap, dtype=np.int64),
