@@ -469,17 +469,23 @@ class FloorMap:
         s = self._stride
         medians = np.full(n, np.nan)
         crops: list[tuple[int, int, int, int, BoolArray] | None] = []
+        masks = detections.masks
+        # the masks' extents at full resolution (contiguous rows), mapped to the strided grid:
+        # a superset of the strided mask's extent
+        rows_any: BoolArray | None = None if masks is None else np.any(masks, axis=2)
         for i in range(n):
-            if detections.masks is not None:
-                mask = detections.masks[i, ::s, ::s]
-                rows_hit = np.flatnonzero(mask.any(axis=1))
+            if masks is not None and rows_any is not None:
+                rows_hit = np.flatnonzero(rows_any[i])
                 if rows_hit.size == 0:
                     crops.append(None)
                     continue
-                r0, r1 = int(rows_hit[0]), int(rows_hit[-1]) + 1
-                cols_hit = np.flatnonzero(mask[r0:r1].any(axis=0))
-                c0, c1 = int(cols_hit[0]), int(cols_hit[-1]) + 1
-                seen = mask[r0:r1, c0:c1] & valid[r0:r1, c0:c1]
+                cols_hit = np.flatnonzero(masks[i, rows_hit[0] : rows_hit[-1] + 1].any(axis=0))
+                r0, r1 = -(-int(rows_hit[0]) // s), int(rows_hit[-1]) // s + 1
+                c0, c1 = -(-int(cols_hit[0]) // s), int(cols_hit[-1]) // s + 1
+                if r0 >= r1 or c0 >= c1:
+                    crops.append(None)
+                    continue
+                seen = masks[i, r0 * s : r1 * s : s, c0 * s : c1 * s : s] & valid[r0:r1, c0:c1]
             else:  # boxes only: the box interior
                 x_min, y_min, x_max, y_max = detections.boxes_xyxy[i]
                 r0 = max(0, math.ceil(max(y_min, 0.0) / s))
