@@ -272,14 +272,20 @@ class FloorMap:
             (c0, c1), (r0, r1) = window_f
             window = (r0, r1, c0, c1)
             keep = ws.get("keep", shape, bool)
-            np.copyto(keep, valid)
             low, high = self.traversable.height_band_m
-            if z_range[0] < low:  # (the checks the frustum cannot fail are skipped)
-                np.greater_equal(pz, np.float32(low), out=tmp)
-                keep &= tmp
+            checks: list[tuple[Any, float]] = []  # (checks the frustum cannot fail: skipped)
+            if z_range[0] < low:
+                checks.append((np.greater_equal, low))
             if z_range[1] > high:
-                np.less_equal(pz, np.float32(high), out=tmp)
-                keep &= tmp
+                checks.append((np.less_equal, high))
+            if checks:
+                checks[0][0](pz, np.float32(checks[0][1]), out=keep)
+                keep &= valid
+                for op, bound in checks[1:]:
+                    op(pz, np.float32(bound), out=tmp)
+                    keep &= tmp
+            else:
+                np.copyto(keep, valid)
             n_grid = n_valid
             if not inside_all:
                 in_grid = ws.get("in_grid", shape, bool)
