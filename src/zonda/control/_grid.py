@@ -11,6 +11,11 @@ once. :func:`astar` is A* expressed as Dijkstra on the reduced costs
 ``w'(u, v) = w(u, v) - h(u) + h(v) >= 0`` with the octile heuristic ``h`` (consistent), cut off
 by a distance limit that grows geometrically until the goal is settled: exactly the nodes A*
 would expand (``g + h <= limit``) are searched, and the result is exact.
+
+With the optional package numba installed, :func:`astar` runs instead (``backend="auto"``) a
+numba-compiled A* on the grid itself (:func:`_astar_kernel`, plain Python that numba compiles on
+first use and caches on disk): the same metric and heuristic, exact as well, several times
+faster, and without building the graph.
 """
 
 from __future__ import annotations
