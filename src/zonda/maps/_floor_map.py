@@ -7,8 +7,15 @@ the object map (voxel observations plus detection evidence).
 
 The back-projection is separable: with ``r_x(u) = (u - cx) / fx`` and ``r_y(v) = (v - cy) / fy``
 the world direction of pixel ``(v, u)`` is ``R[:, 0] r_x(u) + R[:, 1] r_y(v) + R[:, 2]``, an
-outer sum of two vectors per axis; points are ``t + d * direction`` in float32, relative to the
-grid origin and the base height so float32 keeps sub-millimetre precision.
+outer sum of two vectors per axis; points are ``t + d * direction`` in float32, in cell units of
+a window (the bounding box of the view frustum) for x, y and in metres above the base height for
+z, so float32 keeps sub-millimetre precision.
+
+With voxels aligned to the cells (the default) the frame is then one pass of window-local voxel
+indices per pixel: runs of equal indices along the image rows are reduced once (count, sum, min,
+max) and feed both the object map's voxel observations and the traversable map's height bins;
+detections read the indices of their mask pixels. Other voxel sizes take a general per-point
+path that builds the same maps.
 """
 
 from __future__ import annotations
