@@ -320,6 +320,26 @@ def test_numba_search_restarts_when_its_open_list_runs_full(backend_name: str) -
             )
 
 
+def test_auto_backend_falls_back_to_scipy_when_numba_cannot_compile() -> None:
+    grid = np.ones((4, 5), dtype=bool)
+    grid[1:3, 2] = False
+
+    def broken() -> None:
+        raise ImportError("numba is broken here")
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(_grid, "_numba_available", lambda: True)
+        mp.setattr(_grid, "_compiled_kernel", broken)
+        mp.setattr(_grid, "_numba_broken", [])
+        with pytest.raises(ImportError, match="numba is broken here"):
+            astar(grid, (1, 0), (1, 4), backend="numba")
+        with pytest.warns(RuntimeWarning, match="uses the scipy backend"):
+            path = astar(grid, (1, 0), (1, 4), backend="auto")
+        assert path.length_m == pytest.approx(2 + 2 * SQRT2)
+        _assert_valid_path(path, grid)
+        assert _grid._numba_broken  # later calls go to scipy without trying again
+
+
 def test_astar_backend_choice_errors() -> None:
     grid = np.ones((3, 3), dtype=bool)
     with pytest.raises(InvalidInputError, match="backend must be one of"):

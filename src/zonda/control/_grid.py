@@ -24,6 +24,7 @@ import hashlib
 import importlib.util
 import math
 import threading
+import warnings
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -393,9 +394,12 @@ def _astar_kernel(
     return out
 
 
+_numba_broken: list[str] = []  # why numba failed to import or compile, once it has
+
+
 def _numba_available() -> bool:
     """Whether the optional compiled A* backend can be used (nothing is imported to find out)."""
-    return importlib.util.find_spec("numba") is not None
+    return not _numba_broken and importlib.util.find_spec("numba") is not None
 
 
 def _compiled_kernel() -> Callable[..., IntArray]:
@@ -414,6 +418,7 @@ def _astar_numba(
     start: tuple[int, int],
     goal: tuple[int, int],
     *,
+    kernel: Callable[..., IntArray] | None = None,
     capacity: int | None = None,
 ) -> IntArray:
     """``(N, 2)`` cells of an exact path with the compiled kernel; empty when unreachable.
@@ -422,7 +427,8 @@ def _astar_numba(
     """
     rows, cols = grid.shape
     width = cols + 2
-    kernel = _compiled_kernel()
+    if kernel is None:
+        kernel = _compiled_kernel()
     n = (rows + 2) * width
     # The buffers are allocated, not written: only the pages the search touches cost anything.
     # The open list rarely holds more than a small fraction of the cells; when a buffer runs
@@ -665,7 +671,20 @@ def astar(
     if start == goal:
         return GridPath(np.array([start], dtype=np.int64), 0.0)
     if use_numba:
-        return _astar_with_numba(grid, start, goal, res)
+        try:
+            kernel = _compiled_kernel()
+        except Exception as exc:  # a numba that does not import or compile here
+            if backend == "numba":
+                raise
+            warnings.warn(
+                f"numba could not compile the A* kernel ({exc!r}); astar uses the scipy "
+                "backend from now on",
+                RuntimeWarning,
+                stacklevel=2,
+            )
+            _numba_broken.append(repr(exc))
+        else:
+            return _astar_with_numba(grid, start, goal, res, kernel)
     graph = _graph(grid)
     cols = grid.shape[1]
     s = int(graph.node_of_flat[start[0] * cols + start[1]])
@@ -748,7 +767,11 @@ def _reduced_costs(graph: _GridGraph, goal: tuple[int, int]) -> FloatArray:
 
 
 def _astar_with_numba(
-    grid: BoolArray, start: tuple[int, int], goal: tuple[int, int], res: float
+    grid: BoolArray,
+    start: tuple[int, int],
+    goal: tuple[int, int],
+    res: float,
+    kernel: Callable[..., IntArray],
 ) -> GridPath:
     cols = grid.shape[1]
     cached = _cached_graph(grid)
@@ -758,7 +781,7 @@ def _astar_with_numba(
         g = cached.node_of_flat[goal[0] * cols + goal[1]]
         if labels[s] != labels[g]:
             raise NoPathError(f"no path from {start} to {goal}: they are not connected")
-    cells = _astar_numba(grid, start, goal)
+    cells = _astar_numba(grid, start, goal, kernel=kernel)
     if cells.shape[0] == 0:
         raise NoPathError(f"no path from {start} to {goal}: they are not connected")
     diag = int(np.count_nonzero(np.all(np.diff(cells, axis=0) != 0, axis=1)))
