@@ -321,6 +321,13 @@ class TrackingConfig(_Section):
     initial_velocity_std_mps: float = Field(
         1.0, gt=0.0, description="Initial velocity uncertainty of a new track (m/s)."
     )
+    process_noise_model: Literal["piecewise", "continuous"] = Field(
+        "piecewise",
+        description=(
+            "White acceleration held per step (accel_std_mps2 in m/s^2) or continuous "
+            "(accel_std_mps2^2 is its spectral density, m^2/s^3)."
+        ),
+    )
     horizons_s: tuple[float, ...] = Field(
         (0.5, 1.0, 1.5, 2.0, 2.5, 3.0), min_length=1, description="Prediction times (s)."
     )

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from filterpy.common import Q_discrete_white_noise
+from filterpy.common import Q_continuous_white_noise, Q_discrete_white_noise
 from filterpy.kalman import KalmanFilter
 from hypothesis import given
 from hypothesis import strategies as st
@@ -20,6 +20,14 @@ from zonda.tracking import (
 )
 
 H = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]])
+
+
+def _filterpy_q(model, dt, accel):
+    if model == "continuous":
+        return Q_continuous_white_noise(
+            dim=2, dt=dt, spectral_density=accel**2, block_size=2, order_by_dim=False
+        )
+    return Q_discrete_white_noise(dim=2, dt=dt, var=accel**2, block_size=2, order_by_dim=False)
 
 
 def _filterpy(x0, p0, meas_std):
@@ -38,8 +46,9 @@ def _filterpy(x0, p0, meas_std):
     accel=st.floats(0.05, 3.0),
     meas=st.floats(0.01, 1.0),
     shared=st.booleans(),
+    model=st.sampled_from(["piecewise", "continuous"]),
 )
-def test_agrees_with_filterpy_per_track(n, steps, seed, accel, meas, shared):
+def test_agrees_with_filterpy_per_track(n, steps, seed, accel, meas, shared, model):
     rng = np.random.default_rng(seed)
     z0 = rng.uniform(-10, 10, (n, 2))
     x, p = kf_init(z0, measurement_std_m=meas, initial_velocity_std_mps=1.0)
@@ -47,7 +56,13 @@ def test_agrees_with_filterpy_per_track(n, steps, seed, accel, meas, shared):
     for _ in range(steps):
         # one step for all tracks, or a different step per track; always varying over time
         dt = np.full(n, rng.uniform(0.01, 2.0)) if shared else rng.uniform(0.01, 2.0, n)
-        x, p = kf_predict(x, p, float(dt[0]) if shared else dt, accel_std_mps2=accel)
+        x, p = kf_predict(
+            x,
+            p,
+            float(dt[0]) if shared else dt,
+            accel_std_mps2=accel,
+            process_noise_model=model,
+        )
         seen = rng.random(n) < 0.7
         z = rng.uniform(-10, 10, (n, 2))
         if seen.any():
@@ -57,9 +72,7 @@ def test_agrees_with_filterpy_per_track(n, steps, seed, accel, meas, shared):
             kf.F = np.array(
                 [[1, 0, dt[i], 0], [0, 1, 0, dt[i]], [0, 0, 1, 0], [0, 0, 0, 1]], dtype=float
             )
-            kf.Q = Q_discrete_white_noise(
-                dim=2, dt=dt[i], var=accel**2, block_size=2, order_by_dim=False
-            )
+            kf.Q = _filterpy_q(model, dt[i], accel)
             kf.predict()
             if seen[i]:
                 kf.update(z[i])
@@ -71,6 +84,15 @@ def test_agrees_with_filterpy_per_track(n, steps, seed, accel, meas, shared):
 def test_process_noise_is_filterpy_discrete_white_noise(dt, accel):
     expected = Q_discrete_white_noise(dim=2, dt=dt, var=accel**2, block_size=2, order_by_dim=False)
     np.testing.assert_allclose(process_noise(dt, accel_std_mps2=accel)[0], expected, rtol=1e-12)
+
+
+@given(dt=st.floats(1e-3, 5.0), accel=st.floats(0.01, 5.0))
+def test_continuous_process_noise_is_filterpy_continuous_white_noise(dt, accel):
+    expected = Q_continuous_white_noise(
+        dim=2, dt=dt, spectral_density=accel**2, block_size=2, order_by_dim=False
+    )
+    got = process_noise(dt, accel_std_mps2=accel, process_noise_model="continuous")[0]
+    np.testing.assert_allclose(got, expected, rtol=1e-12)
 
 
 def test_transition_matrix_moves_by_velocity_times_dt():
@@ -101,13 +123,16 @@ def test_zero_tracks_are_an_ordinary_case():
     assert x.shape == (0, 4) and p.shape == (0, 4, 4)
 
 
-def test_filter_sequences_equals_step_by_step_filtering():
+@pytest.mark.parametrize("model", ["piecewise", "continuous"])
+def test_filter_sequences_equals_step_by_step_filtering(model):
     rng = np.random.default_rng(0)
     seq = np.cumsum(rng.normal(0.0, 0.3, (6, 9, 2)), axis=1)
-    x_b, p_b = filter_sequences(seq, 0.4, measurement_std_m=0.2, accel_std_mps2=0.7)
+    x_b, p_b = filter_sequences(
+        seq, 0.4, measurement_std_m=0.2, accel_std_mps2=0.7, process_noise_model=model
+    )
     x, p = kf_init(seq[:, 0], measurement_std_m=0.2)
     for k in range(1, 9):
-        x, p = kf_predict(x, p, 0.4, accel_std_mps2=0.7)
+        x, p = kf_predict(x, p, 0.4, accel_std_mps2=0.7, process_noise_model=model)
         x, p = kf_update(x, p, seq[:, k], measurement_std_m=0.2)
     np.testing.assert_array_equal(x_b, x)
     np.testing.assert_array_equal(p_b, p)
@@ -172,6 +197,13 @@ def test_bad_noise_parameters_raise():
         process_noise(0.1, accel_std_mps2=-2.0)
     with pytest.raises(InvalidInputError, match="dt_s must be finite and > 0"):
         transition_matrix(-1.0)
+    bad_model = r"process_noise_model must be one of 'piecewise', 'continuous'; got 'cwna'"
+    with pytest.raises(InvalidInputError, match=bad_model):
+        process_noise(0.1, process_noise_model="cwna")
+    with pytest.raises(InvalidInputError, match=bad_model):
+        kf_predict(x, p, 0.1, process_noise_model="cwna")
+    with pytest.raises(InvalidInputError, match=bad_model):
+        filter_sequences(np.zeros((1, 3, 2)), 0.4, process_noise_model="cwna")
 
 
 def test_filter_sequences_errors():

@@ -6,7 +6,7 @@ import itertools
 
 import numpy as np
 import pytest
-from filterpy.common import Q_discrete_white_noise
+from filterpy.common import Q_continuous_white_noise, Q_discrete_white_noise
 from filterpy.kalman import KalmanFilter
 from hypothesis import given
 from hypothesis import strategies as st
@@ -178,9 +178,10 @@ def test_zero_detections_and_zero_tracks_are_ordinary():
     assert times[0] == 0.0
 
 
-def test_tracker_states_equal_filterpy_per_walker():
+@pytest.mark.parametrize("model", ["piecewise", "continuous"])
+def test_tracker_states_equal_filterpy_per_walker(model):
     rng = np.random.default_rng(11)
-    cfg = TrackingConfig()
+    cfg = TrackingConfig(process_noise_model=model)
     tracker = PedestrianTracker(cfg)
     starts = np.array([[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]])
     vel = np.array([[0.5, 0.2], [-0.4, 0.6], [0.0, -0.7]])
@@ -194,9 +195,18 @@ def test_tracker_states_equal_filterpy_per_walker():
         for w, kf in filters.items():
             dt = t - t_prev
             kf.F = np.array([[1, 0, dt, 0], [0, 1, 0, dt], [0, 0, 1, 0], [0, 0, 0, 1]], float)
-            kf.Q = Q_discrete_white_noise(
-                dim=2, dt=dt, var=cfg.accel_std_mps2**2, block_size=2, order_by_dim=False
-            )
+            if model == "continuous":
+                kf.Q = Q_continuous_white_noise(
+                    dim=2,
+                    dt=dt,
+                    spectral_density=cfg.accel_std_mps2**2,
+                    block_size=2,
+                    order_by_dim=False,
+                )
+            else:
+                kf.Q = Q_discrete_white_noise(
+                    dim=2, dt=dt, var=cfg.accel_std_mps2**2, block_size=2, order_by_dim=False
+                )
             kf.predict()
             if seen[w]:
                 kf.update(pos[w])

@@ -7,7 +7,8 @@ gated Hungarian assignment (:func:`associate`), and :class:`PedestrianTracker` h
 Predictions ``p(t) = p + v t`` (:func:`predict_positions`) are rasterised with a safety
 inflation into a dynamic layer (:func:`rasterize_predictions`) and a time-indexed stack for MPPI
 (:func:`rasterize_prediction_layers`). The ETH/UCY loader and metrics evaluate predictions on
-real trajectories.
+real trajectories; :func:`fit_noise_parameters` fits the filter's noise to trajectory data by
+maximum likelihood.
 
 Examples
 --------
@@ -31,6 +32,7 @@ from zonda.tracking._eth_ucy import (
     load_eth_ucy,
     trajectory_windows,
 )
+from zonda.tracking._fit import NoiseFit, fit_noise_parameters, innovation_log_likelihood
 from zonda.tracking._kalman import (
     filter_sequences,
     kf_init,
@@ -52,6 +54,7 @@ from zonda.tracking._tracker import (
 
 __all__ = [
     "Association",
+    "NoiseFit",
     "PedestrianTracker",
     "PedestrianTrajectories",
     "PersonCentroids",
@@ -61,7 +64,9 @@ __all__ = [
     "current_positions",
     "displacement_errors",
     "filter_sequences",
+    "fit_noise_parameters",
     "future_at",
+    "innovation_log_likelihood",
     "kf_init",
     "kf_predict",
     "kf_update",

@@ -164,15 +164,19 @@ def _read_rows(path: Path) -> FloatArray:
 
 
 def trajectory_windows(
-    trajectories: PedestrianTrajectories, *, length: int = 20
+    trajectories: PedestrianTrajectories, *, length: int = 20, stride: int = 1
 ) -> tuple[FloatArray, IntArray]:
-    """Every run of ``length`` consecutive annotated steps of one pedestrian (stride one step).
+    """Every run of ``length`` consecutive annotated steps of one pedestrian.
 
     Parameters
     ----------
     trajectories : PedestrianTrajectories
     length : int, keyword-only
         Steps per window, ``L`` (8 observed + 12 predicted = 20 in the usual protocol).
+    stride : int, keyword-only
+        Steps between the starts of a pedestrian's windows, counted from the start of each
+        unbroken stretch of annotation. 1 (the protocol) gives every window; ``stride = length``
+        cuts each stretch into disjoint windows (no step counted twice).
 
     Returns
     -------
@@ -184,7 +188,8 @@ def trajectory_windows(
     Raises
     ------
     InvalidInputError
-        When ``length < 1`` or ``trajectories`` is not a :class:`PedestrianTrajectories`.
+        When ``length < 1``, ``stride < 1`` or ``trajectories`` is not a
+        :class:`PedestrianTrajectories`.
 
     Examples
     --------
@@ -194,6 +199,8 @@ def trajectory_windows(
     >>> w, keys = trajectory_windows(t, length=3)
     >>> w.shape, keys[:, 2].tolist()
     ((3, 3, 2), [0, 10, 20])
+    >>> trajectory_windows(t, length=2, stride=2)[1][:, 2].tolist()
+    [0, 20]
     """
     if not isinstance(trajectories, PedestrianTrajectories):
         raise InvalidInputError(
@@ -201,6 +208,8 @@ def trajectory_windows(
         )
     if isinstance(length, bool) or not isinstance(length, int) or length < 1:
         raise InvalidInputError(f"length must be an integer >= 1, got {length!r}")
+    if isinstance(stride, bool) or not isinstance(stride, int) or stride < 1:
+        raise InvalidInputError(f"stride must be an integer >= 1, got {stride!r}")
     k = len(trajectories)
     if k < length:
         return np.zeros((0, length, 2)), np.zeros((0, 3), dtype=np.int64)
@@ -213,6 +222,15 @@ def trajectory_windows(
         & (fr[end] - fr[start] == (length - 1) * trajectories.frame_step)
     )
     first = start[ok]
+    if stride > 1:
+        # Position of each row within its unbroken stretch (same sequence and pedestrian,
+        # consecutive frames).
+        brk = np.ones(k, dtype=bool)
+        brk[1:] = (np.diff(ped) != 0) | (np.diff(seq) != 0)
+        brk[1:] |= np.diff(fr) != trajectories.frame_step
+        stretch_start = np.flatnonzero(brk)
+        pos = np.arange(k) - stretch_start[np.cumsum(brk) - 1]
+        first = first[pos[first] % stride == 0]
     windows = trajectories.xy[first[:, None] + np.arange(length)]
     keys = np.stack([seq[first], ped[first], fr[first]], axis=1)
     return windows, keys

@@ -1,15 +1,27 @@
 """A constant-velocity Kalman filter over ``N`` tracks at once.
 
 State ``x = [x, y, vx, vy]`` per track, stacked as ``(N, 4)``; covariances ``(N, 4, 4)``.
-The motion model is constant velocity with piecewise-constant white acceleration of standard
-deviation ``sigma_a`` over each interval ``dt``:
+The motion model is constant velocity driven by white acceleration, in one of two standard
+discretisations (Bar-Shalom, Li and Kirubarajan, *Estimation with Applications to Tracking and
+Navigation*, 6.2-6.3), chosen by ``process_noise_model``:
 
-.. math::
+- ``"piecewise"`` (the default): an acceleration of standard deviation ``sigma_a`` held constant
+  over each interval ``dt``,
 
-    F = \\begin{bmatrix} I_2 & dt\\,I_2 \\\\ 0 & I_2 \\end{bmatrix}, \\qquad
-    Q = \\sigma_a^2 \\begin{bmatrix} dt^4/4\\,I_2 & dt^3/2\\,I_2 \\\\
-    dt^3/2\\,I_2 & dt^2\\,I_2 \\end{bmatrix},
+  .. math::
 
+      Q = \\sigma_a^2 \\begin{bmatrix} dt^4/4\\,I_2 & dt^3/2\\,I_2 \\\\
+      dt^3/2\\,I_2 & dt^2\\,I_2 \\end{bmatrix};
+
+- ``"continuous"``: continuous-time white acceleration of power spectral density
+  ``q = sigma_a^2`` (m^2/s^3), which makes the velocity a Wiener process,
+
+  .. math::
+
+      Q = q \\begin{bmatrix} dt^3/3\\,I_2 & dt^2/2\\,I_2 \\\\
+      dt^2/2\\,I_2 & dt\\,I_2 \\end{bmatrix};
+
+and in both ``F = [[I_2, dt I_2], [0, I_2]]``;
 the measurement is the position, ``z = H x + v`` with ``H = [I_2, 0]`` and
 ``R = sigma_z^2 I_2``. The covariance update ``P - K H P`` (symmetrised) equals, for the optimal
 gain, the Joseph form filterpy's ``KalmanFilter`` uses, so the two agree to rounding (the tests
@@ -24,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from zonda._typing import ArrayLike, FloatArray
-from zonda._validation import check_array, check_positive
+from zonda._validation import check_array, check_choice, check_positive
 from zonda.errors import InvalidInputError
 
 __all__ = [
@@ -35,6 +47,20 @@ __all__ = [
     "process_noise",
     "transition_matrix",
 ]
+
+#: The discretisations of white acceleration :func:`process_noise` knows.
+_PROCESS_NOISE_MODELS = ("piecewise", "continuous")
+
+
+def _check_model(process_noise_model: str) -> str:
+    return check_choice(process_noise_model, "process_noise_model", _PROCESS_NOISE_MODELS)
+
+
+def _q_blocks(dt: float | FloatArray, var: float, model: str) -> tuple[Any, Any, Any]:
+    """Position-position, position-velocity and velocity-velocity entries of ``Q`` per axis."""
+    if model == "continuous":
+        return var * dt**3 / 3.0, var * dt**2 / 2.0, var * dt
+    return var * dt**4 / 4.0, var * dt**3 / 2.0, var * dt**2
 
 
 def _check_dt(dt_s: ArrayLike, n: int) -> FloatArray:
@@ -113,19 +139,28 @@ def _transition(dt: FloatArray) -> FloatArray:
     return f
 
 
-def process_noise(dt_s: ArrayLike, *, accel_std_mps2: float = 0.5) -> FloatArray:
+def process_noise(
+    dt_s: ArrayLike, *, accel_std_mps2: float = 0.5, process_noise_model: str = "piecewise"
+) -> FloatArray:
     """White-acceleration process noise ``Q(dt)`` of the constant-velocity model.
 
-    ``Q = sigma_a^2 G G^T`` per axis with ``G = [dt^2 / 2, dt]^T`` (piecewise-constant white
-    acceleration), laid out for the state order ``(x, y, vx, vy)``. This equals filterpy's
-    ``Q_discrete_white_noise(dim=2, dt=dt, var=sigma_a**2, block_size=2, order_by_dim=False)``.
+    Laid out for the state order ``(x, y, vx, vy)``. ``"piecewise"``: ``Q = sigma_a^2 G G^T``
+    per axis with ``G = [dt^2 / 2, dt]^T`` (an acceleration held constant over the step), equal
+    to filterpy's ``Q_discrete_white_noise(dim=2, dt=dt, var=sigma_a**2, block_size=2,
+    order_by_dim=False)``. ``"continuous"``: ``Q = q [[dt^3/3, dt^2/2], [dt^2/2, dt]]`` per axis
+    with spectral density ``q = sigma_a^2`` (the velocity is a Wiener process), equal to
+    filterpy's ``Q_continuous_white_noise(dim=2, dt=dt, spectral_density=q, block_size=2,
+    order_by_dim=False)``.
 
     Parameters
     ----------
     dt_s : float or array-like of shape (N,)
         Time steps in seconds, finite and > 0.
     accel_std_mps2 : float, keyword-only
-        Standard deviation of the acceleration ``sigma_a`` (m/s^2), > 0.
+        ``sigma_a`` > 0: the acceleration's standard deviation (m/s^2) for ``"piecewise"``, the
+        square root of its spectral density (m/s^1.5) for ``"continuous"``.
+    process_noise_model : {"piecewise", "continuous"}, keyword-only
+        The discretisation.
 
     Returns
     -------
@@ -134,25 +169,27 @@ def process_noise(dt_s: ArrayLike, *, accel_std_mps2: float = 0.5) -> FloatArray
     Raises
     ------
     InvalidInputError
-        When a step is not finite or not > 0, or ``accel_std_mps2`` is not > 0.
+        When a step is not finite or not > 0, ``accel_std_mps2`` is not > 0, or the model is
+        not one of the two.
 
     Examples
     --------
     >>> q = process_noise(1.0, accel_std_mps2=2.0)[0]
     >>> q[0, 0].item(), q[0, 2].item(), q[2, 2].item()
     (1.0, 2.0, 4.0)
+    >>> q = process_noise(3.0, accel_std_mps2=1.0, process_noise_model="continuous")[0]
+    >>> q[0, 0].item(), q[0, 2].item(), q[2, 2].item()
+    (9.0, 4.5, 3.0)
     """
     dt = _check_dt(dt_s, int(np.size(dt_s)))
     sigma = check_positive(accel_std_mps2, "accel_std_mps2")
-    return _process_noise(dt, sigma * sigma)
+    return _process_noise(dt, sigma * sigma, _check_model(process_noise_model))
 
 
-def _process_noise(dt: FloatArray, var: float) -> FloatArray:
+def _process_noise(dt: FloatArray, var: float, model: str = "piecewise") -> FloatArray:
     n = dt.shape[0]
     q = np.zeros((n, 4, 4))
-    pp = var * dt**4 / 4.0
-    pv = var * dt**3 / 2.0
-    vv = var * dt**2
+    pp, pv, vv = _q_blocks(dt, var, model)
     for i in (0, 1):
         q[:, i, i] = pp
         q[:, i, i + 2] = pv
@@ -227,6 +264,7 @@ def kf_predict(
     dt_s: ArrayLike,
     *,
     accel_std_mps2: float = 0.5,
+    process_noise_model: str = "piecewise",
 ) -> tuple[FloatArray, FloatArray]:
     """Predict ``N`` tracks forward by ``dt_s``: ``x' = F x``, ``P' = F P F^T + Q``.
 
@@ -239,7 +277,9 @@ def kf_predict(
     dt_s : float or array-like of shape (N,)
         Time step in seconds (one for all tracks, or one per track), finite and > 0.
     accel_std_mps2 : float, keyword-only
-        White-acceleration standard deviation ``sigma_a`` (m/s^2), > 0.
+        White-acceleration ``sigma_a`` > 0 (see :func:`process_noise`).
+    process_noise_model : {"piecewise", "continuous"}, keyword-only
+        The discretisation of ``Q`` (see :func:`process_noise`).
 
     Returns
     -------
@@ -250,7 +290,8 @@ def kf_predict(
     Raises
     ------
     InvalidInputError
-        Wrong shapes, non-finite values, a step that is not > 0, or ``accel_std_mps2 <= 0``.
+        Wrong shapes, non-finite values, a step that is not > 0, ``accel_std_mps2 <= 0`` or an
+        unknown ``process_noise_model``.
 
     Examples
     --------
@@ -261,17 +302,18 @@ def kf_predict(
     x, p = _check_states(states, covariances)
     dt = _check_dt(dt_s, x.shape[0])
     sigma = check_positive(accel_std_mps2, "accel_std_mps2")
+    model = _check_model(process_noise_model)
     shared = np.ndim(dt_s) == 0 and dt.size > 0
-    return _predict(x, p, float(dt[0]) if shared else dt, sigma * sigma)
+    return _predict(x, p, float(dt[0]) if shared else dt, sigma * sigma, model)
 
 
 def _predict(
-    x: FloatArray, p: FloatArray, dt: float | FloatArray, var: float
+    x: FloatArray, p: FloatArray, dt: float | FloatArray, var: float, model: str = "piecewise"
 ) -> tuple[FloatArray, FloatArray]:
     """``F x`` and ``F P F^T + Q``; one shared step (a float) or one per track ((N,) array)."""
     if isinstance(dt, float):
         # One (4, 4) pair broadcast over the tracks.
-        pp, pv, vv = var * dt**4 / 4.0, var * dt**3 / 2.0, var * dt**2
+        pp, pv, vv = _q_blocks(dt, var, model)
         f = np.array([[1.0, 0.0, dt, 0.0], [0.0, 1.0, 0.0, dt], [0, 0, 1.0, 0], [0, 0, 0, 1.0]])
         q = np.array(
             [[pp, 0.0, pv, 0.0], [0.0, pp, 0.0, pv], [pv, 0.0, vv, 0.0], [0.0, pv, 0.0, vv]]
@@ -279,7 +321,7 @@ def _predict(
         ft = f.T
         x_new: FloatArray = x @ ft
     else:
-        f, q = _transition(dt), _process_noise(dt, var)
+        f, q = _transition(dt), _process_noise(dt, var, model)
         ft = np.swapaxes(f, 1, 2)
         x_new = (x[:, None, :] @ ft)[:, 0, :]
     p_new: FloatArray = f @ p @ ft + q
@@ -333,6 +375,14 @@ def kf_update(
 
 
 def _update(x: FloatArray, p: FloatArray, z: FloatArray, r: float) -> tuple[FloatArray, FloatArray]:
+    x_new, p_new, _, _, _ = _update_terms(x, p, z, r)
+    return x_new, p_new
+
+
+def _update_terms(
+    x: FloatArray, p: FloatArray, z: FloatArray, r: float
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """The update, and the innovations ``y`` (N, 2), ``S^-1`` (N, 2, 2) and ``det S`` (N,)."""
     # H selects the position, so P H^T = P[:, :, :2], H P = P[:, :2, :], and S is 2x2 with an
     # explicit inverse. For the optimal gain the Joseph form filterpy uses,
     # (I - K H) P (I - K H)^T + K R K^T, equals P - K H P; it is symmetrised after.
@@ -347,10 +397,11 @@ def _update(x: FloatArray, p: FloatArray, z: FloatArray, r: float) -> tuple[Floa
     s_inv[:, 1, 0] = -s10 / det
     s_inv[:, 1, 1] = s00 / det
     k = p[:, :, :2] @ s_inv  # (N, 4, 2)
-    x_new: FloatArray = x + (k @ (z - x[:, :2])[:, :, None])[:, :, 0]
+    y = z - x[:, :2]
+    x_new: FloatArray = x + (k @ y[:, :, None])[:, :, 0]
     p_new = p - k @ p[:, :2, :]
     p_sym: FloatArray = 0.5 * (p_new + np.swapaxes(p_new, 1, 2))
-    return x_new, p_sym
+    return x_new, p_sym, y, s_inv, det
 
 
 def filter_sequences(
@@ -360,6 +411,7 @@ def filter_sequences(
     measurement_std_m: float = 0.1,
     accel_std_mps2: float = 0.5,
     initial_velocity_std_mps: float = 1.0,
+    process_noise_model: str = "piecewise",
 ) -> tuple[FloatArray, FloatArray]:
     """Filter ``N`` position sequences of ``T`` steps at once; the state after the last step.
 
@@ -374,6 +426,8 @@ def filter_sequences(
         Time between steps (s), > 0.
     measurement_std_m, accel_std_mps2, initial_velocity_std_mps : float, keyword-only
         Filter parameters (see :class:`~zonda.config.TrackingConfig`).
+    process_noise_model : {"piecewise", "continuous"}, keyword-only
+        The discretisation of ``Q`` (see :func:`process_noise`).
 
     Returns
     -------
@@ -384,7 +438,8 @@ def filter_sequences(
     Raises
     ------
     InvalidInputError
-        Wrong shape or non-finite positions, ``T = 0``, or a parameter that is not > 0.
+        Wrong shape or non-finite positions, ``T = 0``, a parameter that is not > 0 or an
+        unknown ``process_noise_model``.
 
     Examples
     --------
@@ -407,8 +462,9 @@ def filter_sequences(
     s_z = check_positive(measurement_std_m, "measurement_std_m")
     s_a = check_positive(accel_std_mps2, "accel_std_mps2")
     s_v = check_positive(initial_velocity_std_mps, "initial_velocity_std_mps")
+    model = _check_model(process_noise_model)
     x, p = _init(z[:, 0], s_z, s_v)
     for k in range(1, z.shape[1]):
-        x, p = _predict(x, p, step, s_a * s_a)
+        x, p = _predict(x, p, step, s_a * s_a, model)
         x, p = _update(x, p, z[:, k], s_z * s_z)
     return x, p

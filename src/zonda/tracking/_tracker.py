@@ -362,6 +362,7 @@ class PedestrianTracker:
         self.config = config
         self._var_a = config.accel_std_mps2**2
         self._var_z = config.measurement_std_m**2
+        self._q_model = config.process_noise_model
         self._horizons = np.asarray(config.horizons_s, dtype=np.float64)
         self.reset()
 
@@ -427,7 +428,9 @@ class PedestrianTracker:
             return []
         cfg = self.config
         if self._time_s is not None and self._x.shape[0]:
-            self._x, self._p = _predict(self._x, self._p, t - self._time_s, self._var_a)
+            self._x, self._p = _predict(
+                self._x, self._p, t - self._time_s, self._var_a, self._q_model
+            )
         self._time_s = t
         assoc = _associate(self._x[:, :2], z, cfg.gate_m)
         ti, di = assoc.matches[:, 0], assoc.matches[:, 1]
