@@ -340,6 +340,27 @@ def test_auto_backend_falls_back_to_scipy_when_numba_cannot_compile() -> None:
         assert _grid._numba_broken  # later calls go to scipy without trying again
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_reduced_costs_from_the_cone_table_equal_the_direct_formula(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    free = rng.random((23, 31)) >= 0.2
+    graph = _grid._graph(free)
+    cells = np.argwhere(free)
+    goals = [tuple(c) for c in cells[rng.choice(len(cells), size=6, replace=False)]]
+    goals += [(0, 0), (22, 30), (11, 15)]  # corners and the middle: every cone and boundary
+    src_rc = graph.node_rc[:, graph.edge_src].T
+    dst_rc = graph.node_rc[:, graph.csr.indices].T
+    for goal in goals:
+        direct = graph.csr.data - octile_distance(src_rc, goal) + octile_distance(dst_rc, goal)
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr(_grid, "_TABLE_MIN_EDGES", 0)
+            table = _grid._reduced_costs(graph, goal)
+        small = _grid._reduced_costs(graph, goal)
+        assert np.all(table >= 0.0)
+        np.testing.assert_allclose(table, np.maximum(direct, 0.0), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(small, np.maximum(direct, 0.0), rtol=0, atol=1e-12)
+
+
 def test_astar_backend_choice_errors() -> None:
     grid = np.ones((3, 3), dtype=bool)
     with pytest.raises(InvalidInputError, match="backend must be one of"):

@@ -729,6 +729,7 @@ def _cone_table() -> FloatArray:
 
 
 _CONE_TABLE = _cone_table()
+_TABLE_MIN_EDGES = 100_000  # below this, gathering h at both ends is faster (fewer numpy calls)
 
 
 def _reduced_costs(graph: _GridGraph, goal: tuple[int, int]) -> FloatArray:
@@ -737,7 +738,14 @@ def _reduced_costs(graph: _GridGraph, goal: tuple[int, int]) -> FloatArray:
     Most nodes and all their neighbours lie in one linear cone of ``h``, where the reduced cost
     depends on the step direction only (a table look-up per edge, no gathers of ``h``); the
     nodes near the cone boundaries (the goal's row, column and diagonals) are computed exactly.
+    Small graphs (fewer than ``_TABLE_MIN_EDGES`` edges) gather ``h`` at both ends instead.
     """
+    if graph.csr.nnz < _TABLE_MIN_EDGES:
+        h = octile_distance(graph.node_rc.T, np.asarray(goal, dtype=np.float64))
+        small: FloatArray = np.subtract(h[graph.csr.indices], h[graph.edge_src])
+        small += graph.csr.data
+        np.maximum(small, 0.0, out=small)  # rounding only: h is consistent
+        return small
     a = graph.node_rc[0] - goal[0]
     b = graph.node_rc[1] - goal[1]
     abs_a = np.abs(a)
