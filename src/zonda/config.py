@@ -436,6 +436,16 @@ class AgentConfig(_Section):
     initial_spin_turns: int = Field(12, ge=0, description="Turns of the initial 360-degree spin.")
     max_steps: int = Field(500, ge=1, description="Step budget of an episode.")
     max_wait_steps: int = Field(10, ge=0, description="Steps to wait when people block every path.")
+    yield_horizon_s: float = Field(
+        8.0,
+        ge=0.0,
+        description="Not in the paper: a moving, confirmed track whose straight-line path "
+        "passes closer than the clearance (robot radius + person radius + tracking inflation) "
+        "within this time makes the robot step out of its way first, from any mode but VERIFY "
+        "and the stairs; the threat is remembered until that time even when the person leaves "
+        "the camera's view. 0 disables it. The 3 s prediction layer alone reacts too late for "
+        "a person walking at a robot that turns in place.",
+    )
     max_stuck_replans: int = Field(
         40, ge=0, description="Stuck recoveries before the agent gives up."
     )

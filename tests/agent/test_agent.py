@@ -821,3 +821,34 @@ def test_floor_counts_as_explored_only_after_the_rechecks(rechecks: int) -> None
     assert len(resets) == rechecks
     assert sum("re-checking" in e.message for e in st.events if e.kind == "plan") == rechecks
     assert (st.stop_reason or "").startswith("gave up: floor explored")
+
+
+def test_the_robot_steps_aside_for_a_person_walking_at_it() -> None:
+    """Dyna episode 5 of seed 0: the pedestrian walks at the robot while it spins in place. With
+    tracking the robot sees it coming and leaves its path (a "yield" event, motion during the
+    spin); without tracking it does not."""
+    ep = make_episodes("dyna", 12, seed=0)[5]
+    moved = {}
+    for enable in (True, False):
+        env = SimEnv(SimConfig(max_steps=12))
+        cfg = ZondaConfig().with_updates({"tracking": {"enable": enable}})
+        agent = sim_agent(env, ep, cfg)
+        drive(env, agent, ep, 12)
+        st = agent.state()
+        yields = [e for e in st.events if e.kind == "yield"]
+        assert bool(yields) is enable
+        start = np.asarray(ep.start_xy)
+        moved[enable] = float(np.hypot(*(np.asarray(env.trajectory)[-1, :2] - start)))
+    assert moved[True] >= 0.5 and moved[False] < 0.05
+
+
+def test_segment_distance_and_its_position_along() -> None:
+    from zonda.agent._agent import _segment_distance
+
+    pts = np.array([[0.0, 1.0], [2.0, -0.5], [-1.0, 0.0], [5.0, 0.0]])
+    d, along = _segment_distance(pts, np.array([0.0, 0.0]), np.array([4.0, 0.0]))
+    np.testing.assert_allclose(d, [1.0, 0.5, 1.0, 1.0])
+    np.testing.assert_allclose(along, [0.0, 2.0, 0.0, 4.0])
+    d, along = _segment_distance(pts[:1], np.zeros(2), np.zeros(2))  # a standing person
+    np.testing.assert_allclose(d, [1.0])
+    np.testing.assert_allclose(along, [0.0])

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -35,7 +36,12 @@ from zonda.protocols import (
     RoomPrior,
     TargetVerifier,
 )
-from zonda.topology import CrossFloorCommand, CrossFloorOutcome, CrossFloorPlanner
+from zonda.topology import (
+    CrossFloorCommand,
+    CrossFloorOutcome,
+    CrossFloorPhase,
+    CrossFloorPlanner,
+)
 from zonda.tracking import (
     PedestrianTracker,
     Track,
@@ -50,6 +56,40 @@ from zonda.verify import ApproachGoal, MultiViewVerifier, approach_cell, make_vi
 __all__ = ["ZondaAgent"]
 
 Action = DiscreteAction | VelocityCommand
+
+
+_MIN_WALK_MPS = 0.2
+"""Tracks slower than this are standing people: the static and prediction layers handle them."""
+
+
+@dataclass(frozen=True)
+class _Threat:
+    """A person on a collision course: its straight path from ``position`` at ``seen_s``."""
+
+    track_id: int
+    position: FloatArray
+    velocity: FloatArray
+    seen_s: float
+    until_s: float
+
+
+_HEADING_SPREAD = 0.2
+"""Heading uncertainty of a walking person's straight-line prediction (rad, about 11 degrees):
+the swath a threat sweeps widens by this times the distance walked."""
+
+
+def _segment_distance(
+    points: FloatArray, a: FloatArray, b: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Distances (N,) from points (N, 2) to the segment from ``a`` to ``b``, and the distance
+    along the segment (N,) of each point's closest point."""
+    ab = b - a
+    length = float(np.hypot(*ab))
+    if length < 1e-9:
+        return np.hypot(*(points - a).T), np.zeros(len(points))
+    t = np.clip(((points - a) @ ab) / length**2, 0.0, 1.0)
+    out: FloatArray = np.hypot(*(points - (a + t[:, None] * ab)).T)
+    return out, t * length
 
 
 class ZondaAgent:
@@ -206,6 +246,8 @@ class ZondaAgent:
             else None
         )
         self._view_seq = 0
+        self._threats: list[_Threat] = []
+        self._evade_goal: tuple[int, int] | None = None
 
     def reset(self, target: str) -> None:
         """Start an episode searching for ``target`` (an open-vocabulary label).
@@ -597,6 +639,9 @@ class ZondaAgent:
             # stuck recovery: turn once (random side) so the next plan starts from a new heading
             self._recover_turns -= 1
             return self._turn(pose, left=bool(self._rng.integers(2)))
+        action = self._yield_to_people(obs, fmap)
+        if action is not None:
+            return action
         if self._mode is Mode.INITIAL_SPIN:
             action = self._spin(obs)
             if action is not None:
@@ -628,6 +673,89 @@ class ZondaAgent:
         if self._mode is Mode.STOP:
             return DiscreteAction.STOP
         return self._turn(pose, left=True)  # pragma: no cover - every mode returned above
+
+    # ---------------------------------------------------------------- people
+
+    def _update_threats(self, now_s: float, robot_xy: FloatArray) -> None:
+        """Remember confirmed, moving tracks whose straight path comes within the clearance of
+        the robot in the next ``agent.yield_horizon_s``; forget threats that have passed."""
+        horizon = self.config.agent.yield_horizon_s
+        clearance = self._yield_clearance()
+        for t in self._tracks:
+            speed = float(np.hypot(*t.velocity))
+            if not t.confirmed or speed < _MIN_WALK_MPS:
+                continue
+            p0 = t.position + t.velocity * max(0.0, now_s - t.last_seen_s)
+            tc = float(np.clip((robot_xy - p0) @ t.velocity / speed**2, 0.0, horizon))
+            miss = float(np.hypot(*(p0 + t.velocity * tc - robot_xy)))
+            if miss < clearance + _HEADING_SPREAD * speed * tc:
+                self._threats = [h for h in self._threats if h.track_id != t.track_id]
+                self._threats.append(
+                    _Threat(t.track_id, p0.copy(), t.velocity.copy(), now_s, now_s + tc + 1.0)
+                )
+        self._threats = [h for h in self._threats if h.until_s > now_s]
+
+    def _yield_clearance(self) -> float:
+        trk = self.config.tracking
+        return self._radius + trk.person_radius_m + trk.inflation_m
+
+    def _yield_to_people(self, obs: Observation, fmap: FloorMap) -> Action | None:
+        """Step out of the way of a person on a collision course (anticipatory yielding).
+
+        The swath a threat sweeps from now to its time of closest approach is cut out of the
+        planning mask; when the robot stands inside it, it drives to the nearest reachable
+        cell outside (within 3 m). ``None``: no threat, or the robot is already clear.
+        """
+        if (
+            not self._tracking
+            or self.config.agent.yield_horizon_s <= 0.0
+            or self._mode in (Mode.STOP, Mode.VERIFY)
+            or (
+                self._mode is Mode.CROSS_FLOOR
+                and self._cross.phase is not CrossFloorPhase.GO_TO_STAIRS
+            )
+        ):
+            return None
+        now = obs.timestamp_s
+        robot_xy = obs.base2world[:2, 3].copy()
+        self._update_threats(now, robot_xy)
+        if not self._threats:
+            self._evade_goal = None
+            return None
+        grid = fmap.grid
+        clearance = self._yield_clearance()
+        robot_rc = self._robot_cell(fmap, obs.base2world)
+        k = math.ceil(3.0 / self._res)
+        r0, c0 = max(0, robot_rc[0] - k), max(0, robot_rc[1] - k)
+        r1, c1 = min(grid.shape[0], robot_rc[0] + k + 1), min(grid.shape[1], robot_rc[1] + k + 1)
+        rr, cc = np.mgrid[r0:r1, c0:c1]
+        centres = grid.cell_to_world(np.column_stack([rr.ravel(), cc.ravel()]))
+        swath = np.zeros(centres.shape[0], dtype=bool)
+        for h in self._threats:
+            a = h.position + h.velocity * (now - h.seen_s)
+            b = h.position + h.velocity * (h.until_s - h.seen_s)
+            dist_m, along_m = _segment_distance(centres, a, b)
+            swath |= dist_m < clearance + _HEADING_SPREAD * along_m
+        if not swath.reshape(rr.shape)[robot_rc[0] - r0, robot_rc[1] - c0]:
+            self._evade_goal = None
+            return None  # clear of every swath: carry on (the planner avoids the predictions)
+        mask = self._free_start(self._static_mask(fmap), fmap, robot_rc)
+        dist = geodesic_distances(mask, [robot_rc], resolution_m=self._res, limit_m=3.0)
+        window = dist[r0:r1, c0:c1].ravel()
+        ok = np.isfinite(window) & ~swath
+        if not ok.any():
+            return None  # nowhere to go: the waiting logic of the planner takes over
+        best = int(np.argmin(np.where(ok, window, np.inf)))
+        goal = (int(rr.ravel()[best]), int(cc.ravel()[best]))
+        if goal != self._evade_goal:
+            self._evade_goal = goal
+            self._clear_path()
+            self._event(
+                "yield",
+                f"person on a collision course: stepping aside to {goal}",
+                track_ids=[h.track_id for h in self._threats],
+            )
+        return self._navigate(obs, fmap, goal)
 
     # ---------------------------------------------------------------- spin
 
