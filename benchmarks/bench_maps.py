@@ -112,14 +112,19 @@ def detections_for(inst: np.ndarray, n: int, rng: np.random.Generator) -> Detect
     return Detections(labels, rng.uniform(0.5, 0.95, n), np.array(boxes, float), np.array(masks))
 
 
-def median_ms(fn, repeats: int) -> tuple[float, float]:
-    """Median wall-clock and median CPU (process) time in ms."""
+_MIN_CPU: dict[str, float] = {}
+
+
+def median_ms(fn, repeats: int, name: str = "") -> tuple[float, float]:
+    """Median wall-clock and median CPU (process) time in ms (the CPU minimum kept by name)."""
     wall, cpu = [], []
     for _ in range(repeats):
         t0, c0 = time.perf_counter(), time.process_time()
         fn()
         wall.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
+    if name:
+        _MIN_CPU[name] = 1e3 * float(np.min(cpu))
     return 1e3 * float(np.median(wall)), 1e3 * float(np.median(cpu))
 
 
@@ -135,7 +140,7 @@ def bench_frame(repeats: int) -> None:
         pts, _ = backproject_depth(depth, K, min_depth_m=0.5, max_depth_m=5.0)
         transform_points(pts, cam2world)
 
-    base_ms, base_cpu = median_ms(baseline, repeats)
+    base_ms, base_cpu = median_ms(baseline, repeats, "baseline")
     print(f"valid depth pixels in the frame: {n_valid}")
     print(
         f"baseline backproject_depth + transform_points: {base_ms:.2f} ms wall, "
@@ -145,12 +150,14 @@ def bench_frame(repeats: int) -> None:
         cfg = ZondaConfig().with_updates({"maps": {"depth_stride": stride}})
         fmap = FloorMap.create((0.0, 0.0), 0.0, cfg)
         fmap.integrate(obs, dets, 0.5)  # warm up (ray tables, scratch buffers)
-        ms, cpu = median_ms(lambda fm=fmap: fm.integrate(obs, dets, 0.5), repeats)
+        ms, cpu = median_ms(lambda fm=fmap: fm.integrate(obs, dets, 0.5), repeats, "frame")
         used = fmap.integrate(obs, dets, 0.5).points_used
         print(
             f"FloorMap.integrate stride {stride}, 5 detections: median {ms:.2f} ms wall, "
             f"{cpu:.2f} ms CPU ({used / (cpu / 1e3) / 1e6:.1f} M points/s of CPU, "
-            f"{cpu / base_cpu:.2f}x the baseline's CPU time)"
+            f"{cpu / base_cpu:.2f}x the baseline's CPU time; fastest repeat "
+            f"{_MIN_CPU['frame']:.2f} ms CPU = {_MIN_CPU['frame'] / _MIN_CPU['baseline']:.2f}x "
+            "the baseline's fastest)"
         )
     fmap = FloorMap.create((0.0, 0.0), 0.0)
     fmap.integrate(obs, dets, 0.5)
