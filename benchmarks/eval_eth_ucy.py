@@ -5,12 +5,19 @@ ground truth interpolated between the 0.4 s annotation steps) and at the protoco
 (12 steps), observing 8 steps (3.2 s):
 
 (a) CV baseline: the last observed displacement held constant, from exact positions.
-(b) Kalman: zonda's filter (TrackingConfig defaults) run over the 8 exact positions, then
-    p + v t.
+(b) Kalman, fitted: zonda's filter run over the 8 exact positions, then p + v t, with noise
+    parameters fitted on the *other* scene (leave one scene out): for both process-noise models
+    (piecewise / continuous white acceleration) the measurement std and acceleration std that
+    maximise the innovation likelihood of the other scene's trajectories, cut into disjoint
+    20-step windows; the model with the higher likelihood is kept. Nothing of the evaluated
+    scene enters its filter.
+    Context row: the same filter with the TrackingConfig defaults (tuned for 0.1 m detections).
 (c) Tracker: the full PedestrianTracker fed every frame of the scene as noisy detections
     (0.1 m Gaussian noise per axis, 10 % missed, shuffled order, seeded); each window is predicted
     from the track that last took that pedestrian's detection, at the window's last observed
-    frame. Windows whose pedestrian has no live track there are counted as not covered.
+    frame. Windows whose pedestrian has no live track there are counted as not covered. Run
+    twice: with the TrackingConfig defaults, and with the filter fitted (as in (b)) on the other
+    scene's windows observed through the same 0.1 m noise.
 Context rows: CV and Kalman fed the same noisy 8 observations (0.1 m noise, no misses).
 
 Tracking quality of (c): ID switches counted on the tracker's own assignment (a pedestrian's
@@ -35,10 +42,12 @@ import numpy as np
 
 from zonda.config import TrackingConfig
 from zonda.tracking import (
+    NoiseFit,
     PedestrianTracker,
     constant_velocity_forecast,
     displacement_errors,
     filter_sequences,
+    fit_noise_parameters,
     future_at,
     load_eth_ucy,
     trajectory_windows,
@@ -48,6 +57,8 @@ OBS, PRED, DT = 8, 12, 0.4
 HORIZONS = {"3.0s": np.array([0.5, 1.0, 1.5, 2.0, 2.5, 3.0]), "4.8s": DT * np.arange(1, 13)}
 NOISE_M, MISS_RATE, SEED = 0.1, 0.1, 0
 MOT_MATCH_M = 0.5
+SCENES = ("univ", "zara1")
+MODELS = ("piecewise", "continuous")
 
 
 def shared_data() -> Path:
@@ -149,20 +160,22 @@ def run_tracker(data, cfg: TrackingConfig, rng: np.random.Generator):
     return states, own_switches, mot_frames, t_update / max(n_updates, 1)
 
 
-def evaluate_scene(root: Path, name: str, cfg: TrackingConfig, have_mm: bool) -> dict:
-    data = load_eth_ucy(root / "pedestrians_eth_ucy" / name)
-    windows, keys = trajectory_windows(data, length=OBS + PRED)
-    obs, fut = windows[:, :OBS], windows[:, OBS:]
-    rng = np.random.default_rng(SEED)
-    noisy = obs + rng.normal(0.0, NOISE_M, obs.shape)
-    kw = {
+def fit_on(train: np.ndarray) -> tuple[NoiseFit, dict[str, NoiseFit]]:
+    """Both models fitted on ``train`` (W, L, 2); the one with the higher likelihood first."""
+    fits = {m: fit_noise_parameters(train, DT, process_noise_model=m) for m in MODELS}
+    return max(fits.values(), key=lambda f: f.log_likelihood), fits
+
+
+def _filter_kw(cfg: TrackingConfig) -> dict:
+    return {
         "measurement_std_m": cfg.measurement_std_m,
         "accel_std_mps2": cfg.accel_std_mps2,
         "initial_velocity_std_mps": cfg.initial_velocity_std_mps,
+        "process_noise_model": cfg.process_noise_model,
     }
-    x_exact, _ = filter_sequences(obs, DT, **kw)
-    x_noisy, _ = filter_sequences(noisy, DT, **kw)
-    states, own_sw, mot_frames, t_update = run_tracker(data, cfg, np.random.default_rng(SEED))
+
+
+def _track_states(data, keys, states) -> tuple[np.ndarray, np.ndarray]:
     last_frame = keys[:, 2] + (OBS - 1) * data.frame_step
     covered = np.array(
         [(int(s), int(p), int(f)) in states for (s, p, _), f in zip(keys, last_frame, strict=True)]
@@ -174,53 +187,122 @@ def evaluate_scene(root: Path, name: str, cfg: TrackingConfig, have_mm: bool) ->
             if c
         ]
     ).reshape(-1, 4)
-    out: dict = {"windows": len(windows), "coverage": covered.mean(), "own_switches": own_sw}
-    out["update_ms"] = 1e3 * t_update
+    return covered, x_track
+
+
+def evaluate_scene(
+    root: Path,
+    name: str,
+    cfg: TrackingConfig,
+    have_mm: bool,
+    exact_cfg: TrackingConfig,
+    noisy_cfg: TrackingConfig,
+) -> dict:
+    data = load_eth_ucy(root / "pedestrians_eth_ucy" / name)
+    windows, keys = trajectory_windows(data, length=OBS + PRED)
+    obs, fut = windows[:, :OBS], windows[:, OBS:]
+    rng = np.random.default_rng(SEED)
+    noisy = obs + rng.normal(0.0, NOISE_M, obs.shape)
+    x_exact, _ = filter_sequences(obs, DT, **_filter_kw(exact_cfg))
+    x_exact_default, _ = filter_sequences(obs, DT, **_filter_kw(cfg))
+    x_noisy, _ = filter_sequences(noisy, DT, **_filter_kw(cfg))
+    x_noisy_fit, _ = filter_sequences(noisy, DT, **_filter_kw(noisy_cfg))
+    out: dict = {"windows": len(windows)}
+    tracked = {}
+    for tag, tcfg in (("c", cfg), ("c_fit", noisy_cfg)):
+        states, own_sw, mot_frames, t_update = run_tracker(data, tcfg, np.random.default_rng(SEED))
+        covered, x_track = _track_states(data, keys, states)
+        tracked[tag] = (covered, x_track)
+        out[tag] = {"coverage": covered.mean(), "own_switches": own_sw, "update_ms": 1e3 * t_update}
+        if have_mm:
+            out[tag].update(mot_summary(mot_frames))
     for hname, h in HORIZONS.items():
         truth = future_at(fut, h, dt_s=DT)
         cv = constant_velocity_forecast(obs, h)
         out[("a", hname)] = displacement_errors(cv, truth)
         out[("b", hname)] = displacement_errors(_cv_from(x_exact, h), truth)
-        out[("c", hname)] = displacement_errors(_cv_from(x_track, h), truth[covered])
-        out[("a_cov", hname)] = displacement_errors(cv[covered], truth[covered])
+        out[("b_default", hname)] = displacement_errors(_cv_from(x_exact_default, h), truth)
+        for tag, (covered, x_track) in tracked.items():
+            out[(tag, hname)] = displacement_errors(_cv_from(x_track, h), truth[covered])
+            out[(tag + "_cv_cov", hname)] = displacement_errors(cv[covered], truth[covered])
         out[("cv_noisy", hname)] = displacement_errors(constant_velocity_forecast(noisy, h), truth)
         out[("kf_noisy", hname)] = displacement_errors(_cv_from(x_noisy, h), truth)
-    if have_mm:
-        out.update(mot_summary(mot_frames))
+        out[("kf_noisy_fit", hname)] = displacement_errors(_cv_from(x_noisy_fit, h), truth)
     return out
 
 
 def exact_position_sweep(root: Path, cfg: TrackingConfig) -> None:
-    """(b) against (a) as the filter's measurement noise shrinks (exact positions, 4.8 s)."""
-    print("\n(b) on exact positions vs measurement std (accel std kept), ADE/FDE 4.8 s:")
-    print("| measurement std (m) | univ | zara1 |")
-    print("|---|---|---|")
+    """(b) against (a) over the filter's settings, exact positions, 4.8 s.
+
+    A diagnostic on the evaluation data itself: nothing is chosen from it. It shows how close
+    any setting of the filter comes to the baseline.
+    """
     data = {
         name: trajectory_windows(
             load_eth_ucy(root / "pedestrians_eth_ucy" / name), length=OBS + PRED
         )[0]
-        for name in ("univ", "zara1")
+        for name in SCENES
     }
     h = HORIZONS["4.8s"]
-    cells = [
-        "{:.4f} / {:.4f}".format(
-            *displacement_errors(constant_velocity_forecast(w[:, :OBS], h), w[:, OBS:])
-        )
-        for w in data.values()
-    ]
-    print(f"| CV baseline | {' | '.join(cells)} |")
+    truth = {n: future_at(w[:, OBS:], h, dt_s=DT) for n, w in data.items()}
+    cv = {
+        n: displacement_errors(constant_velocity_forecast(w[:, :OBS], h), truth[n])
+        for n, w in data.items()
+    }
+
+    def errors(name: str, **kw: float | str) -> tuple[float, float]:
+        x, _ = filter_sequences(data[name][:, :OBS], DT, **kw)
+        return displacement_errors(_cv_from(x, h), truth[name])
+
+    print("\n(b) on exact positions vs measurement std (accel std kept), ADE/FDE 4.8 s:")
+    print("| measurement std (m) | univ | zara1 |")
+    print("|---|---|---|")
+    print(f"| CV baseline | {' | '.join('{:.4f} / {:.4f}'.format(*cv[n]) for n in SCENES)} |")
     for s_z in (0.1, 0.05, 0.03, 0.02, 0.01, 0.001):
-        cells = []
-        for w in data.values():
-            x, _ = filter_sequences(
-                w[:, :OBS],
-                DT,
-                measurement_std_m=s_z,
-                accel_std_mps2=cfg.accel_std_mps2,
-                initial_velocity_std_mps=cfg.initial_velocity_std_mps,
+        cells = [
+            "{:.4f} / {:.4f}".format(
+                *errors(
+                    n,
+                    measurement_std_m=s_z,
+                    accel_std_mps2=cfg.accel_std_mps2,
+                    initial_velocity_std_mps=cfg.initial_velocity_std_mps,
+                )
             )
-            cells.append("{:.4f} / {:.4f}".format(*displacement_errors(_cv_from(x, h), w[:, OBS:])))
+            for n in SCENES
+        ]
         print(f"| {s_z} | {' | '.join(cells)} |")
+
+    # Grid: both models, sigma_a in {0.1, 1}, sigma_z / sigma_a log-spaced 1e-3 ... 1,
+    # initial velocity std in {0.2, 0.5, 1, 2}. Lowest ADE and lowest FDE per scene.
+    print("\nLowest 4.8 s errors of the filter over a grid of its settings (diagnostic only):")
+    print("| scene | CV ADE / FDE | lowest ADE (setting) | lowest FDE (setting) |")
+    print("|---|---|---|---|")
+    for n in SCENES:
+        grid = []
+        for model in MODELS:
+            for s_v in (0.2, 0.5, 1.0, 2.0):
+                for s_a in (0.1, 1.0):
+                    for ratio in np.geomspace(1e-3, 1.0, 25):
+                        kw = {
+                            "measurement_std_m": float(ratio * s_a),
+                            "accel_std_mps2": s_a,
+                            "initial_velocity_std_mps": s_v,
+                            "process_noise_model": model,
+                        }
+                        grid.append((errors(n, **kw), kw))
+        best_ade = min(grid, key=lambda g: g[0][0])
+        best_fde = min(grid, key=lambda g: g[0][1])
+
+        def setting(kw: dict) -> str:
+            return (
+                f"{kw['process_noise_model']}, s_z {kw['measurement_std_m']:.3g}, "
+                f"s_a {kw['accel_std_mps2']:.3g}, s_v {kw['initial_velocity_std_mps']:.3g}"
+            )
+
+        print(
+            f"| {n} | {cv[n][0]:.4f} / {cv[n][1]:.4f} | {best_ade[0][0]:.4f} "
+            f"({setting(best_ade[1])}) | {best_fde[0][1]:.4f} ({setting(best_fde[1])}) |"
+        )
 
 
 def _cv_from(states: np.ndarray, h: np.ndarray) -> np.ndarray:
@@ -250,14 +332,53 @@ def main() -> None:
         f"drop after {cfg.max_unseen_s} s; detections: {NOISE_M} m noise, "
         f"{MISS_RATE:.0%} missed, seed {SEED}\n"
     )
-    results = {name: evaluate_scene(root, name, cfg, have_mm) for name in ("univ", "zara1")}
+    all_data = {n: load_eth_ucy(root / "pedestrians_eth_ucy" / n) for n in SCENES}
+    train = {
+        n: trajectory_windows(d, length=OBS + PRED, stride=OBS + PRED)[0]
+        for n, d in all_data.items()
+    }
+    noise_rng = np.random.default_rng(SEED + 1)
+    train_noisy = {n: w + noise_rng.normal(0.0, NOISE_M, w.shape) for n, w in train.items()}
+    exact_cfg, noisy_cfg = {}, {}
+    print(
+        "Noise fits (maximum innovation likelihood on the other scene's disjoint 20-step windows):"
+    )
+    print(
+        "| evaluated scene | fitted on | observations | model kept | measurement std (m) | "
+        "accel std | log-lik per innovation, piecewise / continuous | fit time |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    for name in SCENES:
+        other = next(o for o in SCENES if o != name)
+        for label, windows_by_scene, target in (
+            ("exact", train, exact_cfg),
+            (f"{NOISE_M} m noise", train_noisy, noisy_cfg),
+        ):
+            t0 = time.perf_counter()
+            best, fits = fit_on(windows_by_scene[other])
+            target[name] = best.to_config(cfg)
+            lls = " / ".join(f"{fits[m].mean_log_likelihood:.4f}" for m in MODELS)
+            print(
+                f"| {name} | {other} ({len(windows_by_scene[other])} windows) | {label} | "
+                f"{best.process_noise_model} | {best.measurement_std_m:.4g} | "
+                f"{best.accel_std_mps2:.4g} | {lls} | {time.perf_counter() - t0:.1f} s |"
+            )
+    print()
+    results = {
+        name: evaluate_scene(root, name, cfg, have_mm, exact_cfg[name], noisy_cfg[name])
+        for name in SCENES
+    }
     rows = [
         ("(a) CV baseline, exact positions", "a"),
-        ("(b) Kalman, exact positions", "b"),
-        ("(c) tracker, noisy detections", "c"),
-        ("    CV on (c)'s covered windows", "a_cov"),
+        ("(b) Kalman, exact positions, fitted on the other scene", "b"),
+        ("    Kalman, exact positions, TrackingConfig defaults", "b_default"),
+        ("(c) tracker, noisy detections, TrackingConfig defaults", "c"),
+        ("    CV on (c)'s covered windows", "c_cv_cov"),
+        ("(c) tracker, noisy detections, fitted on the other scene", "c_fit"),
+        ("    CV on its covered windows", "c_fit_cv_cov"),
         ("    CV, noisy observations", "cv_noisy"),
-        ("    Kalman, noisy observations", "kf_noisy"),
+        ("    Kalman, noisy observations, defaults", "kf_noisy"),
+        ("    Kalman, noisy observations, fitted", "kf_noisy_fit"),
     ]
     header = "| method | " + " | ".join(
         f"{s} ADE/FDE {h}" for s in (*results, "mean") for h in HORIZONS
@@ -273,22 +394,24 @@ def main() -> None:
                     fde = np.mean([results[r][(key, h)][1] for r in results])
                 else:
                     ade, fde = results[s][(key, h)]
-                cells.append(f"{ade:.3f} / {fde:.3f}")
+                cells.append(f"{ade:.4f} / {fde:.4f}")
         print(f"| {label.strip()} | " + " | ".join(cells) + " |")
     print()
-    mot_head = "| scene | windows | (c) coverage | ID switches (own) | update ms |"
+    mot_head = "| tracker | scene | windows | coverage | ID switches (own) | update ms |"
     if have_mm:
         mot_head += " MOTA | IDF1 | ID switches (motmetrics) |"
     print(mot_head)
     print("|" + "---|" * (mot_head.count("|") - 1))
-    for s, r in results.items():
-        line = (
-            f"| {s} | {r['windows']} | {r['coverage']:.3f} | {r['own_switches']} | "
-            f"{r['update_ms']:.3f} |"
-        )
-        if have_mm:
-            line += f" {r['mota']:.3f} | {r['idf1']:.3f} | {int(r['num_switches'])} |"
-        print(line)
+    for tag, label in (("c", "defaults"), ("c_fit", "fitted on the other scene")):
+        for s, r in results.items():
+            m = r[tag]
+            line = (
+                f"| {label} | {s} | {r['windows']} | {m['coverage']:.3f} | {m['own_switches']} | "
+                f"{m['update_ms']:.3f} |"
+            )
+            if have_mm:
+                line += f" {m['mota']:.3f} | {m['idf1']:.3f} | {int(m['num_switches'])} |"
+            print(line)
     exact_position_sweep(root, cfg)
 
 
