@@ -421,6 +421,13 @@ class ControlConfig(_Section):
         math.radians(15.0), gt=0.0, description="Turn until the heading error is below this."
     )
     lookahead_m: float = Field(0.5, gt=0.0, description="Look-ahead distance on the path (m).")
+    astar_backend: Literal["scipy", "numba", "auto"] = Field(
+        "scipy",
+        description="A* backend of the agent and the cross-floor planner (zonda.control.astar). "
+        "The backends find equally short paths but may break ties differently, so the default "
+        "keeps episodes identical whether or not the optional numba (extra 'fast') is "
+        "installed; 'auto' takes numba when present (faster on large grids).",
+    )
     stuck_threshold_m: float = Field(
         0.05, ge=0.0, description="A forward step that moved less is a stuck step (m)."
     )

@@ -1079,7 +1079,13 @@ class ZondaAgent:
             if not mask[goal_rc]:
                 continue
             try:
-                path = astar(mask, robot_rc, goal_rc, resolution_m=self._res)
+                path = astar(
+                    mask,
+                    robot_rc,
+                    goal_rc,
+                    resolution_m=self._res,
+                    backend=self.config.control.astar_backend,
+                )
             except (NoPathError, InvalidInputError):
                 continue
             if (

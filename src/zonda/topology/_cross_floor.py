@@ -146,7 +146,11 @@ class CrossFloorCommand:
 
 # --------------------------------------------------------------------------- functions
 def _shortest_path(
-    mask: BoolArray, start_rc: IntArray, goal_rc: IntArray, resolution_m: float
+    mask: BoolArray,
+    start_rc: IntArray,
+    goal_rc: IntArray,
+    resolution_m: float,
+    backend: str = "scipy",
 ) -> tuple[IntArray, float]:
     """The one place the planner computes paths: :func:`zonda.control.astar` on ``mask``.
 
@@ -155,7 +159,7 @@ def _shortest_path(
     """
     if not (mask[start_rc[0], start_rc[1]] and mask[goal_rc[0], goal_rc[1]]):
         raise NoPathError("start or goal cell is not free")
-    path = astar(mask, start_rc, goal_rc, resolution_m=resolution_m)
+    path = astar(mask, start_rc, goal_rc, resolution_m=resolution_m, backend=backend)
     return path.cells, path.length_m
 
 
@@ -615,7 +619,9 @@ class CrossFloorPlanner:
                 f"the goal's free cells are {gap_m:.2f} m from the robot (more than "
                 f"{_START_SNAP_M} m)"
             )
-        return _shortest_path(free, start, goal, grid.resolution_m)[0]
+        return _shortest_path(
+            free, start, goal, grid.resolution_m, self.config.control.astar_backend
+        )[0]
 
     # ---------------------------------------------------------------- begin
     def begin(
