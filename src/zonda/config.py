@@ -421,6 +421,13 @@ class ControlConfig(_Section):
         math.radians(15.0), gt=0.0, description="Turn until the heading error is below this."
     )
     lookahead_m: float = Field(0.5, gt=0.0, description="Look-ahead distance on the path (m).")
+    keep_course_m: float = Field(
+        0.2,
+        ge=0.0,
+        description="Not in the paper: a discrete forward step replaces a small correcting turn "
+        "when it ends within this distance of the path, further along it, with the footprint "
+        "clear (0 disables; off on the stairs). Cuts the turn-step zig-zag of 30-degree turns.",
+    )
     astar_backend: Literal["scipy", "numba", "auto"] = Field(
         "scipy",
         description="A* backend of the agent and the cross-floor planner (zonda.control.astar). "

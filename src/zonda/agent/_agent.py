@@ -23,6 +23,7 @@ from zonda.control import (
     geodesic_distances,
     interpolate_predictions,
     is_stuck,
+    lookahead_point,
     next_discrete_action,
 )
 from zonda.errors import InvalidInputError, NoPathError
@@ -71,6 +72,17 @@ class _Threat:
     velocity: FloatArray
     seen_s: float
     until_s: float
+
+
+def _polyline_position(points: FloatArray, p: FloatArray) -> tuple[float, float]:
+    """Distance from ``p`` (2,) to a polyline (N, 2) and the arc length of its closest point."""
+    a, b = points[:-1], points[1:]
+    ab = b - a
+    seg = np.hypot(*ab.T)
+    t = np.clip(((p - a) * ab).sum(axis=1) / np.maximum(seg**2, 1e-12), 0.0, 1.0)
+    d = np.hypot(*(a + t[:, None] * ab - p).T)
+    k = int(np.argmin(d))
+    return float(d[k]), float(seg[:k].sum() + t[k] * seg[k])
 
 
 _HEADING_SPREAD = 0.2
@@ -1197,7 +1209,53 @@ class ZondaAgent:
         if action is DiscreteAction.STOP:  # at the end of the path: look around, re-plan
             self._clear_path()
             return self._turn(pose, left=True)
+        if action is not DiscreteAction.MOVE_FORWARD and self._forward_keeps_course(
+            pose, waypoints_xy, fmap
+        ):
+            return DiscreteAction.MOVE_FORWARD
         return action
+
+    def _forward_keeps_course(
+        self, pose: FloatArray, waypoints_xy: FloatArray, fmap: FloorMap
+    ) -> bool:
+        """Whether a forward step, instead of the small correcting turn, keeps the robot on
+        course: heading within 45 degrees of the look-ahead point, the step ends within
+        ``control.keep_course_m`` of the path and further along it, and the footprint there
+        (plus 5 cm) holds no obstacle, stuck mark or person.
+
+        With 30-degree turns the heading toward a path is often about 15 degrees off both
+        reachable headings; turning whenever the error passes the tolerance then alternates a
+        turn and a step (a third of all steps went to this zig-zag). Off on the stairs.
+        """
+        cfg = self.config.control
+        if cfg.keep_course_m <= 0.0 or (
+            self._mode is Mode.CROSS_FLOOR and self._cross.phase is not CrossFloorPhase.GO_TO_STAIRS
+        ):
+            return False
+        xy = pose[:2, 3]
+        yaw = yaw_of(pose)
+        target = lookahead_point(waypoints_xy, xy, lookahead_m=cfg.lookahead_m)
+        err = float(wrap_angle(math.atan2(target[1] - xy[1], target[0] - xy[0]) - yaw))
+        if abs(err) > math.radians(45.0):
+            return False
+        ahead = xy + cfg.forward_m * np.array([math.cos(yaw), math.sin(yaw)])
+        pts = np.asarray(waypoints_xy, dtype=np.float64)
+        if pts.shape[0] < 2:
+            return False
+        _, s_now = _polyline_position(pts, xy)
+        d_next, s_next = _polyline_position(pts, ahead)
+        if d_next > cfg.keep_course_m or s_next < s_now + 0.5 * cfg.forward_m:
+            return False
+        grid = fmap.grid
+        centre = grid.world_to_cell(ahead[None, :])[0]
+        cells = disk_offsets(self._radius + 0.05, self._res) + centre
+        if not grid.contains(cells).all():
+            return False
+        r, c = cells[:, 0], cells[:, 1]
+        bad = fmap.traversable.obstacle[r, c] | self._blocked_mask(fmap)[r, c]
+        if self._dynamic_now is not None:
+            bad |= self._dynamic_now[r, c]
+        return not bool(bad.any())
 
     def _turn(self, pose: FloatArray, *, left: bool) -> Action:
         if self._continuous:
