@@ -504,3 +504,36 @@ def test_waypoints_do_not_run_away_while_the_robot_turns_in_place(topo):
         cmd = planner.step(None, robot.pose)
         assert cmd.phase is CrossFloorPhase.GO_TO_STAIRS
         assert np.array_equal(cmd.waypoints_world[0], first.waypoints_world[0]), k
+
+
+def test_probe_walks_on_along_the_flight_unless_the_map_shows_a_wall() -> None:
+    """Descending, the steps ahead stay unseen: the traversal probes 0.5 m straight on, at most
+    a few times in a row, and never into a wall the map has observed."""
+    from types import SimpleNamespace
+
+    from zonda.geometry import GridSpec
+
+    grid = GridSpec((0.0, 0.0), 0.1, (40, 40))
+    observed = np.zeros(grid.shape, dtype=bool)
+    free = np.zeros(grid.shape, dtype=bool)
+    fmap = SimpleNamespace(
+        grid=grid,
+        base_height_m=0.0,
+        traversable=SimpleNamespace(observed=observed, traversable=free),
+    )
+    planner = CrossFloorPlanner()
+    planner.active_map = fmap
+    pos = np.array([1.0, 2.0, 1.2])
+    assert not planner._probe_ahead(pos)  # no flight walked yet: no direction
+    planner._flight_dir = np.array([1.0, 0.0])
+    for _ in range(6):
+        assert planner._probe_ahead(pos)
+        np.testing.assert_allclose(planner._waypoints[-1], [1.5, 2.0, 1.2])
+    assert not planner._probe_ahead(pos)  # _MAX_PROBES in a row
+    planner._probes = 0
+    observed[20, 13] = True  # an observed, untraversable cell 0.3 m ahead: a wall
+    assert not planner._probe_ahead(pos)
+    free[20, 13] = True  # seen and traversable: a step
+    assert planner._probe_ahead(pos)
+    planner._flight_dir = np.array([0.0, -1.0])
+    assert not planner._probe_ahead(np.array([1.0, 0.3, 1.2]))  # it would leave the grid

@@ -933,7 +933,8 @@ class ZondaAgent:
 
     def _explore_budget_used(self, obs: Observation, fmap: FloorMap) -> Action | None:
         """With ``floors.explore_budget_steps``: leave a floor that has used its budget (and
-        shows no candidate) by known stairs, before it is exhausted. ``None``: keep exploring.
+        shows no candidate) by stairs toward a floor not visited yet, before it is exhausted.
+        ``None``: keep exploring.
 
         The floor is not marked explored, so the robot may come back; if the crossing finds no
         usable stairs, exploration resumes here instead of giving up.
@@ -947,8 +948,10 @@ class ZondaAgent:
         ):
             return None
         self._early_next = self._floor_steps + 50  # at most one try every 50 steps
-        explored = set(self._explored_floors)
-        cmd = self._cross.begin(fmap, obs.base2world, explored)
+        # Only toward floors never visited: going back to a floor searched for a whole budget
+        # before it is exhausted trades one partial search for another.
+        visited = set(self._explored_floors) | set(self._cross.graph.floor_ids)
+        cmd = self._cross.begin(fmap, obs.base2world, visited)
         if cmd.kind == "done":
             return None
         self._early_cross = True

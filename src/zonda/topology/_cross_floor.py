@@ -63,6 +63,8 @@ _REPLAN_EVERY = 5
 """Paths to and over the stairs are re-planned on the growing map every this many steps."""
 _PROBE_M = 0.5
 """How far a traversal walks into unobserved cells beyond a flight's visible end (m)."""
+_MAX_PROBES = 6
+"""Straight probes of ``_PROBE_M`` a traversal may chain without finding the flight again."""
 _FORCE_SWITCH_M = 0.3
 """At a flight's end without an exit, switch maps when the robot is this far off the base (m)."""
 
@@ -448,6 +450,8 @@ class CrossFloorPlanner:
         self._landings = 0
         self._frames: list[Observation] = []
         self._exit_z: float | None = None
+        self._flight_dir: FloatArray | None = None
+        self._probes = 0
         self._phase_steps = 0
         self._turns = 0
         self._waypoints = np.zeros((0, 3))
@@ -803,6 +807,13 @@ class CrossFloorPlanner:
         if best[0] <= 0.02 and probe is None:
             return False
         self._region = region
+        near = region.low_cell if self._direction > 0 else region.high_cell
+        grid_xy = _grid(self.active_map).cell_to_world(np.stack([near, far]))
+        d = grid_xy[1] - grid_xy[0]
+        if float(np.hypot(*d)) > 0.2:
+            self._flight_dir = d / float(np.hypot(*d))
+        if best[0] > 0.02:
+            self._probes = 0  # the flight still leads on: probing may start afresh
         if self._visited is not None and self._visited.shape == shape:
             self._visited |= mask
         try:
@@ -1166,6 +1177,8 @@ class CrossFloorPlanner:
                 # The flight ran out at the edge of the map's height band: look again on a
                 # map around the robot's height before deciding that the stairs end here.
                 done = not self._plan_traverse(pos) or self._remaining(pos) <= self.reach_m
+            if done and self._exit_z is None and self._probe_ahead(pos):
+                return self._command("follow", reason="probing the flight ahead")
             if done:
                 self.phase = CrossFloorPhase.PANORAMA
                 self._turns = 0
@@ -1178,6 +1191,34 @@ class CrossFloorPlanner:
         if self._watch.update(self._remaining_along(pos), self._direction * float(pos[2])):
             return self._fail_stairs(pos, "no progress on the stairs")
         return self._command("follow", reason="traversing stairs")
+
+    def _probe_ahead(self, pos: FloatArray) -> bool:
+        """Walk ``_PROBE_M`` straight on along the last flight's direction when nothing the map
+        has seen blocks the way; True when a probe started.
+
+        Going down, the lowest camera ray meets the steps ahead only about 3 m away (the floor
+        under them is a metre lower), so a flight seems to end at the robot's feet, and a fresh
+        transit map shows no stairs at all; the robot walks a little further and looks again
+        (at most ``_MAX_PROBES`` probes in a row).
+        """
+        if self._flight_dir is None or self._probes >= _MAX_PROBES:
+            return False
+        grid = _grid(self.active_map)
+        steps = np.arange(1, math.ceil(_PROBE_M / grid.resolution_m) + 1) * grid.resolution_m
+        xy = pos[None, :2] + steps[:, None] * self._flight_dir[None, :]
+        cells = grid.world_to_cell(xy)
+        if not grid.contains(cells).all():
+            return False
+        trav = self.active_map.traversable
+        observed = np.asarray(getattr(trav, "observed", np.zeros(grid.shape, bool)), dtype=bool)
+        free = np.asarray(trav.traversable, dtype=bool)
+        r, c = cells[:, 0], cells[:, 1]
+        if (observed[r, c] & ~free[r, c]).any():
+            return False  # a wall or a drop the map has seen
+        self._probes += 1
+        end = pos[:2] + _PROBE_M * self._flight_dir
+        self._set_world_path(np.array([pos, [end[0], end[1], pos[2]]]))
+        return True
 
     def _path_stale(self, pos: FloatArray) -> bool:
         wps = self._waypoints[self._wp_index :, :2]
