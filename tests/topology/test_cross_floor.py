@@ -524,8 +524,12 @@ def test_probe_walks_on_along_the_flight_unless_the_map_shows_a_wall() -> None:
     planner = CrossFloorPlanner()
     planner.active_map = fmap
     pos = np.array([1.0, 2.0, 1.2])
+    planner._direction = -1.0  # going down
     assert not planner._probe_ahead(pos)  # no flight walked yet: no direction
     planner._flight_dir = np.array([1.0, 0.0])
+    planner._direction = 1.0
+    assert not planner._probe_ahead(pos)  # going up: the steps ahead are in view
+    planner._direction = -1.0
     for _ in range(6):
         assert planner._probe_ahead(pos)
         np.testing.assert_allclose(planner._waypoints[-1], [1.5, 2.0, 1.2])

@@ -259,6 +259,7 @@ class ZondaAgent:
         )
         self._view_seq = 0
         self._threats: list[_Threat] = []
+        self._recent_z: list[float] = []
         self._evade_goal: tuple[int, int] | None = None
 
     def reset(self, target: str) -> None:
@@ -420,7 +421,48 @@ class ZondaAgent:
                 f"started floor {self._floor_id} at z = {pose[2, 3]:.2f} m",
                 floor_id=self._floor_id,
             )
+        elif self._mode not in (Mode.CROSS_FLOOR, Mode.STOP):
+            self._check_level(obs)
         return self._map
+
+    def _check_level(self, obs: Observation) -> None:
+        """Follow a floor change the robot made outside CROSS_FLOOR.
+
+        The blind disc in front of a forward camera is assumed free, so an exploring robot can
+        walk down (or up) a whole flight. Once its height is ``floor_change_m +
+        floor_match_tolerance_m`` away from its map's base (past any half landing) and steady
+        over the last four steps (off the steps), the map is archived and the floor at that
+        height is re-activated, or a new one started.
+        """
+        assert self._map is not None
+        floors = self.config.floors
+        z = float(obs.base2world[2, 3])
+        self._recent_z = [*self._recent_z[-3:], z]
+        beyond = floors.floor_change_m + floors.floor_match_tolerance_m
+        if abs(z - self._map.base_height_m) < beyond or len(self._recent_z) < 4:
+            return
+        if float(np.ptp(self._recent_z)) > 0.05:
+            return  # still on the steps: the height keeps changing
+        graph = self._cross.graph
+        if self._floor_id is not None:
+            graph.set_floor_map(self._floor_id, self._map)
+        known = graph.find_floor(z)
+        fmap = graph.floor_map(known) if known is not None else None
+        if known is None or fmap is None:
+            fmap = FloorMap.create(obs.base2world[:2, 3], z, self.config)
+            if known is None:
+                known = graph.add_floor(z, fmap)
+            else:
+                graph.set_floor_map(known, fmap)
+        self._map, self._floor_id = fmap, known
+        self._event("floor", f"walked onto floor {known} at z = {z:.2f} m", floor_id=known)
+        self._planner.reset()
+        self._clear_path()
+        self._plan = None
+        self._candidate = None
+        self._floor_steps = 0
+        self._rechecks_left = self.config.agent.frontier_rechecks
+        self._early_next = 0
 
     def _layer(self, store: dict[int, BoolArray], fmap: FloorMap) -> BoolArray:
         key = id(fmap)
@@ -465,6 +507,9 @@ class ZondaAgent:
         )
         if len(pts):
             world = transform_points(pts, obs.cam2world)
+            # Rays that hit well below or above the floor (a flight going down, a step up)
+            # say nothing about free floor near the robot.
+            world = world[np.abs(world[:, 2] - fmap.base_height_m) <= 0.3]
             hits = grid.world_to_cell(world)
             hits = np.unique(hits[grid.contains(hits)], axis=0)
             cam_xy = obs.cam2world[:2, 3]
@@ -1031,17 +1076,25 @@ class ZondaAgent:
         inflation radius from every obstacle (observed or marked by a stuck step). Cached per
         step.
 
-        Stairs stay plannable: excluding them from exploration (tried) leaves them seen only
-        from afar, their label confidence stays under ``delta_stair`` and the cross-floor
-        planner then finds no usable stairs."""
+        The first steps of a flight stay plannable (excluding whole flights left them seen only
+        from afar, their label confidence under ``delta_stair``, and the cross-floor planner
+        without usable stairs); cells more than ``floors.floor_match_tolerance_m`` from the
+        floor's base height do not."""
         key = (id(fmap), self._step, self._tight)
         cached = self._mask_cache.get(self._tight)
         if cached is not None and cached[0] == key:
             return cached[1]
         trav = fmap.traversable
         near = self._layer(self._near, fmap) & ~trav.observed
+        # Cells well above or below the floor (the far part of a flight) belong to another
+        # level: exploring them walks the robot back down the stairs it has just climbed.
+        with np.errstate(invalid="ignore"):
+            level = ~(
+                np.abs(trav.ground_height - fmap.base_height_m)
+                > self.config.floors.floor_match_tolerance_m
+            )
         mask = planning_mask(
-            trav.traversable | near,
+            (trav.traversable & level) | near,
             trav.obstacle | self._blocked_mask(fmap),
             robot_radius_m=self._radius if self._tight else self._inflation,
             resolution_m=self._res,

@@ -1193,16 +1193,16 @@ class CrossFloorPlanner:
         return self._command("follow", reason="traversing stairs")
 
     def _probe_ahead(self, pos: FloatArray) -> bool:
-        """Walk ``_PROBE_M`` straight on along the last flight's direction when nothing the map
-        has seen blocks the way; True when a probe started.
+        """Going down, walk ``_PROBE_M`` straight on along the last flight's direction when
+        nothing the map has seen blocks the way; True when a probe started.
 
         Going down, the lowest camera ray meets the steps ahead only about 3 m away (the floor
         under them is a metre lower), so a flight seems to end at the robot's feet, and a fresh
         transit map shows no stairs at all; the robot walks a little further and looks again
         (at most ``_MAX_PROBES`` probes in a row).
         """
-        if self._flight_dir is None or self._probes >= _MAX_PROBES:
-            return False
+        if self._direction > 0 or self._flight_dir is None or self._probes >= _MAX_PROBES:
+            return False  # going up, the steps ahead rise into view: nothing to probe
         grid = _grid(self.active_map)
         steps = np.arange(1, math.ceil(_PROBE_M / grid.resolution_m) + 1) * grid.resolution_m
         xy = pos[None, :2] + steps[:, None] * self._flight_dir[None, :]
