@@ -507,9 +507,6 @@ class ZondaAgent:
         )
         if len(pts):
             world = transform_points(pts, obs.cam2world)
-            # Rays that hit well below or above the floor (a flight going down, a step up)
-            # say nothing about free floor near the robot.
-            world = world[np.abs(world[:, 2] - fmap.base_height_m) <= 0.3]
             hits = grid.world_to_cell(world)
             hits = np.unique(hits[grid.contains(hits)], axis=0)
             cam_xy = obs.cam2world[:2, 3]
@@ -1076,25 +1073,20 @@ class ZondaAgent:
         inflation radius from every obstacle (observed or marked by a stuck step). Cached per
         step.
 
-        The first steps of a flight stay plannable (excluding whole flights left them seen only
-        from afar, their label confidence under ``delta_stair``, and the cross-floor planner
-        without usable stairs); cells more than ``floors.floor_match_tolerance_m`` from the
-        floor's base height do not."""
+        Stairs stay plannable: excluding them from exploration (tried) leaves them seen only
+        from afar, their label confidence stays under ``delta_stair`` and the cross-floor
+        planner then finds no usable stairs. (Excluding only cells far from the floor's height,
+        and trusting only floor-level rays for the near field, were tried too: each left robots
+        boxed in on upper floors; a floor change made while exploring is followed instead, see
+        :meth:`_check_level`.)"""
         key = (id(fmap), self._step, self._tight)
         cached = self._mask_cache.get(self._tight)
         if cached is not None and cached[0] == key:
             return cached[1]
         trav = fmap.traversable
         near = self._layer(self._near, fmap) & ~trav.observed
-        # Cells well above or below the floor (the far part of a flight) belong to another
-        # level: exploring them walks the robot back down the stairs it has just climbed.
-        with np.errstate(invalid="ignore"):
-            level = ~(
-                np.abs(trav.ground_height - fmap.base_height_m)
-                > self.config.floors.floor_match_tolerance_m
-            )
         mask = planning_mask(
-            (trav.traversable & level) | near,
+            trav.traversable | near,
             trav.obstacle | self._blocked_mask(fmap),
             robot_radius_m=self._radius if self._tight else self._inflation,
             resolution_m=self._res,
