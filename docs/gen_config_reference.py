@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import types
 import typing
 from pathlib import Path
 from typing import Any
@@ -47,13 +48,18 @@ are checked when the model is built.
 def _type_name(annotation: Any) -> str:
     """A short readable name of a field's type (``float``, ``tuple[float, float]``, ...)."""
     origin = typing.get_origin(annotation)
+    # no "|" in the names: a pipe would split the Markdown table's cell
     if origin is typing.Literal:
-        return " | ".join(json.dumps(a) for a in typing.get_args(annotation))
+        return "one of " + ", ".join(json.dumps(a) for a in typing.get_args(annotation))
+    if origin in (typing.Union, types.UnionType):
+        return " or ".join(_type_name(a) for a in typing.get_args(annotation))
     if origin is not None:
         args = ", ".join(
             "..." if a is Ellipsis else _type_name(a) for a in typing.get_args(annotation)
         )
         return f"{getattr(origin, '__name__', str(origin))}[{args}]"
+    if annotation is type(None):
+        return "None"
     if isinstance(annotation, type):
         return annotation.__name__
     return str(annotation)
