@@ -260,8 +260,8 @@ class FloorsConfig(_Section):
         None,
         ge=1,
         description="Not in the paper: after this many steps on a floor without a candidate, "
-        "take known stairs to an unexplored floor before the floor is exhausted (None: only "
-        "when no frontier is left, the paper's rule).",
+        "take known stairs toward a floor not visited yet before the floor is exhausted (None: "
+        "only when no frontier is left, the paper's rule).",
     )
 
     @model_validator(mode="after")
