@@ -25,6 +25,7 @@ from zonda.control import (
     is_stuck,
     lookahead_point,
     next_discrete_action,
+    project_on_path,
 )
 from zonda.errors import InvalidInputError, NoPathError
 from zonda.frontiers import ExplorationPlan, ExplorationPlanner
@@ -72,17 +73,6 @@ class _Threat:
     velocity: FloatArray
     seen_s: float
     until_s: float
-
-
-def _polyline_position(points: FloatArray, p: FloatArray) -> tuple[float, float]:
-    """Distance from ``p`` (2,) to a polyline (N, 2) and the arc length of its closest point."""
-    a, b = points[:-1], points[1:]
-    ab = b - a
-    seg = np.hypot(*ab.T)
-    t = np.clip(((p - a) * ab).sum(axis=1) / np.maximum(seg**2, 1e-12), 0.0, 1.0)
-    d = np.hypot(*(a + t[:, None] * ab - p).T)
-    k = int(np.argmin(d))
-    return float(d[k]), float(seg[:k].sum() + t[k] * seg[k])
 
 
 _HEADING_SPREAD = 0.2
@@ -456,9 +446,13 @@ class ZondaAgent:
                 graph.set_floor_map(known, fmap)
         self._map, self._floor_id = fmap, known
         self._event("floor", f"walked onto floor {known} at z = {z:.2f} m", floor_id=known)
-        self._planner.reset()
+        self._new_floor_search()
         self._clear_path()
         self._plan = None
+
+    def _new_floor_search(self) -> None:
+        """Start searching a floor afresh: no goal memory, candidate or per-floor counters."""
+        self._planner.reset()
         self._candidate = None
         self._floor_steps = 0
         self._rechecks_left = self.config.agent.frontier_rechecks
@@ -1028,11 +1022,7 @@ class ZondaAgent:
                     f"at z = {cmd.base_height_m}",
                     floor_id=cmd.floor_id,
                 )
-                self._planner.reset()
-                self._candidate = None
-                self._floor_steps = 0
-                self._rechecks_left = self.config.agent.frontier_rechecks
-                self._early_next = 0
+                self._new_floor_search()
                 self._early_cross = False
                 self._spin_turns = 0
                 self._spin_yaw = 0.0
@@ -1290,8 +1280,8 @@ class ZondaAgent:
         pts = np.asarray(waypoints_xy, dtype=np.float64)
         if pts.shape[0] < 2:
             return False
-        _, s_now = _polyline_position(pts, xy)
-        d_next, s_next = _polyline_position(pts, ahead)
+        _, s_now = project_on_path(pts, xy)
+        d_next, s_next = project_on_path(pts, ahead)
         if d_next > cfg.keep_course_m or s_next < s_now + 0.5 * cfg.forward_m:
             return False
         grid = fmap.grid

@@ -11,6 +11,7 @@ from zonda.control._discrete import (
     lookahead_point,
     next_discrete_action,
     path_to_discrete_actions,
+    project_on_path,
     step_is_free,
 )
 from zonda.control._grid import (
@@ -67,6 +68,7 @@ __all__: list[str] = [
     "path_from_predecessors",
     "path_length_m",
     "path_to_discrete_actions",
+    "project_on_path",
     "rollout_unicycle",
     "sample_grid_bilinear",
     "signed_distance_field",

@@ -55,6 +55,50 @@ def _path_points(path: GridPath | ArrayLike, grid: GridSpec | None) -> FloatArra
     return out
 
 
+def _project(pts: FloatArray, pos: FloatArray) -> tuple[float, float]:
+    """Distance from ``pos`` (2,) to the polyline ``pts`` (N >= 2, 2) and the arc length of the
+    closest point on it."""
+    a = pts[:-1]
+    seg = pts[1:] - a
+    seg_len = np.linalg.norm(seg, axis=1)
+    t = np.clip(np.einsum("ij,ij->i", pos - a, seg) / np.maximum(seg_len**2, 1e-18), 0.0, 1.0)
+    dist = np.linalg.norm(a + seg * t[:, None] - pos, axis=1)
+    nearest = int(np.argmin(dist))
+    arc = np.concatenate([[0.0], np.cumsum(seg_len)])
+    return float(dist[nearest]), float(arc[nearest] + t[nearest] * seg_len[nearest])
+
+
+def project_on_path(path_xy: ArrayLike, position_xy: ArrayLike) -> tuple[float, float]:
+    """Distance from a point to a path and the arc length along the path of its closest point.
+
+    Parameters
+    ----------
+    path_xy : array-like of shape (N, 2), float
+        World points of the path (a polyline), N >= 2.
+    position_xy : array-like of shape (2,), float
+
+    Returns
+    -------
+    (float, float)
+        ``(distance_m, arc_length_m)``.
+
+    Raises
+    ------
+    InvalidInputError
+        A malformed path (fewer than two points) or position.
+
+    Examples
+    --------
+    >>> project_on_path([[0, 0], [2, 0], [2, 2]], [2.5, 1.0])
+    (0.5, 3.0)
+    """
+    pts = check_array(path_xy, "path_xy", shape=(None, 2), finite=True, kinds="biuf")
+    pos = check_array(position_xy, "position_xy", shape=(2,), finite=True, kinds="biuf")
+    if pts.shape[0] < 2:
+        raise InvalidInputError(f"path_xy must have at least two points, got shape {pts.shape}")
+    return _project(pts.astype(np.float64), pos.astype(np.float64))
+
+
 def lookahead_point(
     path_xy: ArrayLike, position_xy: ArrayLike, *, lookahead_m: float
 ) -> FloatArray:
@@ -89,11 +133,8 @@ def lookahead_point(
     a = pts[:-1]
     seg = pts[1:] - a
     seg_len = np.linalg.norm(seg, axis=1)
-    t = np.clip(np.einsum("ij,ij->i", pos - a, seg) / np.maximum(seg_len**2, 1e-18), 0.0, 1.0)
-    proj = a + seg * t[:, None]
-    nearest = int(np.argmin(np.linalg.norm(proj - pos, axis=1)))
     arc = np.concatenate([[0.0], np.cumsum(seg_len)])
-    target = arc[nearest] + t[nearest] * seg_len[nearest] + ahead
+    target = _project(pts, pos)[1] + ahead
     if target >= arc[-1]:
         end: FloatArray = pts[-1].copy()
         return end
