@@ -96,12 +96,14 @@ def _check_sequences(positions_xy: ArrayLike, skip_innovations: int) -> FloatArr
         finite=True,
         shape_hint="(N, T, 2)",
     )
-    if isinstance(skip_innovations, bool) or not isinstance(skip_innovations, int):
+    if (
+        isinstance(skip_innovations, bool)
+        or not isinstance(skip_innovations, int)
+        or skip_innovations < 0
+    ):
         raise InvalidInputError(
             f"skip_innovations must be an integer >= 0, got {skip_innovations!r}"
         )
-    if skip_innovations < 0:
-        raise InvalidInputError(f"skip_innovations must be an integer >= 0, got {skip_innovations}")
     if z.shape[0] == 0 or z.shape[1] < skip_innovations + 2:
         raise InvalidInputError(
             f"positions_xy must have N >= 1 sequences of T >= skip_innovations + 2 = "
