@@ -190,6 +190,12 @@ class ExplorationConfig(_Section):
         description="Smaller frontier groups are ignored: one- or two-cell slivers behind "
         "furniture never shrink, and chasing them keeps a floor from ever counting as explored.",
     )
+    frontier_min_unknown_m2: float = Field(
+        0.0,
+        ge=0.0,
+        description="Not in the paper: frontier groups whose unknown side is an enclosed pocket "
+        "smaller than this (m^2; behind furniture, under a table) are ignored. 0 keeps all.",
+    )
     block_eps_m: float = Field(2.0, gt=0.0, description="DBSCAN radius on geodesic distance (m).")
     block_min_samples: int = Field(1, ge=1, description="DBSCAN min_samples.")
     frontier_value_radius_m: float = Field(
@@ -487,6 +493,15 @@ class AgentConfig(_Section):
         description="When no frontier or path exists with planning_margin_m, plan with the "
         "robot radius alone for this many steps (a door seen at an angle can close under the "
         "margin).",
+    )
+    stairwell_seen_m: float = Field(
+        0.5,
+        ge=0.0,
+        description="Not in the paper: for exploration, unknown cells this close to "
+        "stair-labelled cells (confidence >= floors.delta_stair_grow) count as seen. A flight "
+        "rises out of the floor map's height band, so the unknown beyond its mapped part is a "
+        "frontier no view from this floor resolves; chasing it walks the robot up and down the "
+        "stairs and keeps the floor from ever counting as explored. 0 turns this off.",
     )
 
 

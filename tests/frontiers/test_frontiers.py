@@ -9,7 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from zonda.errors import InvalidInputError
-from zonda.frontiers import Frontiers, detect_frontiers, frontier_values
+from zonda.frontiers import Frontiers, detect_frontiers, frontier_unknown_area, frontier_values
 
 RES = 0.1
 
@@ -204,3 +204,62 @@ def test_frontiers_rejects_bad_input() -> None:
     assert frontier_values(
         Frontiers.empty(), np.zeros((3, 3)), radius_m=0.1, resolution_m=RES
     ).shape == (0,)
+
+
+def brute_force_unknown_areas(observed: np.ndarray) -> dict[tuple[int, int], float]:
+    """Area (m^2) of the 4-connected unknown region of each unknown cell, by graph search; inf
+    for regions touching the grid's border."""
+    rows, cols = observed.shape
+    g = nx.grid_2d_graph(rows, cols)
+    g.remove_nodes_from([n for n in list(g.nodes) if observed[n]])
+    out: dict[tuple[int, int], float] = {}
+    for comp in nx.connected_components(g):
+        border = any(r in (0, rows - 1) or c in (0, cols - 1) for r, c in comp)
+        area = np.inf if border else len(comp) * RES * RES
+        for cell in comp:
+            out[cell] = area
+    return out
+
+
+@given(partial_maps())
+def test_frontier_unknown_area_is_the_largest_unknown_region_touching_the_group(
+    case: tuple[np.ndarray, np.ndarray, tuple[int, int]],
+) -> None:
+    trav, observed, _ = case
+    f = detect_frontiers(trav, observed, robot_radius_m=0.0, resolution_m=RES)
+    got = frontier_unknown_area(f, observed, resolution_m=RES)
+    assert got.shape == (len(f),)
+    areas = brute_force_unknown_areas(observed)
+    rows, cols = observed.shape
+    for g in range(len(f)):
+        best = 0.0
+        for r, c in f.cells[f.labels == g]:
+            for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+                n = (int(r) + dr, int(c) + dc)
+                if 0 <= n[0] < rows and 0 <= n[1] < cols and n in areas:
+                    best = max(best, areas[n])
+        assert got[g] == pytest.approx(best)
+
+
+def test_frontier_unknown_area_tells_a_pocket_from_a_doorway() -> None:
+    observed = np.ones((30, 30), dtype=bool)
+    observed[10:12, 5:8] = False  # a 0.06 m^2 pocket behind furniture
+    observed[20:28, 20:28] = False  # an enclosed unseen room of 0.64 m^2
+    f = detect_frontiers(observed, observed, robot_radius_m=0.0, resolution_m=RES)
+    area = frontier_unknown_area(f, observed, resolution_m=RES)
+    pocket = f.centroids_rc[:, 0] < 15
+    assert np.allclose(area[pocket], 0.06)
+    assert np.allclose(area[~pocket], 0.64)
+
+
+def test_frontier_unknown_area_rejects_bad_input() -> None:
+    observed = np.zeros((4, 4), dtype=bool)
+    observed[:, :2] = True
+    f = detect_frontiers(observed, observed, robot_radius_m=0.0, resolution_m=RES)
+    with pytest.raises(InvalidInputError, match="must lie inside observed"):
+        frontier_unknown_area(f, np.zeros((1, 4), dtype=bool), resolution_m=RES)
+    with pytest.raises(InvalidInputError, match="observed must have 2 dimensions"):
+        frontier_unknown_area(f, np.zeros(4, dtype=bool), resolution_m=RES)
+    with pytest.raises(InvalidInputError, match="resolution_m must be > 0"):
+        frontier_unknown_area(f, observed, resolution_m=0.0)
+    assert frontier_unknown_area(Frontiers.empty(), observed, resolution_m=RES).shape == (0,)

@@ -207,6 +207,23 @@ def test_clear_unreachable_brings_marked_goals_back() -> None:
     assert again.goal_rc == goal  # the marked goal is eligible again, the best one wins
 
 
+def test_frontiers_onto_small_enclosed_pockets_are_ignored_with_min_unknown_area() -> None:
+    free, _observed, _semantic, robot = two_room_map()
+    observed = np.ones_like(free)
+    observed[5:8, 32:36] = False  # a 0.12 m^2 pocket behind furniture in the near room
+    observed[15:25, 110:] = True
+    observed[:, 112:] = False  # the corridor's east end, unseen up to the map's border
+    known = free & observed
+    plain = ExplorationPlanner(resolution_m=RES)
+    goal = plain.plan(known, observed, np.zeros(free.shape), robot).require_goal()
+    assert 4 <= goal[0] <= 8 and 31 <= goal[1] <= 37  # without the filter: the nearer pocket
+    picky = ExplorationPlanner(ExplorationConfig(frontier_min_unknown_m2=1.0), resolution_m=RES)
+    plan = picky.plan(known, observed, np.zeros(free.shape), robot)
+    assert plan.goal_rc is not None and plan.goal_rc[1] >= 105  # the corridor's end
+    observed[:, 112:] = True  # now only the pocket is left
+    assert not picky.plan(free & observed, observed, np.zeros(free.shape), robot)
+
+
 def test_fully_known_floor_is_exhausted_and_falsy() -> None:
     free = np.ones((10, 10), dtype=bool)
     planner = ExplorationPlanner(resolution_m=RES)

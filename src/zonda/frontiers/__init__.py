@@ -12,7 +12,12 @@ from zonda.frontiers._blocks import (
     score_blocks,
     two_opt,
 )
-from zonda.frontiers._frontiers import Frontiers, detect_frontiers, frontier_values
+from zonda.frontiers._frontiers import (
+    Frontiers,
+    detect_frontiers,
+    frontier_unknown_area,
+    frontier_values,
+)
 from zonda.frontiers._planner import ExplorationPlan, ExplorationPlanner
 
 __all__ = [
@@ -23,6 +28,7 @@ __all__ = [
     "block_distance_matrix",
     "cluster_blocks",
     "detect_frontiers",
+    "frontier_unknown_area",
     "frontier_values",
     "greedy_tsp_order",
     "score_blocks",

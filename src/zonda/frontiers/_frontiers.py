@@ -21,7 +21,7 @@ from zonda._typing import ArrayLike, BoolArray, FloatArray, IntArray
 from zonda._validation import check_array, check_positive, describe
 from zonda.errors import InvalidInputError
 
-__all__ = ["Frontiers", "detect_frontiers", "frontier_values"]
+__all__ = ["Frontiers", "detect_frontiers", "frontier_unknown_area", "frontier_values"]
 
 _FOUR = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], dtype=bool)
 _EIGHT = np.ones((3, 3), dtype=bool)
@@ -391,5 +391,70 @@ def frontier_values(
     window = padded[local_r, local_c]
     per_cell = window.max(axis=1)
     out = np.full(k, -np.inf)
+    np.maximum.at(out, frontiers.labels, per_cell)
+    return out
+
+
+def frontier_unknown_area(
+    frontiers: Frontiers, observed: ArrayLike, *, resolution_m: float
+) -> FloatArray:
+    """Area of the unknown space behind each frontier group.
+
+    For every group: the largest 4-connected region of unknown cells that touches one of its
+    cells (4-neighbours), in square metres. A frontier in a doorway opens onto an unseen room
+    and the rest of the building (a large region); a pocket between a sofa and the wall, or the
+    strip under a table, is a small region enclosed by seen cells, and looking into it yields
+    no new floor space. Unknown cells on the grid's border are treated as unbounded (area
+    ``inf``): the map does not show what lies beyond.
+
+    Parameters
+    ----------
+    frontiers : Frontiers
+        ``K`` groups on the map's grid.
+    observed : array-like of shape (R, C), bool
+        Cells seen so far (the same mask the frontiers were detected on).
+    resolution_m : float
+        Cell side (m).
+
+    Returns
+    -------
+    numpy.ndarray of shape (K,), float64
+        ``0`` for a group with no unknown neighbour.
+
+    Raises
+    ------
+    InvalidInputError
+        A non-2D mask, frontier cells outside it, a bad resolution.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> observed = np.ones((8, 12), dtype=bool)
+    >>> observed[3:5, 1] = False          # a 2-cell pocket
+    >>> observed[:, 9:] = False           # unknown up to the grid's border
+    >>> f = detect_frontiers(observed, observed, robot_radius_m=0.0, resolution_m=0.1)
+    >>> frontier_unknown_area(f, observed, resolution_m=0.1).round(2).tolist()
+    [inf, 0.02]
+    """
+    obs: BoolArray = check_array(observed, "observed", ndim=2, dtype=bool, kinds="biu")
+    res = check_positive(resolution_m, "resolution_m")
+    k = len(frontiers)
+    if k == 0:
+        return np.zeros(0)
+    cells = frontiers.cells
+    rows, cols = obs.shape
+    if cells.min() < 0 or cells[:, 0].max() >= rows or cells[:, 1].max() >= cols:
+        raise InvalidInputError(f"frontier cells must lie inside observed of shape {obs.shape}")
+    lab, n = ndimage.label(~obs, structure=_FOUR)
+    area = np.bincount(lab.ravel(), minlength=n + 1).astype(np.float64) * res * res
+    area[0] = 0.0  # label 0: observed cells
+    border = np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))
+    area[border[border > 0]] = np.inf
+    per_cell = np.zeros(cells.shape[0])
+    for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1)):
+        r = np.clip(cells[:, 0] + dr, 0, rows - 1)
+        c = np.clip(cells[:, 1] + dc, 0, cols - 1)
+        per_cell = np.maximum(per_cell, area[lab[r, c]])
+    out = np.zeros(k)
     np.maximum.at(out, frontiers.labels, per_cell)
     return out

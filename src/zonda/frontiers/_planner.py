@@ -38,7 +38,12 @@ from zonda.frontiers._blocks import (
     greedy_tsp_order,
     score_blocks,
 )
-from zonda.frontiers._frontiers import Frontiers, detect_frontiers, frontier_values
+from zonda.frontiers._frontiers import (
+    Frontiers,
+    detect_frontiers,
+    frontier_unknown_area,
+    frontier_values,
+)
 
 __all__ = ["ExplorationPlan", "ExplorationPlanner"]
 
@@ -308,6 +313,9 @@ class ExplorationPlanner:
             robot_rc=robot,
             min_cells=cfg.frontier_min_cells,
         )
+        if len(frontiers) and cfg.frontier_min_unknown_m2 > 0.0:
+            behind = frontier_unknown_area(frontiers, obs, resolution_m=res)
+            frontiers = frontiers.select(behind >= cfg.frontier_min_unknown_m2)
         if len(frontiers) and self._state.blocked:
             near = _cells_near(frontiers.cells, self._state.blocked, cfg.unreachable_radius_m / res)
             bad = np.zeros(len(frontiers), dtype=bool)
