@@ -899,3 +899,130 @@ def test_forward_steps_replace_the_turn_step_zigzag(keep: float) -> None:
         assert turns >= 12  # about one turn per forward step
     else:
         assert turns <= 8 and worst <= keep + 0.07
+
+
+# ======================================================================= stairwells
+
+
+def synthetic_floor(agent: ZondaAgent) -> tuple[Any, tuple[int, int]]:
+    """A 6 m x 4 m seen floor at z = 0 with, to its east, a flight rising out of the height band
+    (0.4 m to 1.4 m, then unknown) and a bed top at 0.55 m fenced by obstacle cells. Returns
+    the map and the robot's cell."""
+    from zonda.maps import FloorMap
+
+    fmap = FloorMap.create((0.0, 0.0), 0.0, agent.config)
+    tr = fmap.traversable
+    r0, c0 = (np.asarray(fmap.grid.shape) // 2).tolist()
+    rows, cols = slice(r0 - 20, r0 + 20), slice(c0 - 30, c0 + 30)
+    tr._observed[rows, cols] = True
+    tr._traversable[rows, cols] = True
+    tr._ground[rows, cols] = 0.0
+    # the flight: 10 columns east of the floor, heights 0.4 ... 1.4 m, 1.2 m wide
+    steps = np.linspace(0.4, 1.4, 10)
+    fr = slice(r0 - 6, r0 + 6)
+    tr._observed[fr, c0 + 30 : c0 + 40] = True
+    tr._traversable[fr, c0 + 30 : c0 + 40] = True
+    tr._ground[fr, c0 + 30 : c0 + 40] = steps[None, :]
+    # a bed top: flat and traversable at 0.55 m, but fenced by its edges
+    tr._ground[r0 + 8 : r0 + 14, c0 - 20 : c0 - 10] = 0.55
+    tr._traversable[r0 + 7 : r0 + 15, c0 - 21 : c0 - 9] = False
+    tr._obstacle[r0 + 7 : r0 + 15, c0 - 21 : c0 - 9] = True
+    tr._traversable[r0 + 8 : r0 + 14, c0 - 20 : c0 - 10] = True
+    tr._obstacle[r0 + 8 : r0 + 14, c0 - 20 : c0 - 10] = False
+    return fmap, (r0, c0)
+
+
+def test_the_unknown_beyond_a_flight_is_not_an_exploration_frontier() -> None:
+    env = SimEnv(SIM)
+    agent = sim_agent(env, episode())
+    agent.reset("chair")
+    fmap, (r0, c0) = synthetic_floor(agent)
+    seen = agent._explore_observed(fmap)
+    plain = agent._observed(fmap)
+    beyond = (r0, c0 + 42)  # 0.3 m past the flight's last mapped step
+    assert not plain[beyond] and seen[beyond]
+    assert not seen[r0, c0 + 48]  # 0.9 m past it: still unknown
+    assert not seen[r0 - 25, c0]  # north of the floor: still unknown (a real frontier)
+    off = sim_agent(env, episode(), ZondaConfig().with_updates({"agent": {"stairwell_seen_m": 0}}))
+    off.reset("chair")
+    assert np.array_equal(off._explore_observed(fmap), off._observed(fmap))
+
+
+def test_exploring_plans_over_the_first_steps_of_a_flight_only() -> None:
+    env = SimEnv(SIM)
+    agent = sim_agent(env, episode())
+    agent.reset("chair")
+    fmap, (r0, c0) = synthetic_floor(agent)
+    agent._mode = Mode.EXPLORE
+    mask = agent._static_mask(fmap)
+    assert mask[r0, c0 + 32]  # 0.62 m up: a first step, plannable
+    assert not mask[r0, c0 + 37]  # 1.18 m up: leaves the floor
+    agent._mode = Mode.CROSS_FLOOR
+    assert agent._static_mask(fmap)[r0, c0 + 37]
+
+
+def test_stair_evidence_is_looked_at_from_close_by_and_furniture_tops_are_not() -> None:
+    env = SimEnv(SIM)
+    agent = sim_agent(env, episode())
+    agent.reset("chair")
+    fmap, (r0, c0) = synthetic_floor(agent)
+    agent._mode = Mode.EXPLORE
+    xy = fmap.grid.cell_to_world([(r0, c0)])[0]
+    pose = np.eye(4)
+    pose[:2, 3] = xy
+    obs = dataclasses.replace(env.reset(episode()), base2world=pose)
+    goal = agent._stair_look_goal(obs, fmap)
+    assert goal is not None
+    gr, gc = goal.cell_rc
+    assert abs(gr - r0) <= 6 and c0 + 20 <= gc < c0 + 31  # within 1 m, west of the flight
+    assert abs(goal.yaw_rad) < math.radians(60)  # facing east, up the flight
+    reach = np.isfinite(agent._reachable(fmap, (r0, c0)))
+    evidence = agent._stair_evidence(fmap, reach)
+    assert evidence[r0, c0 + 35] and not evidence[r0 + 10, c0 - 15]  # the bed is not stairs
+    agent._layer(agent._inspected, fmap)[:] = True  # everything looked at: nothing to do
+    assert agent._stair_look_goal(obs, fmap) is None
+
+
+def test_no_usable_stairs_first_looks_at_the_evidence_then_gives_up_cleanly() -> None:
+    env = SimEnv(SIM)
+    agent = sim_agent(env, episode())
+    agent.reset("chair")
+    fmap, (r0, c0) = synthetic_floor(agent)
+    agent._map = fmap
+    agent._mode = Mode.EXPLORE
+    pose = np.eye(4)
+    pose[:2, 3] = fmap.grid.cell_to_world([(r0, c0)])[0]
+    obs = dataclasses.replace(env.reset(episode()), base2world=pose)
+    action = agent._floor_exhausted(obs, fmap, "no reachable frontier")
+    assert action is not DiscreteAction.STOP and agent._stair_look is not None
+    assert agent.state().mode is Mode.EXPLORE
+    assert any("looking closer at possible stairs" in e.message for e in agent.state().events)
+    agent._stair_look_steps = 10_000  # the look's step allowance is used up
+    assert agent._explore(obs, fmap) is DiscreteAction.STOP
+    st = agent.state()
+    assert st.stop_reason == "gave up: no usable stairs" and agent._stair_look is None
+    assert agent._layer(agent._inspected, fmap)[r0, c0 + 35]
+
+
+def test_an_early_crossing_without_usable_stairs_looks_at_them_then_explores_on() -> None:
+    env = SimEnv(SIM)
+    cfg = ZondaConfig().with_updates({"floors": {"explore_budget_steps": 5}})
+    agent = sim_agent(env, episode(), cfg)
+    agent.reset("chair")
+    fmap, (r0, c0) = synthetic_floor(agent)
+    agent._map = fmap
+    agent._mode = Mode.EXPLORE
+    pose = np.eye(4)
+    pose[:2, 3] = fmap.grid.cell_to_world([(r0, c0)])[0]
+    obs = dataclasses.replace(env.reset(episode()), base2world=pose)
+    agent._floor_steps = 4
+    assert agent._explore_budget_used(obs, fmap) is None  # budget not used yet
+    agent._floor_steps = 6
+    action = agent._explore_budget_used(obs, fmap)
+    assert action is not None and action is not DiscreteAction.STOP
+    assert agent._stair_look is not None and agent._stair_look_for_budget
+    agent._stair_look_steps = 10_000
+    action = agent._explore(obs, fmap)
+    assert action is not DiscreteAction.STOP and agent.state().mode is Mode.EXPLORE
+    assert agent._stair_look is None and agent._stair_look_for_budget is False
+    assert not any(e.kind == "stop" for e in agent.state().events)

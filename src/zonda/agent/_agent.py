@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy import ndimage
 
 from zonda._typing import BoolArray, FloatArray, IntArray
 from zonda._validation import describe
@@ -62,6 +63,20 @@ Action = DiscreteAction | VelocityCommand
 
 _MIN_WALK_MPS = 0.2
 """Tracks slower than this are standing people: the static and prediction layers handle them."""
+
+
+_OFF_LEVEL_M = 0.3
+"""A traversable cell this far above or below the floor's base height is on a flight (about three
+risers), not on the floor."""
+_OFF_FLOOR_PLAN_M = 1.0
+"""Outside CROSS_FLOOR, cells this far above or below the floor's base are not planned over:
+the robot may climb the first steps of a flight, not leave the floor while exploring."""
+_MIN_STAIR_EVIDENCE_CELLS = 6
+"""Smaller groups of stair evidence are specks (a mislabelled cell), not worth a look."""
+_STAIR_LOOK_M = 1.0
+"""Stair evidence is looked at from this close."""
+_STAIR_LOOK_STEPS = 80
+"""Steps allowed for one look at stair evidence."""
 
 
 @dataclass(frozen=True)
@@ -223,8 +238,12 @@ class ZondaAgent:
         self._approach_goal: ApproachGoal | None = None
         self._given_up_candidates: set[int] = set()
         self._blocked: dict[int, BoolArray] = {}
+        self._inspected: dict[int, BoolArray] = {}
+        self._stair_look: ApproachGoal | None = None
+        self._stair_look_steps = 0
+        self._stair_look_for_budget = False
         self._near: dict[int, BoolArray] = {}
-        self._mask_cache: dict[bool, tuple[tuple[int, int, bool], BoolArray]] = {}
+        self._mask_cache: dict[bool, tuple[tuple[int, int, bool, bool], BoolArray]] = {}
         self._tight = False
         self._tight_left = 0
         self._goal: tuple[int, int] | None = None
@@ -453,6 +472,7 @@ class ZondaAgent:
     def _new_floor_search(self) -> None:
         """Start searching a floor afresh: no goal memory, candidate or per-floor counters."""
         self._planner.reset()
+        self._stair_look = None
         self._candidate = None
         self._floor_steps = 0
         self._rechecks_left = self.config.agent.frontier_rechecks
@@ -918,6 +938,8 @@ class ZondaAgent:
         early = self._explore_budget_used(obs, fmap)
         if early is not None:
             return early
+        if self._stair_look is not None:
+            return self._look_at_stairs(obs, fmap)
         robot_rc = self._robot_cell(fmap, pose)
         mask = self._plan_mask(fmap, dynamic=False)
         self._plan_age += 1
@@ -935,7 +957,7 @@ class ZondaAgent:
         self._plan_age = 0
         for _ in range(6):
             plan = self._planner.plan(
-                mask, self._observed(fmap), fmap.semantic.normalized(), robot_rc
+                mask, self._explore_observed(fmap), fmap.semantic.normalized(), robot_rc
             )
             self._plan = plan
             if plan.goal_rc is None:
@@ -963,23 +985,131 @@ class ZondaAgent:
         if not self.config.floors.enable_cross_floor:
             return self._stop(f"gave up: floor explored ({why}), cross-floor disabled")
         self._early_cross = False
+        cmd = self._cross.begin(fmap, obs.base2world, self._explored_floors)
+        if cmd.kind == "done" and cmd.outcome is CrossFloorOutcome.NO_STAIRS:
+            action = self._start_stair_look(obs, fmap, for_budget=False)
+            if action is not None:
+                return action
         self._set_mode(Mode.CROSS_FLOOR, f"no frontier left ({why})")
-        self._cross_cmd = self._cross.begin(fmap, obs.base2world, self._explored_floors)
+        self._cross_cmd = cmd
         return self._cross_floor(obs, fresh=True)
 
-    def _explore_budget_used(self, obs: Observation, fmap: FloorMap) -> Action | None:
+    def _stair_evidence(self, fmap: FloorMap, reachable: BoolArray) -> BoolArray:
+        """Cells that may be stairs but are not a usable stair region yet: labelled stairs at
+        any confidence, or reachable cells more than ``_OFF_LEVEL_M`` off the floor's level
+        (furniture tops are flat and traversable too, but no step leads onto them); minus what
+        was inspected from close by already."""
+        objects = fmap.objects
+        trav = fmap.traversable
+        weak = objects.label_mask(self.config.floors.stair_label) & (objects.bev_confidence() > 0.0)
+        with np.errstate(invalid="ignore"):
+            weak |= reachable & (np.abs(trav.ground_height - fmap.base_height_m) > _OFF_LEVEL_M)
+        out: BoolArray = weak & ~self._layer(self._inspected, fmap)
+        return out
+
+    def _reachable(self, fmap: FloorMap, robot_rc: tuple[int, int]) -> FloatArray:
+        """Geodesic distance (m) from the robot over the static planning mask (inf: cannot
+        get there)."""
+        mask = self._free_start(self._plan_mask(fmap, dynamic=False), fmap, robot_rc)
+        out: FloatArray = geodesic_distances(mask, [robot_rc], resolution_m=self._res)
+        return out
+
+    def _stair_look_goal(self, obs: Observation, fmap: FloorMap) -> ApproachGoal | None:
+        """Where to look at the nearest uninspected stair evidence from (DESIGN.md 4.6 needs a
+        label confidence of ``delta_stair``; stairs seen only from across a room stay below
+        it). ``None``: nothing left to inspect or nothing reachable."""
+        robot_rc = self._robot_cell(fmap, obs.base2world)
+        dist = self._reachable(fmap, robot_rc)
+        evidence = self._stair_evidence(fmap, np.isfinite(dist))
+        labels, n = ndimage.label(evidence, structure=np.ones((3, 3), dtype=bool))
+        if n == 0:
+            return None
+        sizes = np.bincount(labels.ravel(), minlength=n + 1)
+        sizes[0] = 0
+        big = sizes >= _MIN_STAIR_EVIDENCE_CELLS
+        self._layer(self._inspected, fmap)[evidence & ~big[labels]] = True  # specks: ignore
+        cells = np.argwhere(big[labels])
+        if cells.shape[0] == 0:
+            return None
+        goal = approach_cell(
+            cells,
+            np.isfinite(dist),
+            robot_rc,
+            resolution_m=self._res,
+            distance_m=_STAIR_LOOK_M,
+            distance_from_robot_m=dist,
+        )
+        if goal is None:
+            self._layer(self._inspected, fmap)[evidence] = True
+        return goal
+
+    def _start_stair_look(
+        self, obs: Observation, fmap: FloorMap, *, for_budget: bool
+    ) -> Action | None:
+        """Start looking at the nearest stair evidence; ``None`` when there is none left.
+        ``for_budget``: the look serves an early crossing (:meth:`_explore_budget_used`), and
+        exploration resumes after it if the stairs are still not usable."""
+        look = self._stair_look_goal(obs, fmap)
+        if look is None:
+            return None
+        self._stair_look, self._stair_look_steps = look, 0
+        self._stair_look_for_budget = for_budget
+        here = fmap.grid.cell_to_world([look.cell_rc])[0]
+        self._event(
+            "plan",
+            f"no usable stairs: looking closer at possible stairs from ({here[0]:.2f}, "
+            f"{here[1]:.2f})",
+        )
+        return self._look_at_stairs(obs, fmap)
+
+    def _look_at_stairs(self, obs: Observation, fmap: FloorMap) -> Action:
+        """Drive to the stair-look goal and face the evidence, then mark it inspected and ask
+        the cross-floor planner again (:meth:`_floor_exhausted`)."""
+        goal = self._stair_look
+        assert goal is not None
+        pose = obs.base2world
+        self._stair_look_steps += 1
+        here = fmap.grid.cell_to_world([goal.cell_rc])[0]
+        done = self._stair_look_steps > _STAIR_LOOK_STEPS
+        if not done and float(np.linalg.norm(pose[:2, 3] - here)) <= max(self._res * 2.5, 0.25):
+            err = float(wrap_angle(goal.yaw_rad - yaw_of(pose)))
+            if abs(err) > self.config.control.heading_tolerance_rad:
+                return self._turn(pose, left=err > 0)
+            done = True
+        if not done:
+            action = self._navigate(obs, fmap, goal.cell_rc)
+            if action is not None:
+                return action
+        # Inspected: every evidence cell within reach of this view counts as looked at.
+        evidence = self._stair_evidence(fmap, np.ones(fmap.grid.shape, dtype=bool))
+        near = np.zeros_like(evidence)
+        cells = self._disc_cells(fmap.grid, goal.cell_rc, _STAIR_LOOK_M + 2.0)
+        near[cells[:, 0], cells[:, 1]] = True
+        self._layer(self._inspected, fmap)[evidence & near] = True
+        self._stair_look = None
+        self._clear_path()
+        if self._stair_look_for_budget:
+            self._stair_look_for_budget = False
+            action = self._explore_budget_used(obs, fmap, now=True)
+            return action if action is not None else self._explore(obs, fmap)
+        return self._floor_exhausted(obs, fmap, "stairs looked at")
+
+    def _explore_budget_used(
+        self, obs: Observation, fmap: FloorMap, *, now: bool = False
+    ) -> Action | None:
         """With ``floors.explore_budget_steps``: leave a floor that has used its budget (and
         shows no candidate) by stairs toward a floor not visited yet, before it is exhausted.
-        ``None``: keep exploring.
+        ``None``: keep exploring. ``now``: try at once (after a look at stair evidence).
 
         The floor is not marked explored, so the robot may come back; if the crossing finds no
-        usable stairs, exploration resumes here instead of giving up.
+        usable stairs, the nearest stair evidence is looked at first (:meth:`_start_stair_look`),
+        and exploration resumes here instead of giving up.
         """
         budget = self.config.floors.explore_budget_steps
         if (
             budget is None
             or not self.config.floors.enable_cross_floor
-            or self._floor_steps < max(budget, self._early_next)
+            or (not now and self._floor_steps < max(budget, self._early_next))
             or self._candidate is not None
         ):
             return None
@@ -989,6 +1119,8 @@ class ZondaAgent:
         visited = set(self._explored_floors) | set(self._cross.graph.floor_ids)
         cmd = self._cross.begin(fmap, obs.base2world, visited)
         if cmd.kind == "done":
+            if not now and cmd.outcome is CrossFloorOutcome.NO_STAIRS:
+                return self._start_stair_look(obs, fmap, for_budget=True)
             return None
         self._early_cross = True
         self._set_mode(Mode.CROSS_FLOOR, f"exploration budget of {budget} steps used on this floor")
@@ -1058,25 +1190,60 @@ class ZondaAgent:
         out: BoolArray = fmap.traversable.observed | self._layer(self._near, fmap)
         return out
 
+    def _explore_observed(self, fmap: FloorMap) -> BoolArray:
+        """:meth:`_observed` plus the unknown cells within ``agent.stairwell_seen_m`` of a
+        stairwell: stair-labelled cells, or traversable cells more than ``_OFF_LEVEL_M`` above
+        or below the floor's base (steps, before the detector has labelled them). The part of a
+        flight beyond the floor map's height band is never mapped from this floor, so it must
+        not count as a frontier."""
+        seen = self._observed(fmap)
+        reach = math.floor(self.config.agent.stairwell_seen_m / self._res + 1e-9)
+        if reach == 0:
+            return seen
+        floors = self.config.floors
+        grow = floors.delta_stair if floors.delta_stair_grow is None else floors.delta_stair_grow
+        objects = fmap.objects
+        stairs = objects.label_mask(floors.stair_label) & (objects.bev_confidence() >= grow)
+        trav = fmap.traversable
+        with np.errstate(invalid="ignore"):
+            stairs |= trav.traversable & (
+                np.abs(trav.ground_height - fmap.base_height_m) > _OFF_LEVEL_M
+            )
+        if not np.any(stairs):
+            return seen
+        out: BoolArray = seen | ndimage.binary_dilation(stairs, iterations=reach)
+        return out
+
     def _static_mask(self, fmap: FloorMap) -> BoolArray:
         """Plannable cells: traversable (or assumed-free near field) and farther than the
         inflation radius from every obstacle (observed or marked by a stuck step). Cached per
         step.
 
-        Stairs stay plannable: excluding them from exploration (tried) leaves them seen only
-        from afar, their label confidence stays under ``delta_stair`` and the cross-floor
-        planner then finds no usable stairs. (Excluding only cells far from the floor's height,
-        and trusting only floor-level rays for the near field, were tried too: each left robots
-        boxed in on upper floors; a floor change made while exploring is followed instead, see
-        :meth:`_check_level`.)"""
-        key = (id(fmap), self._step, self._tight)
+        Outside CROSS_FLOOR, cells more than ``_OFF_FLOOR_PLAN_M`` (1.0 m) above or below the
+        floor's base are left out: the first steps of a flight stay plannable, the rest of it
+        leads off the floor. Excluding whole flights (tried) left them seen only from afar, with
+        label confidences under ``delta_stair``; stairs seen that way are now looked at from
+        close by when the floor is exhausted (:meth:`_stair_look_goal`). Trusting only
+        floor-level rays for the near field was tried too and left robots boxed in on upper
+        floors; a floor change made while exploring anyway (the near field on a descent) is
+        followed, see :meth:`_check_level`."""
+        on_floor = self._mode is not Mode.CROSS_FLOOR
+        key = (id(fmap), self._step, self._tight, on_floor)
         cached = self._mask_cache.get(self._tight)
         if cached is not None and cached[0] == key:
             return cached[1]
         trav = fmap.traversable
         near = self._layer(self._near, fmap) & ~trav.observed
+        walkable = trav.traversable
+        if on_floor:
+            # Searching a floor: the first steps of a flight are fine (closer views of the
+            # stairs), its upper part leads off the floor and belongs to CROSS_FLOOR.
+            with np.errstate(invalid="ignore"):
+                walkable = walkable & ~(
+                    np.abs(trav.ground_height - fmap.base_height_m) > _OFF_FLOOR_PLAN_M
+                )
         mask = planning_mask(
-            trav.traversable | near,
+            walkable | near,
             trav.obstacle | self._blocked_mask(fmap),
             robot_radius_m=self._radius if self._tight else self._inflation,
             resolution_m=self._res,
