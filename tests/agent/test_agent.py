@@ -1026,3 +1026,25 @@ def test_an_early_crossing_without_usable_stairs_looks_at_them_then_explores_on(
     assert action is not DiscreteAction.STOP and agent.state().mode is Mode.EXPLORE
     assert agent._stair_look is None and agent._stair_look_for_budget is False
     assert not any(e.kind == "stop" for e in agent.state().events)
+
+
+def test_the_blind_disc_is_assumed_free_over_floor_not_over_a_drop() -> None:
+    """Rays of the lowest image rows that end on the robot's level mark the disc they pass over
+    free; rays that end well below it (the steps down a flight) mark nothing but the robot's
+    own footprint."""
+    from zonda.maps import FloorMap
+
+    env = SimEnv(SIM)
+    agent = sim_agent(env, episode())
+    agent.reset("chair")
+    obs = env.reset(episode())
+    fmap = FloorMap.create(obs.base2world[:2, 3], 0.0, agent.config)
+    agent._mark_near_field(obs, fmap)
+    on_floor = int(agent._layer(agent._near, fmap).sum())
+    footprint = agent._disc_cells(fmap.grid, agent._robot_cell(fmap, obs.base2world), 0.18)
+    assert on_floor > 3 * len(footprint)
+    raised = obs.base2world.copy()
+    raised[2, 3] += 1.0  # the robot stands 1 m above what the rays hit
+    agent._near.clear()
+    agent._mark_near_field(dataclasses.replace(obs, base2world=raised), fmap)
+    assert int(agent._layer(agent._near, fmap).sum()) == len(footprint)

@@ -347,8 +347,15 @@ def test_stair_traversal_path_stays_on_stairs_and_keeps_clearance():
     path = stair_traversal_path(stairs, (2, 2), (9, 17), resolution_m=0.1, planning_mask=clear)
     assert stairs[path[:, 0], path[:, 1]].all() and clear[path[:, 0], path[:, 1]].all()
     assert np.abs(np.diff(path, axis=0)).max() <= 1
+    # Without a planning mask the path keeps two cells from the region's edge where it can
+    # (its ends move inward by as much), and uses bare stair cells only where it must.
     loose = stair_traversal_path(stairs, (2, 2), (9, 17), resolution_m=0.1)
-    assert np.array_equal(loose[0], [2, 2]) and np.array_equal(loose[-1], [9, 17])
+    assert np.array_equal(loose[0], [4, 4]) and np.array_equal(loose[-1], [7, 15])
+    assert (loose[:, 0] >= 4).all() and (loose[:, 0] <= 7).all()
+    thin = np.zeros((5, 20), dtype=bool)
+    thin[2, 2:18] = True  # one cell wide: no clearance anywhere
+    bare = stair_traversal_path(thin, (2, 2), (2, 17), resolution_m=0.1)
+    assert np.array_equal(bare[0], [2, 2]) and np.array_equal(bare[-1], [2, 17])
 
 
 def test_stair_traversal_path_errors():

@@ -71,6 +71,8 @@ risers), not on the floor."""
 _OFF_FLOOR_PLAN_M = 1.0
 """Outside CROSS_FLOOR, cells this far above or below the floor's base are not planned over:
 the robot may climb the first steps of a flight, not leave the floor while exploring."""
+_NEAR_DROP_M = 0.35
+"""A near-field ray ending this far below the robot's height (two risers) looks down a drop."""
 _MIN_STAIR_EVIDENCE_CELLS = 6
 """Smaller groups of stair evidence are specks (a mislabelled cell), not worth a look."""
 _STAIR_LOOK_M = 1.0
@@ -521,6 +523,10 @@ class ZondaAgent:
         )
         if len(pts):
             world = transform_points(pts, obs.cam2world)
+            # Not rays that end below the robot's own level: at the top of a flight the lowest
+            # rays end on the steps below, and the disc they pass over is a drop, not floor.
+            # (Rays ending higher, on a wall or furniture, still pass over floor.)
+            world = world[world[:, 2] >= float(obs.base2world[2, 3]) - _NEAR_DROP_M]
             hits = grid.world_to_cell(world)
             hits = np.unique(hits[grid.contains(hits)], axis=0)
             cam_xy = obs.cam2world[:2, 3]
@@ -1239,9 +1245,13 @@ class ZondaAgent:
             # Searching a floor: the first steps of a flight are fine (closer views of the
             # stairs), its upper part leads off the floor and belongs to CROSS_FLOOR.
             with np.errstate(invalid="ignore"):
-                walkable = walkable & ~(
-                    np.abs(trav.ground_height - fmap.base_height_m) > _OFF_FLOOR_PLAN_M
-                )
+                off = np.abs(trav.ground_height - fmap.base_height_m)
+                walkable = walkable & ~(off > _OFF_FLOOR_PLAN_M)
+                # The assumed-free blind disc must not carry the robot down a flight either:
+                # at the top of one, the lowest rays return depth from the steps below.
+                down = off > 2.0 * _OFF_LEVEL_M
+            if np.any(down):
+                near = near & ~ndimage.binary_dilation(down, iterations=3)
         mask = planning_mask(
             walkable | near,
             trav.obstacle | self._blocked_mask(fmap),

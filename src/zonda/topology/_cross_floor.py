@@ -198,7 +198,11 @@ def stair_traversal_path(
         Cell side (m).
     planning_mask : array-like of shape (R, C), bool, optional
         The robot-radius-eroded traversable mask; when the stair cells inside it still join
-        start and goal the path keeps that clearance, else it uses every stair cell.
+        start and goal the path keeps that clearance. Else the path keeps more than two cells,
+        then more than one cell, from the region's edge if it can (a path hugging the inner
+        corner of a half landing puts the robot over the next flight's higher steps), and
+        uses every stair cell only as the last resort. Start and goal move to the nearest
+        cell of whichever of these masks is used.
 
     Returns
     -------
@@ -236,6 +240,14 @@ def stair_traversal_path(
         )
         if (mask & plan).any():
             masks.insert(0, mask & plan)
+    # Between the planning mask and bare stair cells: paths that keep some clearance from the
+    # region's edge (a path hugging the inner corner of a half landing puts the robot's body
+    # over the next flight's higher steps).
+    inner = ndimage.distance_transform_edt(mask, sampling=res)
+    for clearance in (2.0 * res, res):
+        tier = mask & (inner > clearance)
+        if tier.any():
+            masks.insert(len(masks) - 1, tier)
     last: NoPathError | None = None
     for m in masks:
         s = _nearest_true(m, start)
