@@ -1048,3 +1048,17 @@ def test_the_blind_disc_is_assumed_free_over_floor_not_over_a_drop() -> None:
     agent._near.clear()
     agent._mark_near_field(dataclasses.replace(obs, base2world=raised), fmap)
     assert int(agent._layer(agent._near, fmap).sum()) == len(footprint)
+
+
+def test_local_dilation_equals_scipy_on_the_whole_grid() -> None:
+    from scipy import ndimage
+
+    from zonda.agent._agent import _dilate
+
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        m = np.zeros((int(rng.integers(1, 40)), int(rng.integers(1, 40))), dtype=bool)
+        m[rng.random(m.shape) < rng.random() * 0.05] = True
+        k = int(rng.integers(1, 6))
+        assert np.array_equal(_dilate(m, k), ndimage.binary_dilation(m, iterations=k))
+    assert not _dilate(np.zeros((5, 5), dtype=bool), 3).any()

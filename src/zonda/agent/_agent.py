@@ -81,6 +81,22 @@ _STAIR_LOOK_STEPS = 80
 """Steps allowed for one look at stair evidence."""
 
 
+def _dilate(mask: BoolArray, cells: int) -> BoolArray:
+    """``ndimage.binary_dilation(mask, iterations=cells)`` (4-connected steps), computed only
+    inside the bounding box of ``mask`` grown by ``cells``: the masks dilated here (stairs,
+    drops) cover a few square metres of a map that spans tens of metres."""
+    out = np.zeros_like(mask)
+    rows = np.flatnonzero(mask.any(axis=1))
+    if rows.size == 0 or cells <= 0:
+        out |= mask
+        return out
+    cols = np.flatnonzero(mask.any(axis=0))
+    r0, r1 = max(int(rows[0]) - cells, 0), min(int(rows[-1]) + cells + 1, mask.shape[0])
+    c0, c1 = max(int(cols[0]) - cells, 0), min(int(cols[-1]) + cells + 1, mask.shape[1])
+    out[r0:r1, c0:c1] = ndimage.binary_dilation(mask[r0:r1, c0:c1], iterations=cells)
+    return out
+
+
 @dataclass(frozen=True)
 class _Threat:
     """A person on a collision course: its straight path from ``position`` at ``seen_s``."""
@@ -1217,7 +1233,7 @@ class ZondaAgent:
             )
         if not np.any(stairs):
             return seen
-        out: BoolArray = seen | ndimage.binary_dilation(stairs, iterations=reach)
+        out: BoolArray = seen | _dilate(stairs, reach)
         return out
 
     def _static_mask(self, fmap: FloorMap) -> BoolArray:
@@ -1251,7 +1267,7 @@ class ZondaAgent:
                 # at the top of one, the lowest rays return depth from the steps below.
                 down = off > 2.0 * _OFF_LEVEL_M
             if np.any(down):
-                near = near & ~ndimage.binary_dilation(down, iterations=3)
+                near = near & ~_dilate(down, 3)
         mask = planning_mask(
             walkable | near,
             trav.obstacle | self._blocked_mask(fmap),
