@@ -932,11 +932,25 @@ def synthetic_floor(agent: ZondaAgent) -> tuple[Any, tuple[int, int]]:
     return fmap, (r0, c0)
 
 
-def test_the_unknown_beyond_a_flight_is_not_an_exploration_frontier() -> None:
+def on_synthetic_floor(
+    config: ZondaConfig | None = None,
+) -> tuple[SimEnv, ZondaAgent, Any, tuple[int, int], Observation]:
+    """An agent exploring :func:`synthetic_floor` from its centre cell: the environment, the
+    agent, the map, the robot's cell and an observation with the robot's pose there."""
     env = SimEnv(SIM)
-    agent = sim_agent(env, episode())
+    agent = sim_agent(env, episode(), config)
     agent.reset("chair")
-    fmap, (r0, c0) = synthetic_floor(agent)
+    fmap, robot_rc = synthetic_floor(agent)
+    agent._map = fmap
+    agent._mode = Mode.EXPLORE
+    pose = np.eye(4)
+    pose[:2, 3] = fmap.grid.cell_to_world([robot_rc])[0]
+    obs = dataclasses.replace(env.reset(episode()), base2world=pose)
+    return env, agent, fmap, robot_rc, obs
+
+
+def test_the_unknown_beyond_a_flight_is_not_an_exploration_frontier() -> None:
+    env, agent, fmap, (r0, c0), _ = on_synthetic_floor()
     seen = agent._explore_observed(fmap)
     plain = agent._observed(fmap)
     beyond = (r0, c0 + 42)  # 0.3 m past the flight's last mapped step
@@ -949,11 +963,7 @@ def test_the_unknown_beyond_a_flight_is_not_an_exploration_frontier() -> None:
 
 
 def test_exploring_plans_over_the_first_steps_of_a_flight_only() -> None:
-    env = SimEnv(SIM)
-    agent = sim_agent(env, episode())
-    agent.reset("chair")
-    fmap, (r0, c0) = synthetic_floor(agent)
-    agent._mode = Mode.EXPLORE
+    _, agent, fmap, (r0, c0), _ = on_synthetic_floor()
     mask = agent._static_mask(fmap)
     assert mask[r0, c0 + 32]  # 0.62 m up: a first step, plannable
     assert not mask[r0, c0 + 37]  # 1.18 m up: leaves the floor
@@ -962,15 +972,7 @@ def test_exploring_plans_over_the_first_steps_of_a_flight_only() -> None:
 
 
 def test_stair_evidence_is_looked_at_from_close_by_and_furniture_tops_are_not() -> None:
-    env = SimEnv(SIM)
-    agent = sim_agent(env, episode())
-    agent.reset("chair")
-    fmap, (r0, c0) = synthetic_floor(agent)
-    agent._mode = Mode.EXPLORE
-    xy = fmap.grid.cell_to_world([(r0, c0)])[0]
-    pose = np.eye(4)
-    pose[:2, 3] = xy
-    obs = dataclasses.replace(env.reset(episode()), base2world=pose)
+    _, agent, fmap, (r0, c0), obs = on_synthetic_floor()
     goal = agent._stair_look_goal(obs, fmap)
     assert goal is not None
     gr, gc = goal.cell_rc
@@ -984,15 +986,7 @@ def test_stair_evidence_is_looked_at_from_close_by_and_furniture_tops_are_not() 
 
 
 def test_no_usable_stairs_first_looks_at_the_evidence_then_gives_up_cleanly() -> None:
-    env = SimEnv(SIM)
-    agent = sim_agent(env, episode())
-    agent.reset("chair")
-    fmap, (r0, c0) = synthetic_floor(agent)
-    agent._map = fmap
-    agent._mode = Mode.EXPLORE
-    pose = np.eye(4)
-    pose[:2, 3] = fmap.grid.cell_to_world([(r0, c0)])[0]
-    obs = dataclasses.replace(env.reset(episode()), base2world=pose)
+    _, agent, fmap, (r0, c0), obs = on_synthetic_floor()
     action = agent._floor_exhausted(obs, fmap, "no reachable frontier")
     assert action is not DiscreteAction.STOP and agent._stair_look is not None
     assert agent.state().mode is Mode.EXPLORE
@@ -1005,16 +999,8 @@ def test_no_usable_stairs_first_looks_at_the_evidence_then_gives_up_cleanly() ->
 
 
 def test_an_early_crossing_without_usable_stairs_looks_at_them_then_explores_on() -> None:
-    env = SimEnv(SIM)
     cfg = ZondaConfig().with_updates({"floors": {"explore_budget_steps": 5}})
-    agent = sim_agent(env, episode(), cfg)
-    agent.reset("chair")
-    fmap, (r0, c0) = synthetic_floor(agent)
-    agent._map = fmap
-    agent._mode = Mode.EXPLORE
-    pose = np.eye(4)
-    pose[:2, 3] = fmap.grid.cell_to_world([(r0, c0)])[0]
-    obs = dataclasses.replace(env.reset(episode()), base2world=pose)
+    _, agent, fmap, _, obs = on_synthetic_floor(cfg)
     agent._floor_steps = 4
     assert agent._explore_budget_used(obs, fmap) is None  # budget not used yet
     agent._floor_steps = 6

@@ -81,6 +81,13 @@ _STAIR_LOOK_STEPS = 80
 """Steps allowed for one look at stair evidence."""
 
 
+def _off_floor_m(fmap: FloorMap) -> FloatArray:
+    """(R, C) height of each cell's ground above or below the floor's base (m, >= 0; NaN where
+    the ground is unknown, and NaN compares false)."""
+    out: FloatArray = np.abs(fmap.traversable.ground_height - fmap.base_height_m)
+    return out
+
+
 def _dilate(mask: BoolArray, cells: int) -> BoolArray:
     """``ndimage.binary_dilation(mask, iterations=cells)`` (4-connected steps), computed only
     inside the bounding box of ``mask`` grown by ``cells``: the masks dilated here (stairs,
@@ -1022,10 +1029,8 @@ class ZondaAgent:
         (furniture tops are flat and traversable too, but no step leads onto them); minus what
         was inspected from close by already."""
         objects = fmap.objects
-        trav = fmap.traversable
         weak = objects.label_mask(self.config.floors.stair_label) & (objects.bev_confidence() > 0.0)
-        with np.errstate(invalid="ignore"):
-            weak |= reachable & (np.abs(trav.ground_height - fmap.base_height_m) > _OFF_LEVEL_M)
+        weak |= reachable & (_off_floor_m(fmap) > _OFF_LEVEL_M)
         out: BoolArray = weak & ~self._layer(self._inspected, fmap)
         return out
 
@@ -1224,13 +1229,8 @@ class ZondaAgent:
             return seen
         floors = self.config.floors
         grow = floors.delta_stair if floors.delta_stair_grow is None else floors.delta_stair_grow
-        objects = fmap.objects
-        stairs = objects.label_mask(floors.stair_label) & (objects.bev_confidence() >= grow)
-        trav = fmap.traversable
-        with np.errstate(invalid="ignore"):
-            stairs |= trav.traversable & (
-                np.abs(trav.ground_height - fmap.base_height_m) > _OFF_LEVEL_M
-            )
+        stairs = fmap.objects.label_mask(floors.stair_label, min_confidence=grow)
+        stairs |= fmap.traversable.traversable & (_off_floor_m(fmap) > _OFF_LEVEL_M)
         if not np.any(stairs):
             return seen
         out: BoolArray = seen | _dilate(stairs, reach)
@@ -1245,10 +1245,12 @@ class ZondaAgent:
         floor's base are left out: the first steps of a flight stay plannable, the rest of it
         leads off the floor. Excluding whole flights (tried) left them seen only from afar, with
         label confidences under ``delta_stair``; stairs seen that way are now looked at from
-        close by when the floor is exhausted (:meth:`_stair_look_goal`). Trusting only
-        floor-level rays for the near field was tried too and left robots boxed in on upper
-        floors; a floor change made while exploring anyway (the near field on a descent) is
-        followed, see :meth:`_check_level`."""
+        close by when the floor is exhausted (:meth:`_stair_look_goal`). The assumed-free near
+        field is cut back around cells well below or above the floor (and
+        :meth:`_mark_near_field` ignores rays that end below the robot, not those ending
+        higher); trusting only floor-level rays was tried before and left robots boxed in on
+        upper floors. A floor change made while exploring anyway is followed, see
+        :meth:`_check_level`."""
         on_floor = self._mode is not Mode.CROSS_FLOOR
         key = (id(fmap), self._step, self._tight, on_floor)
         cached = self._mask_cache.get(self._tight)
@@ -1260,12 +1262,11 @@ class ZondaAgent:
         if on_floor:
             # Searching a floor: the first steps of a flight are fine (closer views of the
             # stairs), its upper part leads off the floor and belongs to CROSS_FLOOR.
-            with np.errstate(invalid="ignore"):
-                off = np.abs(trav.ground_height - fmap.base_height_m)
-                walkable = walkable & ~(off > _OFF_FLOOR_PLAN_M)
-                # The assumed-free blind disc must not carry the robot down a flight either:
-                # at the top of one, the lowest rays return depth from the steps below.
-                down = off > 2.0 * _OFF_LEVEL_M
+            off = _off_floor_m(fmap)
+            walkable = walkable & ~(off > _OFF_FLOOR_PLAN_M)
+            # The assumed-free blind disc must not carry the robot down a flight either:
+            # at the top of one, the lowest rays return depth from the steps below.
+            down = off > 2.0 * _OFF_LEVEL_M
             if np.any(down):
                 near = near & ~_dilate(down, 3)
         mask = planning_mask(

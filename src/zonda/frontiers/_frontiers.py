@@ -324,6 +324,12 @@ def detect_frontiers(
     return Frontiers(cells, labels, cent, reps, sizes)
 
 
+def _check_cells_inside(cells: IntArray, shape: tuple[int, ...], name: str) -> None:
+    """Raise unless every frontier cell (n >= 1, 2) indexes a map of ``shape`` called ``name``."""
+    if cells.min() < 0 or cells[:, 0].max() >= shape[0] or cells[:, 1].max() >= shape[1]:
+        raise InvalidInputError(f"frontier cells must lie inside {name} of shape {shape}")
+
+
 def frontier_values(
     frontiers: Frontiers,
     semantic_values: ArrayLike,
@@ -370,10 +376,7 @@ def frontier_values(
         return np.zeros(0)
     cells = frontiers.cells
     rows, cols = vals.shape
-    if cells[:, 0].max() >= rows or cells[:, 1].max() >= cols:
-        raise InvalidInputError(
-            f"frontier cells must lie inside semantic_values of shape {vals.shape}"
-        )
+    _check_cells_inside(cells, vals.shape, "semantic_values")
     half = int(np.floor(radius / res + 1e-9))
     dr, dc = np.mgrid[-half : half + 1, -half : half + 1]
     disk = (dr**2 + dc**2) * res * res <= radius * radius + 1e-12
@@ -443,8 +446,7 @@ def frontier_unknown_area(
         return np.zeros(0)
     cells = frontiers.cells
     rows, cols = obs.shape
-    if cells.min() < 0 or cells[:, 0].max() >= rows or cells[:, 1].max() >= cols:
-        raise InvalidInputError(f"frontier cells must lie inside observed of shape {obs.shape}")
+    _check_cells_inside(cells, obs.shape, "observed")
     lab, n = ndimage.label(~obs, structure=_FOUR)
     area = np.bincount(lab.ravel(), minlength=n + 1).astype(np.float64) * res * res
     area[0] = 0.0  # label 0: observed cells
