@@ -1048,3 +1048,124 @@ def test_local_dilation_equals_scipy_on_the_whole_grid() -> None:
         k = int(rng.integers(1, 6))
         assert np.array_equal(_dilate(m, k), ndimage.binary_dilation(m, iterations=k))
     assert not _dilate(np.zeros((5, 5), dtype=bool), 3).any()
+
+
+def test_a_second_stuck_step_in_a_row_turns_before_the_next_plan() -> None:
+    """Marking the cell ahead does not free the way when the robot touches something beside its
+    path: from the second stuck forward step in a row on, the agent turns once (to a random
+    side) before it plans again, instead of pushing the same way until it gives up."""
+    ep = episode()
+    env = SimEnv(SIM)
+    agent = sim_agent(env, ep, ZondaConfig().with_updates({"agent": {"max_stuck_replans": 6}}))
+    obs = env.reset(ep)
+    agent.reset(ep.target)
+    clock = obs.timestamp_s
+    actions: list[object] = []
+    for _ in range(150):
+        action = agent.step(obs)
+        actions.append(action)
+        if action is DiscreteAction.STOP:
+            break
+        clock += 0.5
+        if action is DiscreteAction.MOVE_FORWARD:  # the wheels spin, the robot stays
+            obs = dataclasses.replace(obs, timestamp_s=clock)
+            continue
+        obs, _ = env.step(action)
+        obs = dataclasses.replace(obs, timestamp_s=clock)
+    steps = [e.step for e in agent.state().events if e.kind == "stuck"]
+    assert len(steps) == 7
+    # event k is raised in the step after the k-th stuck forward step; from the second one on,
+    # that step's action is a turn, until the last one gives up
+    for step in steps[1:-1]:
+        assert actions[step - 1] in (DiscreteAction.TURN_LEFT, DiscreteAction.TURN_RIGHT)
+    assert actions[steps[-1] - 1] is DiscreteAction.STOP
+
+
+def walked_stair(agent: ZondaAgent, fmap: Any, robot_rc: tuple[int, int]) -> Any:
+    """Record in the agent's floor graph a stair walked from a floor 3 m below up to ``fmap``'s
+    floor, arriving at the robot's cell from the west: 12 path points 3.0-4.1 m west of it, 2.7
+    m (the top step) down to 0.5 m below the floor. Returns the path's cells."""
+    graph = agent._cross.graph
+    lower = graph.add_floor(fmap.base_height_m - 3.0, None)
+    here = graph.add_floor(fmap.base_height_m, fmap)
+    cells = np.array([[robot_rc[0], robot_rc[1] - 30 - k] for k in range(12)][::-1])
+    xy = fmap.grid.cell_to_world(cells)
+    z = fmap.base_height_m - np.linspace(2.7, 0.5, 12)
+    path = np.column_stack([xy, z])
+    entry = np.array([*fmap.grid.cell_to_world([robot_rc])[0], fmap.base_height_m])
+    graph.add_edge(lower, here, path[0], entry, np.vstack([path, entry]))
+    agent._floor_id = here
+    return cells
+
+
+def test_a_walked_stairwell_is_not_plannable_and_not_a_frontier() -> None:
+    """The flight the robot has just climbed is unknown on the new floor's map (a level camera
+    does not see the steps below it), and the blind disc made it look like floor. After the
+    arrival the recorded path marks it: not plannable and seen for exploration (without a
+    further margin); cells seen at the floor's level stay plannable."""
+    _, agent, fmap, (r0, c0), _ = on_synthetic_floor()
+    tr = fmap.traversable
+    # the stairwell west of the floor: unknown, but the blind disc assumed it free
+    tr._observed[:, : c0 - 30] = False
+    tr._traversable[:, : c0 - 30] = False
+    tr._ground[:, : c0 - 30] = np.nan
+    near = agent._layer(agent._near, fmap)
+    near[r0 - 8 : r0 + 9, c0 - 45 : c0 - 28] = True
+    cells = walked_stair(agent, fmap, (r0, c0))
+    before = agent._static_mask(fmap).copy()
+    assert before[cells[:, 0], cells[:, 1]].any()  # the assumed-free disc leads onto the flight
+    agent._step += 1  # a new step: the mask cache is stale
+    agent._mark_walked_stairs(agent._floor_id)
+    walked = agent._layer(agent._walked, fmap)
+    assert walked[cells[:, 0], cells[:, 1]].all()
+    assert walked[r0 + 5, c0 - 35] and not walked[r0 + 6, c0 - 35]  # 0.5 m either side
+    mask = agent._static_mask(fmap)
+    assert not mask[cells[:-1, 0], cells[:-1, 1]].any()
+    assert mask[cells[-1, 0], cells[-1, 1]]  # the last point is on the floor seen at its level
+    assert not mask[r0, c0 - 31] and not mask[r0 + 5, c0 - 35]
+    assert mask[r0, c0 - 20] and mask[r0 - 15, c0 - 25]  # the floor
+    seen = agent._explore_observed(fmap)
+    assert seen[walked].all()
+    assert not seen[r0, c0 - 48] and not seen[r0 + 10, c0 - 35]  # no margin beyond the mark
+    # the floor seen at its level overrides the mark
+    tr._observed[r0 - 8 : r0 + 9, c0 - 45 : c0 - 28] = True
+    tr._traversable[r0 - 8 : r0 + 9, c0 - 45 : c0 - 28] = True
+    tr._ground[r0 - 8 : r0 + 9, c0 - 45 : c0 - 28] = 0.0
+    agent._step += 1
+    assert agent._static_mask(fmap)[r0, c0 - 35]
+
+
+def test_walked_stairs_are_marked_on_arrival_only_for_off_level_points() -> None:
+    _, agent, fmap, (r0, c0), _ = on_synthetic_floor()
+    graph = agent._cross.graph
+    here = graph.add_floor(fmap.base_height_m, fmap)
+    other = graph.add_floor(fmap.base_height_m + 3.0, None)
+    level = np.array([[*fmap.grid.cell_to_world([(r0, c0 - k)])[0], 0.1] for k in range(8)])
+    graph.add_edge(here, other, level[0], level[-1], level)
+    agent._mark_walked_stairs(here)
+    assert not agent._layer(agent._walked, fmap).any()  # points within 0.3 m of the floor
+    agent._mark_walked_stairs(None)  # no floor: nothing happens
+    assert not agent._layer(agent._walked, fmap).any()
+
+
+def test_an_early_crossing_takes_new_stairs_only_not_a_stored_route(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Every floor in the graph has been visited: when the cross-floor planner can only offer a
+    stored route (GO_TO_EGRESS), the exploration budget does not leave the floor."""
+    from zonda.topology import CrossFloorOutcome, CrossFloorPhase
+
+    cfg = ZondaConfig().with_updates({"floors": {"explore_budget_steps": 5}})
+    _, agent, fmap, _, obs = on_synthetic_floor(cfg)
+    agent._floor_steps = 10
+    cross = agent._cross
+
+    def route(*_: object, **__: object) -> object:
+        cmd = dataclasses.replace(cross._done(CrossFloorOutcome.KNOWN_FLOOR, "stub"), kind="follow")
+        cross.phase = CrossFloorPhase.GO_TO_EGRESS
+        return cmd
+
+    monkeypatch.setattr(cross, "begin", route)
+    assert agent._explore_budget_used(obs, fmap) is None
+    assert agent.mode is Mode.EXPLORE
+    cross.phase = CrossFloorPhase.IDLE

@@ -73,6 +73,9 @@ _OFF_FLOOR_PLAN_M = 1.0
 the robot may climb the first steps of a flight, not leave the floor while exploring."""
 _NEAR_DROP_M = 0.35
 """A near-field ray ending this far below the robot's height (two risers) looks down a drop."""
+_WALKED_STAIR_M = 0.5
+"""Around the recorded path of a stair the robot walked, this far (about half a flight's width)
+is stairwell on the floors at its ends."""
 _MIN_STAIR_EVIDENCE_CELLS = 6
 """Smaller groups of stair evidence are specks (a mislabelled cell), not worth a look."""
 _STAIR_LOOK_M = 1.0
@@ -264,6 +267,7 @@ class ZondaAgent:
         self._given_up_candidates: set[int] = set()
         self._blocked: dict[int, BoolArray] = {}
         self._inspected: dict[int, BoolArray] = {}
+        self._walked: dict[int, BoolArray] = {}
         self._stair_look: ApproachGoal | None = None
         self._stair_look_steps = 0
         self._stair_look_for_budget = False
@@ -279,6 +283,7 @@ class ZondaAgent:
         self._spin_yaw = 0.0
         self._wait_steps = 0
         self._stuck_count = 0
+        self._stuck_streak = 0
         self._recover_turns = 0
         self._last_pose: FloatArray | None = None
         self._last_action: Action | None = None
@@ -503,6 +508,36 @@ class ZondaAgent:
         self._rechecks_left = self.config.agent.frontier_rechecks
         self._early_next = 0
 
+    def _mark_walked_stairs(self, floor_id: int | None) -> None:
+        """Mark on the current floor's map the stairwell of every stair recorded between it and
+        another floor: the cells within ``_WALKED_STAIR_M`` of the recorded path's points more
+        than ``_OFF_LEVEL_M`` off this floor's base.
+
+        A robot arriving at the top of a flight cannot see the steps below it (a level camera
+        sees a 30-degree flight only in its lowest rows), so on the new floor's map the flight
+        it has just climbed is unknown, and the blind disc and the rays passing over it to the
+        far rim made it look like floor: exploring robots walked back down. The recorded path
+        says where the stairwell is."""
+        fmap = self._map
+        if fmap is None or floor_id is None:
+            return
+        walked = self._layer(self._walked, fmap)
+        base = fmap.base_height_m
+        for edge in self._cross.graph.edges:
+            if floor_id not in (edge.from_floor, edge.to_floor):
+                continue
+            pts = np.asarray(edge.path, dtype=np.float64)
+            pts = pts[np.abs(pts[:, 2] - base) > _OFF_LEVEL_M]
+            if pts.shape[0] == 0:
+                continue
+            cells = fmap.grid.world_to_cell(pts[:, :2])
+            cells = cells[fmap.grid.contains(cells)]
+            if cells.shape[0] == 0:
+                continue
+            seed = np.zeros(fmap.grid.shape, dtype=bool)
+            seed[cells[:, 0], cells[:, 1]] = True
+            walked |= _dilate(seed, math.floor(_WALKED_STAIR_M / self._res + 1e-9))
+
     def _layer(self, store: dict[int, BoolArray], fmap: FloorMap) -> BoolArray:
         key = id(fmap)
         mask = store.get(key)
@@ -571,9 +606,12 @@ class ZondaAgent:
             self._planner.reset()
             return
         last = self._last_action
-        if isinstance(last, DiscreteAction) and is_stuck(
+        stuck = isinstance(last, DiscreteAction) and is_stuck(
             self._last_pose, pose, last, threshold_m=cfg.stuck_threshold_m
-        ):
+        )
+        if last is DiscreteAction.MOVE_FORWARD and not stuck:
+            self._stuck_streak = 0
+        if stuck:
             grid = self._map.grid
             ahead_rc = cell_ahead(grid, self._last_pose, distance_m=cfg.forward_m)
             ahead = grid.cell_to_world([ahead_rc])[0]
@@ -582,6 +620,11 @@ class ZondaAgent:
                 for t in self._tracks
             )
             self._stuck_count += 1
+            self._stuck_streak += 1
+            if self._stuck_streak >= 2:
+                # The marked cell did not free the way (the robot touches something beside
+                # its path, or stands inside a marked cell's margin): turn before the next plan.
+                self._recover_turns = 1
             if not person_near and grid.contains([ahead_rc])[0]:
                 self._blocked_mask(self._map)[ahead_rc] = True
             self._event(
@@ -1149,6 +1192,9 @@ class ZondaAgent:
             if not now and cmd.outcome is CrossFloorOutcome.NO_STAIRS:
                 return self._start_stair_look(obs, fmap, for_budget=True)
             return None
+        if self._cross.phase is CrossFloorPhase.GO_TO_EGRESS:
+            # A stored route: every floor in the graph has been visited. Only new stairs.
+            return None
         self._early_cross = True
         self._set_mode(Mode.CROSS_FLOOR, f"exploration budget of {budget} steps used on this floor")
         self._cross_cmd = cmd
@@ -1182,6 +1228,7 @@ class ZondaAgent:
                     floor_id=cmd.floor_id,
                 )
                 self._new_floor_search()
+                self._mark_walked_stairs(cmd.floor_id)
                 self._early_cross = False
                 self._spin_turns = 0
                 self._spin_yaw = 0.0
@@ -1222,8 +1269,11 @@ class ZondaAgent:
         stairwell: stair-labelled cells, or traversable cells more than ``_OFF_LEVEL_M`` above
         or below the floor's base (steps, before the detector has labelled them). The part of a
         flight beyond the floor map's height band is never mapped from this floor, so it must
-        not count as a frontier."""
-        seen = self._observed(fmap)
+        not count as a frontier. A stairwell the robot has walked (:meth:`_mark_walked_stairs`)
+        counts as seen too, without the margin (it already has one: grown further, it sealed
+        the way out of a stairwell room)."""
+        walked = self._layer(self._walked, fmap)
+        seen = self._observed(fmap) | walked
         reach = math.floor(self.config.agent.stairwell_seen_m / self._res + 1e-9)
         if reach == 0:
             return seen
@@ -1259,6 +1309,7 @@ class ZondaAgent:
         trav = fmap.traversable
         near = self._layer(self._near, fmap) & ~trav.observed
         walkable = trav.traversable
+        blocked = self._blocked_mask(fmap)
         if on_floor:
             # Searching a floor: the first steps of a flight are fine (closer views of the
             # stairs), its upper part leads off the floor and belongs to CROSS_FLOOR.
@@ -1269,9 +1320,14 @@ class ZondaAgent:
             down = off > 2.0 * _OFF_LEVEL_M
             if np.any(down):
                 near = near & ~_dilate(down, 3)
+            # Nor onto a stairwell the robot has walked (:meth:`_mark_walked_stairs`), except
+            # where the floor has been seen at its level.
+            walked = self._layer(self._walked, fmap) & ~(trav.observed & (off <= _OFF_LEVEL_M))
+            walkable = walkable & ~walked
+            near = near & ~walked
         mask = planning_mask(
             walkable | near,
-            trav.obstacle | self._blocked_mask(fmap),
+            trav.obstacle | blocked,
             robot_radius_m=self._radius if self._tight else self._inflation,
             resolution_m=self._res,
         )
