@@ -548,3 +548,24 @@ def test_probe_walks_on_along_the_flight_unless_the_map_shows_a_wall() -> None:
     assert planner._probe_ahead(pos)
     planner._flight_dir = np.array([0.0, -1.0])
     assert not planner._probe_ahead(np.array([1.0, 0.3, 1.2]))  # it would leave the grid
+
+
+def test_a_region_on_a_recorded_stair_path_is_that_stair_not_a_new_one():
+    """Seen from the top, a flight's detected cells may be its lower part only, metres from the
+    egress: a region near any point of a recorded path belongs to that edge."""
+    from types import SimpleNamespace
+
+    from zonda.geometry import GridSpec
+
+    planner = CrossFloorPlanner()
+    g = planner.graph
+    top, bottom = g.add_floor(3.0, None), g.add_floor(0.0, None)
+    xs = np.linspace(6.0, 1.5, 10)
+    path = np.column_stack([xs, np.full(10, 1.5), np.linspace(3.0, 0.0, 10)])
+    g.add_edge(top, bottom, path[0], path[-1], path)
+    grid = GridSpec((0.0, 0.0), 0.1, (40, 80))
+    lower_part = SimpleNamespace(cells=grid.world_to_cell(np.array([[2.5, 1.5], [2.6, 1.6]])))
+    elsewhere = SimpleNamespace(cells=grid.world_to_cell(np.array([[2.5, 3.5], [2.6, 3.6]])))
+    assert np.linalg.norm(path[0, :2] - [2.5, 1.5]) > g.merge_radius_m
+    assert len(planner._region_edges(lower_part, grid, top)) == 1
+    assert planner._region_edges(elsewhere, grid, top) == []

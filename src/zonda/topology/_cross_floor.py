@@ -28,6 +28,7 @@ from typing import Any, Literal, get_args
 
 import numpy as np
 from scipy import ndimage
+from scipy.spatial import cKDTree
 
 from zonda._typing import ArrayLike, BoolArray, FloatArray, IntArray
 from zonda._validation import check_array, check_pose, check_positive, describe
@@ -690,11 +691,17 @@ class CrossFloorPlanner:
         return self._select(pose[:3, 3])
 
     def _region_edges(self, region: StairRegion, grid: GridSpec, floor_id: int) -> list[StairEdge]:
-        """Known edges leaving ``floor_id`` whose egress lies on or near ``region``."""
+        """Known edges leaving ``floor_id`` whose egress, or any point of whose recorded path,
+        lies on or near ``region``. (Seen from the top, a flight's detected cells may be its
+        lower part only, metres from the egress: matching the whole path keeps a robot from
+        taking the flight it has just climbed for new stairs.)"""
         out = []
-        xy = grid.cell_to_world(region.cells)
+        tree = cKDTree(grid.cell_to_world(region.cells))
+        r = self.graph.merge_radius_m
         for edge in self.graph.edges_from(floor_id):
-            if np.min(np.linalg.norm(xy - edge.egress[:2], axis=1)) <= self.graph.merge_radius_m:
+            pts = np.vstack([edge.egress[None, :2], np.asarray(edge.path)[:, :2]])
+            dist, _ = tree.query(pts, k=1, distance_upper_bound=r + 1e-9)
+            if np.any(dist <= r):
                 out.append(edge)
         return out
 
