@@ -144,13 +144,13 @@ def test_toml_writer_handles_special_floats_and_nesting():
         dumps_toml({"a": object()})
 
 
-def test_none_values_round_trip_through_toml(tmp_path):
+def test_optional_values_round_trip_and_a_none_toml_cannot_hold_is_refused(tmp_path):
     cfg = ZondaConfig().with_updates({"floors": {"explore_budget_steps": 200}})
     assert ZondaConfig.from_file(cfg.to_file(tmp_path / "a.toml")) == cfg
-    assert (
-        ZondaConfig.from_file(
-            ZondaConfig().to_file(tmp_path / "b.toml")
-        ).floors.explore_budget_steps
-        is None
-    )
-    assert "explore_budget_steps" not in dumps_toml(ZondaConfig().to_dict())
+    off = ZondaConfig().with_updates({"floors": {"explore_budget_steps": None}})
+    # TOML has no null: the key would load as its default (150), so writing it is refused
+    with pytest.raises(InvalidInputError, match=r"None value .* '\.json' file"):
+        off.to_file(tmp_path / "b.toml")
+    back = ZondaConfig.from_file(off.to_file(tmp_path / "b.json"))
+    assert back == off and back.floors.explore_budget_steps is None
+    assert "explore_budget_steps" not in dumps_toml(off.to_dict())  # None keys are left out

@@ -263,11 +263,12 @@ class FloorsConfig(_Section):
         30.0, gt=0.0, description="A floor reasoner answer that took longer counts as failed (s)."
     )
     explore_budget_steps: int | None = Field(
-        None,
+        150,
         ge=1,
         description="Not in the paper: after this many steps on a floor without a candidate, "
         "take known stairs toward a floor not visited yet before the floor is exhausted (None: "
-        "only when no frontier is left, the paper's rule).",
+        "only when no frontier is left, the paper's rule). 150 steps raised static SR from 50.0 "
+        "to 61.1 % and from 38.9 to 50.0 % on two 36-episode sets (docs/agent.md).",
     )
 
     @model_validator(mode="after")
