@@ -754,6 +754,9 @@ def test_floor_reasoner_that_raises_falls_back_to_the_height_change() -> None:
     floors = [e for e in st.events if e.kind == "floor"]
     assert len(floors) >= 2 and floors[-1].data["floor_id"] != floors[0].data["floor_id"]
     assert st.floor_id == floors[-1].data["floor_id"]
+    # the arrival event names the new floor's base height in metres, to the centimetre
+    z = floors[-1].data["base_height_m"]
+    assert floors[-1].message.endswith(f"at z = {z:.2f} m") and z > 0.5  # climbed
     assert len(st.floor_graph.floor_ids) == 2
     assert actions[-1] is not DiscreteAction.STOP
 

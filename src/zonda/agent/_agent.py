@@ -1223,9 +1223,10 @@ class ZondaAgent:
                 self._floor_id = cmd.floor_id
                 self._event(
                     "floor",
-                    f"{outcome.value if outcome else ''}: floor {cmd.floor_id} "
-                    f"at z = {cmd.base_height_m}",
+                    f"{outcome.value if outcome else ''}: floor {cmd.floor_id} at z = "
+                    + ("?" if cmd.base_height_m is None else f"{cmd.base_height_m:.2f} m"),
                     floor_id=cmd.floor_id,
+                    base_height_m=cmd.base_height_m,
                 )
                 self._new_floor_search()
                 self._mark_walked_stairs(cmd.floor_id)
