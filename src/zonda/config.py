@@ -267,8 +267,9 @@ class FloorsConfig(_Section):
         ge=1,
         description="Not in the paper: after this many steps on a floor without a candidate, "
         "take known stairs toward a floor not visited yet before the floor is exhausted (None: "
-        "only when no frontier is left, the paper's rule). 150 steps raised static SR from 50.0 "
-        "to 61.1 % and from 38.9 to 50.0 % on two 36-episode sets (docs/agent.md).",
+        "only when no frontier is left, the paper's rule). 150 steps: static SR 53.0 % against "
+        "51.0 % without on 100 episodes (61.1 / 50.0 % and 50.0 / 38.9 % on the two 36-episode "
+        "sets it was chosen on; docs/agent.md).",
     )
 
     @model_validator(mode="after")

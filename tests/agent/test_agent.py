@@ -385,6 +385,26 @@ def test_person_pixels_are_not_mapped_as_static_obstacles() -> None:
     assert blind_leaked > 0
 
 
+def drive_with_spinning_wheels(env: SimEnv, agent: ZondaAgent, ep: Any, steps: int) -> list[object]:
+    """Run ``agent`` for at most ``steps`` steps (until STOP); forward steps do not move the
+    robot (the wheels spin), turns do. Returns the actions."""
+    obs = env.reset(ep)
+    agent.reset(ep.target)
+    clock = obs.timestamp_s
+    actions: list[object] = []
+    for _ in range(steps):
+        action = agent.step(obs)
+        assert_valid_action(action)
+        actions.append(action)
+        if action is DiscreteAction.STOP:
+            break
+        clock += 0.5
+        if action is not DiscreteAction.MOVE_FORWARD:
+            obs, _ = env.step(action)
+        obs = dataclasses.replace(obs, timestamp_s=clock)
+    return actions
+
+
 def test_wheel_slip_gives_stuck_events_then_a_clean_give_up() -> None:
     """Forward steps that do not move the robot (an obstacle below the camera's view, wheel
     slip) are detected as stuck; after ``max_stuck_replans`` the agent gives up with a reason."""
@@ -393,23 +413,9 @@ def test_wheel_slip_gives_stuck_events_then_a_clean_give_up() -> None:
     limit = 3
     cfg = ZondaConfig().with_updates({"agent": {"max_stuck_replans": limit}})
     agent = sim_agent(env, ep, cfg)
-    obs = env.reset(ep)
-    agent.reset(ep.target)
-    clock = obs.timestamp_s
-    action: object = None
-    for _ in range(120):
-        action = agent.step(obs)
-        assert_valid_action(action)
-        if action is DiscreteAction.STOP:
-            break
-        clock += 0.5
-        if action is DiscreteAction.MOVE_FORWARD:  # the wheels spin, the robot stays
-            obs = dataclasses.replace(obs, timestamp_s=clock)
-            continue
-        obs, _ = env.step(action)
-        obs = dataclasses.replace(obs, timestamp_s=clock)
+    actions = drive_with_spinning_wheels(env, agent, ep, 120)
     st = agent.state()
-    assert action is DiscreteAction.STOP and st.mode is Mode.STOP
+    assert actions[-1] is DiscreteAction.STOP and st.mode is Mode.STOP
     stuck = [e for e in st.events if e.kind == "stuck"]
     assert len(stuck) == limit + 1
     assert st.stop_reason is not None and st.stop_reason.startswith("gave up: stuck")
@@ -1060,21 +1066,7 @@ def test_a_second_stuck_step_in_a_row_turns_before_the_next_plan() -> None:
     ep = episode()
     env = SimEnv(SIM)
     agent = sim_agent(env, ep, ZondaConfig().with_updates({"agent": {"max_stuck_replans": 6}}))
-    obs = env.reset(ep)
-    agent.reset(ep.target)
-    clock = obs.timestamp_s
-    actions: list[object] = []
-    for _ in range(150):
-        action = agent.step(obs)
-        actions.append(action)
-        if action is DiscreteAction.STOP:
-            break
-        clock += 0.5
-        if action is DiscreteAction.MOVE_FORWARD:  # the wheels spin, the robot stays
-            obs = dataclasses.replace(obs, timestamp_s=clock)
-            continue
-        obs, _ = env.step(action)
-        obs = dataclasses.replace(obs, timestamp_s=clock)
+    actions = drive_with_spinning_wheels(env, agent, ep, 150)
     steps = [e.step for e in agent.state().events if e.kind == "stuck"]
     assert len(steps) == 7
     # event k is raised in the step after the k-th stuck forward step; from the second one on,
@@ -1171,4 +1163,3 @@ def test_an_early_crossing_takes_new_stairs_only_not_a_stored_route(
     monkeypatch.setattr(cross, "begin", route)
     assert agent._explore_budget_used(obs, fmap) is None
     assert agent.mode is Mode.EXPLORE
-    cross.phase = CrossFloorPhase.IDLE

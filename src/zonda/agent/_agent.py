@@ -521,22 +521,19 @@ class ZondaAgent:
         fmap = self._map
         if fmap is None or floor_id is None:
             return
+        paths = [e.path for e in self._cross.graph.edges if floor_id in (e.from_floor, e.to_floor)]
+        if not paths:
+            return
+        pts = np.vstack(paths)
+        pts = pts[np.abs(pts[:, 2] - fmap.base_height_m) > _OFF_LEVEL_M]
+        cells = fmap.grid.world_to_cell(pts[:, :2])
+        cells = cells[fmap.grid.contains(cells)]
+        if cells.shape[0] == 0:
+            return
+        seed = np.zeros(fmap.grid.shape, dtype=bool)
+        seed[cells[:, 0], cells[:, 1]] = True
         walked = self._layer(self._walked, fmap)
-        base = fmap.base_height_m
-        for edge in self._cross.graph.edges:
-            if floor_id not in (edge.from_floor, edge.to_floor):
-                continue
-            pts = np.asarray(edge.path, dtype=np.float64)
-            pts = pts[np.abs(pts[:, 2] - base) > _OFF_LEVEL_M]
-            if pts.shape[0] == 0:
-                continue
-            cells = fmap.grid.world_to_cell(pts[:, :2])
-            cells = cells[fmap.grid.contains(cells)]
-            if cells.shape[0] == 0:
-                continue
-            seed = np.zeros(fmap.grid.shape, dtype=bool)
-            seed[cells[:, 0], cells[:, 1]] = True
-            walked |= _dilate(seed, math.floor(_WALKED_STAIR_M / self._res + 1e-9))
+        walked |= _dilate(seed, math.floor(_WALKED_STAIR_M / self._res + 1e-9))
 
     def _layer(self, store: dict[int, BoolArray], fmap: FloorMap) -> BoolArray:
         key = id(fmap)
@@ -1310,7 +1307,6 @@ class ZondaAgent:
         trav = fmap.traversable
         near = self._layer(self._near, fmap) & ~trav.observed
         walkable = trav.traversable
-        blocked = self._blocked_mask(fmap)
         if on_floor:
             # Searching a floor: the first steps of a flight are fine (closer views of the
             # stairs), its upper part leads off the floor and belongs to CROSS_FLOOR.
@@ -1328,7 +1324,7 @@ class ZondaAgent:
             near = near & ~walked
         mask = planning_mask(
             walkable | near,
-            trav.obstacle | blocked,
+            trav.obstacle | self._blocked_mask(fmap),
             robot_radius_m=self._radius if self._tight else self._inflation,
             resolution_m=self._res,
         )

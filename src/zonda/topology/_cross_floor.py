@@ -691,16 +691,15 @@ class CrossFloorPlanner:
         return self._select(pose[:3, 3])
 
     def _region_edges(self, region: StairRegion, grid: GridSpec, floor_id: int) -> list[StairEdge]:
-        """Known edges leaving ``floor_id`` whose egress, or any point of whose recorded path,
-        lies on or near ``region``. (Seen from the top, a flight's detected cells may be its
+        """Known edges leaving ``floor_id`` with a point of their recorded path (the egress
+        included) on or near ``region``. (Seen from the top, a flight's detected cells may be its
         lower part only, metres from the egress: matching the whole path keeps a robot from
         taking the flight it has just climbed for new stairs.)"""
         out = []
         tree = cKDTree(grid.cell_to_world(region.cells))
         r = self.graph.merge_radius_m
-        for edge in self.graph.edges_from(floor_id):
-            pts = np.vstack([edge.egress[None, :2], np.asarray(edge.path)[:, :2]])
-            dist, _ = tree.query(pts, k=1, distance_upper_bound=r + 1e-9)
+        for edge in self.graph.edges_from(floor_id):  # a path's first point is its egress
+            dist, _ = tree.query(edge.path[:, :2], k=1, distance_upper_bound=r + 1e-9)
             if np.any(dist <= r):
                 out.append(edge)
         return out
