@@ -272,10 +272,20 @@ class FloorsConfig(_Section):
         "sets it was chosen on; docs/agent.md).",
     )
 
+    stair_texts: tuple[str, ...] = Field(
+        ("stairs", "staircase"),
+        description="Not in the paper: texts of a second heat map, built like the target's "
+        "from the same image embedding. Once a floor has used explore_budget_steps without "
+        "usable stairs, frontiers are valued by the larger of the two normalised maps, so "
+        "exploration leans toward stairs. Empty: no stair heat map.",
+    )
+
     @model_validator(mode="after")
     def _check_grow(self) -> FloorsConfig:
         if self.delta_stair_grow is not None and self.delta_stair_grow > self.delta_stair:
             raise ValueError("delta_stair_grow must be at most delta_stair")
+        if any(not text.strip() for text in self.stair_texts):
+            raise ValueError(f"stair_texts must hold non-empty strings, got {self.stair_texts!r}")
         return self
 
 

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from zonda.agent import AgentEvent, AgentState, Mode, ZondaAgent
+from zonda.agent import _agent as agent_module
 from zonda.config import ZondaConfig
 from zonda.errors import InvalidInputError
 from zonda.sim import (
@@ -788,6 +789,79 @@ def test_explore_budget_without_known_stairs_keeps_exploring() -> None:
     assert not any(e.kind == "stop" and "gave up" in e.message for e in st.events)
     assert not any("exploration budget" in e.message for e in st.events)
     assert len(actions) >= 20
+
+
+def test_stairs_seen_after_the_budget_are_tried_at_once() -> None:
+    """After a failed early crossing the next try waits 50 floor steps, unless at least
+    ``_MIN_STAIR_EVIDENCE_CELLS`` more cells pass ``delta_stair``: then it comes the next step."""
+    ep = make_episodes("static", 1, seed=5, floors=(1,))[0]
+    env = SimEnv(SIM)
+    cfg = ZondaConfig().with_updates({"floors": {"explore_budget_steps": 5}})
+    agent = sim_agent(env, ep, cfg)
+    tries: list[int] = []
+    obs = env.reset(ep)
+    agent.reset(ep.target)  # a fresh cross-floor planner: wrap its begin after this
+    begin = agent._cross.begin
+
+    def counting_begin(*args: Any, **kwargs: Any) -> Any:
+        tries.append(agent._floor_steps)
+        return begin(*args, **kwargs)
+
+    agent._cross.begin = counting_begin  # type: ignore[method-assign]
+    for _ in range(40):
+        obs = env.step(agent.step(obs))[0]
+    assert tries == [5]  # one try at the budget, none for 50 steps after it
+    fmap = agent._map
+    assert fmap is not None
+    stairs = np.zeros(fmap.grid.shape, dtype=bool)
+    label_mask = fmap.objects.label_mask
+    delta = cfg.floors.delta_stair
+    # confident stair cells appear (for the trigger only: no evidence to go and look at)
+    fmap.objects.label_mask = lambda label, min_confidence=0.0: (  # type: ignore[method-assign]
+        stairs if min_confidence == delta else label_mask(label, min_confidence=min_confidence)
+    )
+    stairs[0, : agent_module._MIN_STAIR_EVIDENCE_CELLS - 1] = True  # too few new cells
+    obs = env.step(agent.step(obs))[0]
+    assert tries == [5]
+    stairs[0, : agent_module._MIN_STAIR_EVIDENCE_CELLS] = True  # enough: try now
+    at = agent._floor_steps + 1
+    obs = env.step(agent.step(obs))[0]
+    assert tries == [5, at]
+    for _ in range(5):  # the same cells again: no new try
+        obs = env.step(agent.step(obs))[0]
+    assert tries == [5, at]
+
+
+def test_frontiers_lean_toward_stairs_once_the_budget_is_used() -> None:
+    """Before the budget frontiers are valued by the target's heat map alone; after it by the
+    cell-wise maximum with the stair heat map, which the agent fills from every frame."""
+    ep = make_episodes("static", 1, seed=5, floors=(1,))[0]
+    cfg = ZondaConfig().with_updates({"floors": {"explore_budget_steps": 30}})
+    env = SimEnv(SIM)
+    agent = sim_agent(env, ep, cfg)
+    drive(env, agent, ep, 20)
+    fmap = agent._map
+    assert fmap is not None and agent._floor_steps < 30
+    target, stairs = fmap.semantic.normalized(), fmap.stair_semantic.normalized()
+    assert fmap.stair_semantic.observed.any() and not np.array_equal(target, stairs)
+    assert np.array_equal(agent._frontier_values(fmap), target)
+    agent._floor_steps = 30
+    assert np.array_equal(agent._frontier_values(fmap), np.maximum(target, stairs))
+
+    for upd in ({"stair_texts": ()}, {"explore_budget_steps": None}, {"enable_cross_floor": False}):
+        env = SimEnv(SIM)
+        agent = sim_agent(env, ep, cfg.with_updates({"floors": upd}))
+        drive(env, agent, ep, 5)
+        assert agent._map is not None
+        agent._floor_steps = 30
+        assert np.array_equal(agent._frontier_values(agent._map), agent._map.semantic.normalized())
+        if "stair_texts" in upd or "enable_cross_floor" in upd:
+            assert not agent._map.stair_semantic.observed.any()  # not even built
+
+
+def test_stair_texts_are_validated() -> None:
+    with pytest.raises(InvalidInputError, match=r"stair_texts must hold non-empty strings"):
+        ZondaConfig().with_updates({"floors": {"stair_texts": ["stairs", " "]}})
 
 
 def test_explore_budget_is_validated() -> None:

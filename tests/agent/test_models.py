@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from zonda.agent import ModelGuard, embed_texts, image_similarity
+from zonda.agent import ModelGuard, embed_texts, image_similarities, image_similarity
 from zonda.testing import FakeDetector, FakeEmbedder
 from zonda.types import CameraIntrinsics, Detections, Observation
 
@@ -220,3 +220,34 @@ def test_image_similarity_none_without_inputs() -> None:
     assert image_similarity(guard, emb, None, np.eye(3)) is None
     assert image_similarity(guard, emb, rgb, None) is None
     assert guard.failures["embedder"] == 0
+
+
+def test_image_similarities_embed_the_image_once_for_every_text_set() -> None:
+    guard = ModelGuard()
+    img = np.array([3.0, 4.0, 0.0])
+    rgb = np.zeros((H, W, 3), dtype=np.uint8)
+    emb = TextEmbedder(image=img)
+    calls = []
+    embed_image = emb.embed_image
+    emb.embed_image = lambda rgb: calls.append(1) or embed_image(rgb)  # type: ignore[method-assign]
+    target = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    stairs = np.array([[0.0, 0.0, 1.0]])
+    sims = image_similarities(guard, emb, rgb, [target, None, stairs])  # type: ignore[arg-type]
+    assert sims[0] == pytest.approx(0.8) and sims[1] is None and sims[2] == pytest.approx(0.0)
+    assert len(calls) == 1 and guard.failures["embedder"] == 0
+    assert image_similarities(guard, emb, rgb, [None, None]) == [None, None]  # type: ignore[arg-type]
+    assert len(calls) == 1  # nothing to compare with: the image is not embedded
+
+
+def test_image_similarities_all_none_when_the_image_vector_is_bad() -> None:
+    guard = ModelGuard()
+    rgb = np.zeros((H, W, 3), dtype=np.uint8)
+    sets = [np.eye(3)[:2], np.eye(3)[2:]]
+    out = image_similarities(guard, TextEmbedder(image=np.ones(5)), rgb, sets)  # type: ignore[arg-type]
+    assert out == [None, None]
+    assert guard.failures["embedder"] == 1
+    assert "does not match" in guard.last_errors["embedder"]
+    # text sets of two widths cannot both match one image vector
+    mixed = [np.eye(3)[:2], np.eye(4)[:1]]
+    out = image_similarities(guard, TextEmbedder(image=np.ones(3)), rgb, mixed)  # type: ignore[arg-type]
+    assert out == [None, None] and guard.failures["embedder"] == 2

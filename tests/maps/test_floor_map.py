@@ -241,11 +241,52 @@ def test_real_tum_frame_floor_traversable_desk_and_chairs_obstacles(shared_data,
     assert not np.any(objects & (lab == main))
 
 
+def test_stair_similarity_fills_the_stair_heat_map_on_the_same_cells(scenes):
+    """The stair heat map gets ``W_fov * stair_sim`` on exactly the cells the target's heat map
+    gets ``W_fov * sim``; either similarity alone leaves the other map untouched."""
+    obs, _ = _obs(scenes)
+    both = FloorMap.create((0.0, 0.0), 0.0, CFG)
+    stats = both.integrate(obs, Detections.empty(), 0.6, stair_similarity=0.3)
+    sem, stair = both.semantic, both.stair_semantic
+    assert stats.cells_in_view == sem.observed.sum() > 100
+    assert np.array_equal(sem.observed, stair.observed)
+    np.testing.assert_allclose(stair.score * 0.6, sem.score * 0.3, atol=1e-12)
+    assert stair.score.max() == pytest.approx(0.3)  # on the optical axis
+
+    target_only = FloorMap.create((0.0, 0.0), 0.0, CFG)
+    target_only.integrate(obs, Detections.empty(), 0.6)
+    assert np.array_equal(target_only.semantic.score, sem.score)
+    assert not target_only.stair_semantic.observed.any()
+
+    stair_only = FloorMap.create((0.0, 0.0), 0.0, CFG)
+    stair_only.integrate(obs, Detections.empty(), None, stair_similarity=0.3)
+    assert not stair_only.semantic.observed.any()
+    assert np.array_equal(stair_only.stair_semantic.score, stair.score)
+    assert both.nbytes == target_only.nbytes  # same arrays, whatever they hold
+
+
+def test_load_of_a_file_without_the_stair_heat_map_leaves_it_empty(tmp_path, scenes):
+    """Floor maps saved before the stair heat map existed still load."""
+    fmap = FloorMap.create((0.0, 0.0), 0.0, CFG)
+    obs, _ = _obs(scenes)
+    fmap.integrate(obs, Detections.empty(), 0.6, stair_similarity=0.3)
+    path = fmap.save(tmp_path / "floor")
+    with np.load(path) as data:
+        kept = {k: data[k] for k in data.files if not k.startswith("stair_semantic__")}
+    assert len(kept) < len(np.load(path).files)
+    old = tmp_path / "old.npz"
+    np.savez_compressed(old, **kept)
+    loaded = FloorMap.load(old)
+    assert np.array_equal(loaded.semantic.score, fmap.semantic.score)
+    assert not loaded.stair_semantic.observed.any()
+
+
 def _assert_same(a: FloorMap, b: FloorMap):
     assert a.grid == b.grid and a.base_height_m == b.base_height_m and a.config == b.config
     for sa, sb in (
         (a.traversable.state(), b.traversable.state()),
         (a.semantic.state(), b.semantic.state()),
+        (a.stair_semantic.state(), b.stair_semantic.state()),
     ):
         assert sa.keys() == sb.keys()
         for key in sa:
@@ -279,7 +320,9 @@ def test_save_load_round_trip_is_lossless(tmp_path_factory, scenes, seed, n_fram
                 [[cc.min(), rr.min(), cc.max(), rr.max()]],
                 mask[None],
             )
-        fmap.integrate(obs, dets, float(rng.uniform(-1, 1)))
+        fmap.integrate(
+            obs, dets, float(rng.uniform(-1, 1)), stair_similarity=float(rng.uniform(-1, 1))
+        )
         if peek:
             fmap.objects.instances()
     path = fmap.save(tmp_path_factory.mktemp("maps") / "floor")
@@ -342,6 +385,8 @@ def test_errors(scenes):
         fmap.integrate(obs, Detections.empty(), None, exclude_mask=np.zeros((h, w - 1), bool))
     with pytest.raises(InvalidInputError, match="image_similarity must be a finite"):
         fmap.integrate(obs, Detections.empty(), math.inf)
+    with pytest.raises(InvalidInputError, match="stair_similarity must be a finite"):
+        fmap.integrate(obs, Detections.empty(), 0.5, stair_similarity=math.nan)
     bad_pose = obs.cam2world.copy()
     bad_pose[0, 3] = np.nan
     with pytest.raises(InvalidInputError, match="cam2world must be finite"):

@@ -6,7 +6,7 @@ doing and what happened.
 """
 
 from zonda.agent._agent import ZondaAgent
-from zonda.agent._models import ModelGuard, embed_texts, image_similarity
+from zonda.agent._models import ModelGuard, embed_texts, image_similarities, image_similarity
 from zonda.agent._state import AgentEvent, AgentState, Mode
 
 __all__ = [
@@ -16,5 +16,6 @@ __all__ = [
     "ModelGuard",
     "ZondaAgent",
     "embed_texts",
+    "image_similarities",
     "image_similarity",
 ]

@@ -13,7 +13,7 @@ from scipy import ndimage
 
 from zonda._typing import BoolArray, FloatArray, IntArray
 from zonda._validation import describe
-from zonda.agent._models import ModelGuard, embed_texts, image_similarity
+from zonda.agent._models import ModelGuard, embed_texts, image_similarities
 from zonda.agent._state import AgentEvent, AgentState, Mode
 from zonda.config import ZondaConfig
 from zonda.control import (
@@ -241,6 +241,7 @@ class ZondaAgent:
         self._mode = Mode.INITIAL_SPIN
         self._room: str | None = None
         self._texts: FloatArray | None = None
+        self._stair_texts: FloatArray | None = None
         self._map: FloorMap | None = None
         self._floor_id: int | None = None
         self._cross = CrossFloorPlanner(
@@ -253,6 +254,7 @@ class ZondaAgent:
         self._floor_steps = 0
         self._rechecks_left = self.config.agent.frontier_rechecks
         self._early_next = 0
+        self._early_stair_cells = 0
         self._early_cross = False
         self._tracker = PedestrianTracker(cfg.tracking)
         self._tracks: tuple[Track, ...] = ()
@@ -320,7 +322,11 @@ class ZondaAgent:
             elif room is not None:
                 self._guard.fail("room_prior", f"returned {describe(room)}, not a str")
         texts = [target] if self._room is None else [target, self._room]
-        self._texts = embed_texts(self._guard, self.embedder, texts)
+        floors = self.config.floors
+        stair_texts = list(floors.stair_texts) if floors.enable_cross_floor else []
+        vectors = embed_texts(self._guard, self.embedder, texts + stair_texts)  # one call
+        self._texts = None if vectors is None else vectors[: len(texts)]
+        self._stair_texts = None if vectors is None or not stair_texts else vectors[len(texts) :]
         self._event("mode", f"searching for {target!r} (room prior: {self._room})")
 
     # ================================================================== public views
@@ -402,11 +408,13 @@ class ZondaAgent:
         self._timing["tracking_ms"] = (self._clock() - t0) * 1e3
 
         t0 = self._clock()
-        sim = image_similarity(self._guard, self.embedder, observation.rgb, self._texts)
+        sim, stair_sim = image_similarities(
+            self._guard, self.embedder, observation.rgb, [self._texts, self._stair_texts]
+        )
         self._timing["embedding_ms"] = (self._clock() - t0) * 1e3
 
         t0 = self._clock()
-        fmap.integrate(observation, static, sim, exclude_mask=exclude)
+        fmap.integrate(observation, static, sim, exclude_mask=exclude, stair_similarity=stair_sim)
         self._mark_near_field(observation, fmap)
         self._collect_views(observation, static, fmap)
         self._timing["mapping_ms"] = (self._clock() - t0) * 1e3
@@ -507,6 +515,7 @@ class ZondaAgent:
         self._floor_steps = 0
         self._rechecks_left = self.config.agent.frontier_rechecks
         self._early_next = 0
+        self._early_stair_cells = 0
 
     def _mark_walked_stairs(self, floor_id: int | None) -> None:
         """Mark on the current floor's map the stairwell of every stair recorded between it and
@@ -1026,7 +1035,7 @@ class ZondaAgent:
         self._plan_age = 0
         for _ in range(6):
             plan = self._planner.plan(
-                mask, self._explore_observed(fmap), fmap.semantic.normalized(), robot_rc
+                mask, self._explore_observed(fmap), self._frontier_values(fmap), robot_rc
             )
             self._plan = plan
             if plan.goal_rc is None:
@@ -1047,6 +1056,17 @@ class ZondaAgent:
                 return action
             self._planner.mark_unreachable(np.array(plan.goal_rc, dtype=np.int64))
         return self._turn(pose, left=True)
+
+    def _frontier_values(self, fmap: FloorMap) -> FloatArray:
+        """The value map frontiers are scored on: the target's normalised heat map, or, once
+        the floor has used ``floors.explore_budget_steps`` (the early crossing found no usable
+        stairs), its cell-wise maximum with the stair heat map's (``floors.stair_texts``)."""
+        values = fmap.semantic.normalized()
+        budget = self.config.floors.explore_budget_steps
+        if self._stair_texts is None or budget is None or self._floor_steps < budget:
+            return values
+        out: FloatArray = np.maximum(values, fmap.stair_semantic.normalized())
+        return out
 
     def _floor_exhausted(self, obs: Observation, fmap: FloorMap, why: str) -> Action:
         if self._floor_id is not None:
@@ -1173,14 +1193,29 @@ class ZondaAgent:
         and exploration resumes here instead of giving up.
         """
         budget = self.config.floors.explore_budget_steps
+        floors = self.config.floors
         if (
             budget is None
-            or not self.config.floors.enable_cross_floor
-            or (not now and self._floor_steps < max(budget, self._early_next))
+            or not floors.enable_cross_floor
+            or (not now and self._floor_steps < budget)
             or self._candidate is not None
         ):
             return None
-        self._early_next = self._floor_steps + 50  # at most one try every 50 steps
+        # At most one try every 50 steps, unless more stair cells passed delta_stair since the
+        # last try: stairs first seen after the budget are taken at once, not up to 50 steps on.
+        stair_cells = int(
+            np.count_nonzero(
+                fmap.objects.label_mask(floors.stair_label, min_confidence=floors.delta_stair)
+            )
+        )
+        if (
+            not now
+            and self._floor_steps < self._early_next
+            and stair_cells < self._early_stair_cells + _MIN_STAIR_EVIDENCE_CELLS
+        ):
+            return None
+        self._early_next = self._floor_steps + 50
+        self._early_stair_cells = stair_cells
         # Only toward floors never visited: going back to a floor searched for a whole budget
         # before it is exhausted trades one partial search for another.
         visited = set(self._explored_floors) | set(self._cross.graph.floor_ids)

@@ -80,20 +80,38 @@ def image_similarity(
     ``None`` when there is no embedder, no image, no text vectors, or the embedder failed or
     returned a vector of the wrong size or a non-finite one.
     """
-    if embedder is None or rgb is None or text_vectors is None:
-        return None
+    return image_similarities(guard, embedder, rgb, [text_vectors])[0]
+
+
+def image_similarities(
+    guard: ModelGuard,
+    embedder: ImageTextEmbedder | None,
+    rgb: Any,
+    text_sets: Sequence[FloatArray | None],
+) -> list[float | None]:
+    """:func:`image_similarity` for several sets of text vectors, embedding the image once.
+
+    Entry ``i`` is ``max(text_sets[i] @ v_img)``, or ``None`` where ``text_sets[i]`` is
+    ``None``; every entry is ``None`` when there is no embedder or image, or the embedder failed
+    or returned a vector of the wrong size or a non-finite one. The sets share one width D.
+    """
+    none: list[float | None] = [None] * len(text_sets)
+    widths = {t.shape[1] for t in text_sets if t is not None}
+    if embedder is None or rgb is None or not widths:
+        return none
     vec = guard.call("embedder", embedder.embed_image, rgb)
     if vec is None:
-        return None
+        return none
     v = np.asarray(vec, dtype=np.float64).reshape(-1)
-    if v.shape[0] != text_vectors.shape[1] or not np.all(np.isfinite(v)):
+    if widths != {v.shape[0]} or not np.all(np.isfinite(v)):
         guard.fail("embedder", f"image vector of shape {v.shape} does not match the texts")
-        return None
+        return none
     norm = float(np.linalg.norm(v))
     if norm == 0.0:
         guard.fail("embedder", "image vector is zero")
-        return None
-    return float(np.max(text_vectors @ (v / norm)))
+        return none
+    unit = v / norm
+    return [None if t is None else float(np.max(t @ unit)) for t in text_sets]
 
 
 def embed_texts(

@@ -64,6 +64,10 @@ class FloorMap:
     config : ZondaConfig
     objects : ObjectMap
     semantic : SemanticMap
+        The target's heat map.
+    stair_semantic : SemanticMap
+        The same heat map for the stair texts (``integrate(..., stair_similarity=...)``); the
+        agent seeks stairs with it once a floor has used its exploration budget.
     traversable : TraversableMap
 
     Examples
@@ -101,6 +105,7 @@ class FloorMap:
             instance_match_radius_m=maps.instance_match_radius_m,
         )
         self.semantic = SemanticMap(grid, alpha=maps.semantic_alpha)
+        self.stair_semantic = SemanticMap(grid, alpha=maps.semantic_alpha)
         self.traversable = TraversableMap(
             grid,
             self.base_height_m,
@@ -157,8 +162,13 @@ class FloorMap:
 
     @property
     def nbytes(self) -> int:
-        """Bytes of the three maps' state."""
-        return self.objects.nbytes + self.semantic.nbytes + self.traversable.nbytes
+        """Bytes of the maps' state."""
+        return (
+            self.objects.nbytes
+            + self.semantic.nbytes
+            + self.stair_semantic.nbytes
+            + self.traversable.nbytes
+        )
 
     # ------------------------------------------------------------------ integration
     def integrate(
@@ -168,6 +178,7 @@ class FloorMap:
         image_similarity: float | None,
         *,
         exclude_mask: ArrayLike | None = None,
+        stair_similarity: float | None = None,
     ) -> IntegrationStats:
         """Update the three maps with one frame.
 
@@ -183,6 +194,9 @@ class FloorMap:
             The frame's ``sim`` for the semantic map; ``None`` leaves the semantic map as is.
         exclude_mask : array-like of shape (H, W), bool, optional, keyword-only
             Pixels to ignore in every map (people).
+        stair_similarity : float, optional, keyword-only
+            The frame's similarity to the stair texts, spread like ``image_similarity`` over
+            :attr:`stair_semantic`; ``None`` leaves that map as is.
 
         Returns
         -------
@@ -221,6 +235,11 @@ class FloorMap:
             None
             if image_similarity is None
             else check_finite_scalar(image_similarity, "image_similarity")
+        )
+        stair_sim = (
+            None
+            if stair_similarity is None
+            else check_finite_scalar(stair_similarity, "stair_similarity")
         )
         s = self._stride
         depth = observation.depth[::s, ::s]
@@ -331,11 +350,15 @@ class FloorMap:
                 pc, pr, pz, keep, window, crops, labels, deltas
             )
         cells_in_view = 0
-        if sim is not None and touched.size:
+        if (sim is not None or stair_sim is not None) and touched.size:
             fwd = rot[:, 2]
             yaw = math.atan2(fwd[1], fwd[0]) if math.hypot(fwd[0], fwd[1]) > 1e-9 else 0.0
             cam_xy = (float(observation.cam2world[0, 3]), float(observation.cam2world[1, 3]))
-            cells_in_view = self.semantic._integrate_flat(touched, cam_xy, yaw, k.hfov_rad, sim)
+            view = self.semantic._view_weights(touched, cam_xy, yaw, k.hfov_rad)
+            if sim is not None:
+                cells_in_view = self.semantic._update_view(view, sim)
+            if stair_sim is not None:
+                self.stair_semantic._update_view(view, stair_sim)
         return IntegrationStats(
             points_valid=n_valid,
             points_used=n_used,
@@ -537,6 +560,8 @@ class FloorMap:
             arrays["traversable__" + name] = arr
         for name, arr in self.semantic.state().items():
             arrays["semantic__" + name] = arr
+        for name, arr in self.stair_semantic.state().items():
+            arrays["stair_semantic__" + name] = arr
         obj_arrays, obj_meta = self.objects.state()
         for name, arr in obj_arrays.items():
             arrays["objects__" + name] = arr
@@ -575,7 +600,12 @@ class FloorMap:
                 meta["base_height_m"],
                 ZondaConfig.from_dict(meta["config"]),
             )
-            groups: dict[str, dict[str, Any]] = {"traversable": {}, "semantic": {}, "objects": {}}
+            groups: dict[str, dict[str, Any]] = {
+                "traversable": {},
+                "semantic": {},
+                "stair_semantic": {},
+                "objects": {},
+            }
             for name in data.files:
                 if "__" in name:
                     group, key = name.split("__", 1)
@@ -583,6 +613,8 @@ class FloorMap:
                         groups[group][key] = data[name]
         fmap.traversable.set_state(groups["traversable"])
         fmap.semantic.set_state(groups["semantic"])
+        if groups["stair_semantic"]:  # files written before the stair heat map have none
+            fmap.stair_semantic.set_state(groups["stair_semantic"])
         fmap.objects.set_state(groups["objects"], meta["objects"])
         return fmap
 

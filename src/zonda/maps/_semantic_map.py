@@ -321,18 +321,26 @@ class SemanticMap:
         self._update_flat(self.grid.flat_index(cells), fov_weight(theta, hfov_rad) * sim)
         return int(cells.shape[0])
 
-    def _integrate_flat(
+    def _view_weights(
         self,
         hit_flat: IntArray,
         camera_xy: tuple[float, float],
         yaw_rad: float,
         hfov_rad: float,
-        similarity: float,
-    ) -> int:
+    ) -> tuple[IntArray, FloatArray]:
+        """The cells in view of one frame (flat indices) and their ``W_fov``, on checked
+        inputs; several heat maps on this grid share them (:meth:`_update_view`)."""
         if hit_flat.size == 0:
-            return 0
+            return np.zeros(0, dtype=np.int64), np.zeros(0)
         flat, theta = _visible_flat(hit_flat, self.grid, camera_xy, yaw_rad)
-        self._update_flat(flat, _fov_weight(theta, hfov_rad) * similarity)
+        return flat, _fov_weight(theta, hfov_rad)
+
+    def _update_view(self, view: tuple[IntArray, FloatArray], similarity: float) -> int:
+        """Update with ``sim_w = W_fov * similarity`` on the cells of :meth:`_view_weights`."""
+        flat, w_fov = view
+        if flat.size == 0:
+            return 0
+        self._update_flat(flat, w_fov * similarity)
         return int(flat.size)
 
     def normalized(self) -> FloatArray:
