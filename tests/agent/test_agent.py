@@ -914,6 +914,30 @@ def test_floor_counts_as_explored_only_after_the_rechecks(rechecks: int) -> None
     assert (st.stop_reason or "").startswith("gave up: floor explored")
 
 
+def test_a_person_mapped_in_a_doorway_is_forgotten_before_the_floor_counts_as_explored() -> None:
+    """The demo's dyna episode (seed 0): a pedestrian stood in the room's doorway while the
+    detector missed it, its depth closed the door, and the floor counted as explored from inside
+    the room at step 29. The cells around where it was tracked are forgotten instead (a plan
+    event), and the robot explores on; without that it gives up."""
+    from zonda.demo import demo_episodes
+
+    ep = demo_episodes(0)[1]
+    assert ep.suite == "dyna"
+    outcomes = {}
+    for forget in (True, False):
+        env = SimEnv(SimConfig(max_steps=45))
+        agent = sim_agent(env, ep)
+        if not forget:
+            agent._forget_trail = lambda fmap: False  # type: ignore[method-assign]
+        actions = drive(env, agent, ep, 45)
+        st = agent.state()
+        forgot = [e for e in st.events if e.kind == "plan" and "forgetting" in e.message]
+        outcomes[forget] = (bool(forgot), actions[-1] is DiscreteAction.STOP, st.stop_reason)
+    assert outcomes[True][:2] == (True, False)
+    assert outcomes[False][:2] == (False, True)
+    assert (outcomes[False][2] or "").startswith("gave up")
+
+
 def test_the_robot_steps_aside_for_a_person_walking_at_it() -> None:
     """Dyna episode 5 of seed 0: the pedestrian walks at the robot while it spins in place. With
     tracking the robot sees it coming and leaves its path (a "yield" event, motion during the

@@ -205,6 +205,73 @@ def test_disk_offsets_match_brute_force():
     assert {tuple(x) for x in off.tolist()} == brute
 
 
+@given(st.integers(0, 2**32 - 1))
+def test_forget_is_as_if_the_cells_were_never_observed(seed):
+    """Forgetting cells and integrating more points gives the map that never held the
+    forgotten cells' points: every array equal, the neighbours' dh and masks included."""
+    rng = np.random.default_rng(seed)
+    grid = GridSpec((0.0, 0.0), 0.1, (6, 6))
+
+    def points(n):
+        xy = rng.uniform(0.0, 0.6, (n, 2))
+        return np.column_stack([xy, rng.integers(-10, 30, n) * 0.05 + 0.003])
+
+    first, second = points(int(rng.integers(1, 80))), points(int(rng.integers(0, 40)))
+    forgotten = np.argwhere(rng.random(grid.shape) < 0.4)
+    keep = ~np.isin(grid.flat_index(grid.world_to_cell(first[:, :2])), grid.flat_index(forgotten))
+    tmap = TraversableMap(grid, 0.0)
+    tmap.integrate_points(first)
+    before = tmap.observed.copy()
+    n = tmap.forget(forgotten)
+    assert n == int(before[forgotten[:, 0], forgotten[:, 1]].sum())
+    assert not tmap.observed[forgotten[:, 0], forgotten[:, 1]].any()
+    reference = TraversableMap(grid, 0.0)
+    reference.integrate_points(first[keep])
+    for pts in (np.zeros((0, 3)), second):
+        tmap.integrate_points(pts)
+        reference.integrate_points(pts)
+        for key, value in reference.state().items():
+            assert np.array_equal(value, tmap.state()[key], equal_nan=True), key
+
+
+def test_forget_opens_a_doorway_closed_by_a_person(scenes):
+    """A person's depth in a 1 m gap of a wall closes it for planning; forgotten, the cells are
+    unknown, the wall stays, and floor seen there afterwards opens the gap."""
+    grid = GridSpec((0.0, 0.0), 0.1, (30, 30))
+    tmap = TraversableMap(grid, 0.0)
+    xy = grid.cell_to_world(np.argwhere(np.ones(grid.shape, dtype=bool)))
+    floor = np.column_stack([xy, np.zeros(len(xy))])
+    wall = (np.abs(xy[:, 0] - 1.5) < 0.1) & ~(np.abs(xy[:, 1] - 1.5) < 0.5)
+    person = (np.abs(xy[:, 0] - 1.5) < 0.2) & (np.abs(xy[:, 1] - 1.5) < 0.25)
+    tmap.integrate_points(floor[~wall & ~person])
+    for z in (0.5, 1.0, 1.5):
+        tmap.integrate_points(
+            np.column_stack([xy[wall | person], np.full((wall | person).sum(), z)])
+        )
+    rc = np.argwhere(np.ones(grid.shape, dtype=bool))
+    west, east = grid.world_to_cell(np.array([[0.5, 1.5], [2.5, 1.5]]))
+    mask = tmap.planning_mask(0.2)
+    labels, _ = ndimage.label(mask)
+    assert labels[tuple(west)] != labels[tuple(east)]  # closed
+    cells = rc[person]
+    assert tmap.forget(cells) == person.sum()
+    assert not tmap.observed[cells[:, 0], cells[:, 1]].any()
+    assert tmap.obstacle[rc[wall][:, 0], rc[wall][:, 1]].all()  # the wall is still there
+    tmap.integrate_points(floor[person])  # seen again: floor
+    labels, _ = ndimage.label(tmap.planning_mask(0.2))
+    assert labels[tuple(west)] == labels[tuple(east)] != 0  # open
+
+
+def test_forget_ignores_cells_outside_the_grid_and_checks_its_input():
+    tmap = TraversableMap(GRID, 0.0)
+    assert tmap.forget(np.zeros((0, 2), dtype=int)) == 0
+    assert tmap.forget([[-1, 0], [10**6, 3]]) == 0
+    with pytest.raises(InvalidInputError, match=r"cells_rc must have shape \(N, 2\)"):
+        tmap.forget([1, 2, 3])
+    with pytest.raises(InvalidInputError, match="cells_rc"):
+        tmap.forget([[0.5, 1.0]])
+
+
 def test_state_round_trip_restores_arrays(scenes):
     tmap = TraversableMap(GRID, 0.0)
     _flat_floor(scenes, tmap)

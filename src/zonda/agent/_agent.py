@@ -76,6 +76,9 @@ _NEAR_DROP_M = 0.35
 _WALKED_STAIR_M = 0.5
 """Around the recorded path of a stair the robot walked, this far (about half a flight's width)
 is stairwell on the floors at its ends."""
+_TRAIL_M = 0.4
+"""Obstacle cells this close to a confirmed person's position may hold that person's depth
+(:meth:`ZondaAgent._forget_trail`)."""
 _MIN_STAIR_EVIDENCE_CELLS = 6
 """Smaller groups of stair evidence are specks (a mislabelled cell), not worth a look."""
 _STAIR_LOOK_M = 1.0
@@ -274,6 +277,7 @@ class ZondaAgent:
         self._stair_look_steps = 0
         self._stair_look_for_budget = False
         self._near: dict[int, BoolArray] = {}
+        self._trail: dict[int, BoolArray] = {}
         self._mask_cache: dict[bool, tuple[tuple[int, int, bool, bool], BoolArray]] = {}
         self._tight = False
         self._tight_left = 0
@@ -673,6 +677,12 @@ class ZondaAgent:
         confirmed = [t for t in self._tracks if t.confirmed]
         fmap = self._map
         assert fmap is not None
+        if self._tracks:  # tentative tracks too: one detection says a person stood there
+            trail = self._layer(self._trail, fmap)
+            for track in self._tracks:
+                rc = fmap.grid.world_to_cell(np.asarray(track.position)[None, :])[0]
+                cells = self._disc_cells(fmap.grid, (int(rc[0]), int(rc[1])), _TRAIL_M)
+                trail[cells[:, 0], cells[:, 1]] = True
         if confirmed:
             horizons = (0.0, *cfg.horizons_s)
             self._predictions = predict_positions(confirmed, horizons)
@@ -1042,6 +1052,9 @@ class ZondaAgent:
                 if self._use_tight():  # no frontier with the margin: try without it
                     mask = self._plan_mask(fmap, dynamic=False)
                     continue
+                if self._forget_trail(fmap):
+                    mask = self._plan_mask(fmap, dynamic=False)
+                    continue
                 if self._rechecks_left > 0:
                     # Before calling the floor explored, look at every frontier once more with
                     # the planner's memory cleared: a goal reached facing away from its
@@ -1067,6 +1080,30 @@ class ZondaAgent:
             return values
         out: FloatArray = np.maximum(values, fmap.stair_semantic.normalized())
         return out
+
+    def _forget_trail(self, fmap: FloorMap) -> bool:
+        """Before a floor counts as explored: return to unknown the obstacle cells where people
+        were tracked (within ``_TRAIL_M`` of a track's position, tentative tracks too), so they
+        are looked at again. Depth of a person the detector missed, or seen before the track
+        existed, is mapped as an obstacle and the map keeps it; in a doorway it closes the door
+        for good. Unknown, such cells become frontiers if the way is open and are seen again as
+        what they are (a wall returns as a wall). ``True`` when any cell was forgotten."""
+        trail = self._trail.get(id(fmap))
+        if trail is None:
+            return False
+        cells = np.argwhere(trail & fmap.traversable.obstacle)
+        trail[:] = False
+        if cells.shape[0] == 0:
+            return False
+        fmap.traversable.forget(cells)
+        self._layer(self._near, fmap)[cells[:, 0], cells[:, 1]] = False
+        self._mask_cache.clear()
+        self._planner.reset()
+        self._event(
+            "plan",
+            f"no frontier left: forgetting {cells.shape[0]} obstacle cells where people walked",
+        )
+        return True
 
     def _floor_exhausted(self, obs: Observation, fmap: FloorMap, why: str) -> Action:
         if self._floor_id is not None:

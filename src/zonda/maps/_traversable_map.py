@@ -416,6 +416,56 @@ class TraversableMap:
             points_outside_band=int(n_grid - keep.sum()),
         )
 
+    def forget(self, cells_rc: ArrayLike) -> int:
+        """Return cells to unknown: their columns are emptied, as if never observed.
+
+        For what left the scene: the depth points of a person who walked on still make an
+        obstacle (the map keeps every point), and forgetting the cells lets them be seen again
+        (as floor once the person has gone). ``dh`` and the masks of the cells' neighbours are
+        recomputed. Cells outside the grid are ignored.
+
+        Parameters
+        ----------
+        cells_rc : array-like of shape (N, 2), int
+            Cells (row, column).
+
+        Returns
+        -------
+        int
+            Number of cells that were observed and are now unknown.
+
+        Raises
+        ------
+        InvalidInputError
+            When ``cells_rc`` is not an (N, 2) integer array.
+
+        Examples
+        --------
+        >>> m = TraversableMap(GridSpec((0.0, 0.0), 0.1, (4, 4)), 0.0)
+        >>> _ = m.integrate_points([[0.15, 0.15, 0.5], [0.25, 0.15, 0.0]])  # a box, floor
+        >>> bool(m.obstacle[1, 1]), bool(m.obstacle[1, 2])  # dh = 0.5 m on both
+        (True, True)
+        >>> m.forget([[1, 1], [9, 9]]), bool(m.observed[1, 1]), bool(m.traversable[1, 2])
+        (1, False, True)
+        """
+        cells = check_array(
+            cells_rc, "cells_rc", shape=(None, 2), dtype=np.int64, kinds="iu", shape_hint="(N, 2)"
+        )
+        cells = cells[self.grid.contains(cells)]
+        if cells.shape[0] == 0:
+            return 0
+        r, c = cells[:, 0], cells[:, 1]
+        flat = np.unique(self.grid.flat_index(cells))
+        was = int(np.count_nonzero(self._observed.ravel()[flat]))
+        self._zmin[flat] = np.inf
+        self._zmax[flat] = -np.inf
+        self._count[flat] = 0
+        self._zsum[flat] = 0.0
+        self._ground[r, c] = np.nan
+        self._observed[r, c] = False
+        self._refresh((int(r.min()), int(r.max()), int(c.min()), int(c.max())))
+        return was
+
     def integrate_cells(
         self,
         rows: IntArray,
