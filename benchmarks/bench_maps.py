@@ -163,6 +163,13 @@ def bench_frame(repeats: int) -> None:
     fmap.integrate(obs, dets, 0.5)
     no_det, no_det_cpu = median_ms(lambda: fmap.integrate(obs, Detections.empty(), None), repeats)
     print(f"  same frame, no detections, no similarity: {no_det:.2f} ms wall, {no_det_cpu:.2f} CPU")
+    _, one_cpu = median_ms(lambda: fmap.integrate(obs, dets, 0.5), repeats)
+    _, two_cpu = median_ms(lambda: fmap.integrate(obs, dets, 0.5, stair_similarity=0.3), repeats)
+    print(
+        f"  same frame, 5 detections, target similarity only: {one_cpu:.2f} ms CPU; with the "
+        f"stair similarity too (the agent's call): {two_cpu:.2f} ms CPU "
+        f"(+{two_cpu - one_cpu:.2f} ms)"
+    )
     t0 = time.perf_counter()
     fmap.objects.instances()  # first call also imports scipy.ndimage
     first = 1e3 * (time.perf_counter() - t0)
@@ -226,6 +233,7 @@ def bench_walk(n_frames: int) -> None:
     print(
         f"  maps' state {fmap.nbytes / 2**20:.1f} MiB (traversable "
         f"{fmap.traversable.nbytes / 2**20:.1f}, semantic {fmap.semantic.nbytes / 2**20:.1f}, "
+        f"stair heat map {fmap.stair_semantic.nbytes / 2**20:.1f}, "
         f"objects {fmap.objects.nbytes / 2**20:.1f}; {fmap.objects.n_observed_voxels} observed "
         f"voxels, {n_inst} instances)"
     )
