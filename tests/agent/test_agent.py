@@ -834,7 +834,8 @@ def test_stairs_seen_after_the_budget_are_tried_at_once() -> None:
 
 def test_frontiers_lean_toward_stairs_once_the_budget_is_used() -> None:
     """Before the budget frontiers are valued by the target's heat map alone; after it by the
-    cell-wise maximum with the stair heat map, which the agent fills from every frame."""
+    cell-wise maximum with the stair heat map, which the agent fills from every frame, unless
+    the floor's stairs are known already."""
     ep = make_episodes("static", 1, seed=5, floors=(1,))[0]
     cfg = ZondaConfig().with_updates({"floors": {"explore_budget_steps": 30}})
     env = SimEnv(SIM)
@@ -847,6 +848,10 @@ def test_frontiers_lean_toward_stairs_once_the_budget_is_used() -> None:
     assert np.array_equal(agent._frontier_values(fmap), target)
     agent._floor_steps = 30
     assert np.array_equal(agent._frontier_values(fmap), np.maximum(target, stairs))
+    # once a stair of this floor is recorded (the robot came by it), the target map alone
+    graph = agent._cross.graph
+    graph.edges_from = lambda floor_id: [object()]  # type: ignore[method-assign,assignment,return-value]
+    assert np.array_equal(agent._frontier_values(fmap), target)
 
     for upd in ({"stair_texts": ()}, {"explore_budget_steps": None}, {"enable_cross_floor": False}):
         env = SimEnv(SIM)

@@ -1078,6 +1078,10 @@ class ZondaAgent:
         budget = self.config.floors.explore_budget_steps
         if self._stair_texts is None or budget is None or self._floor_steps < budget:
             return values
+        if self._floor_id is not None and self._cross.graph.edges_from(self._floor_id):
+            # Stairs of this floor are known already (the robot came up or down them): the
+            # stair map would lead back to them, and the early crossing takes them anyway.
+            return values
         out: FloatArray = np.maximum(values, fmap.stair_semantic.normalized())
         return out
 
