@@ -209,7 +209,11 @@ class ExplorationConfig(_Section):
     )
     two_opt: bool = Field(False, description="Improve the greedy frontier order with 2-opt.")
     switch_margin: float = Field(
-        0.1, ge=0.0, description="Another block must beat the current one by this to switch."
+        0.3,
+        ge=0.0,
+        description="Another block must beat the current one by this to switch (DESIGN.md: "
+        "'a margin'). 0.3 against 0.1: static SR 72.2 / 52.8 % against 66.7 / 50.0 % on the "
+        "two 36-episode sets it was chosen on (0.5: 47.2 % on the second; docs/frontiers.md).",
     )
     goal_reached_m: float = Field(
         0.5, gt=0.0, description="A frontier goal this close to the robot counts as reached (m)."
@@ -275,9 +279,9 @@ class FloorsConfig(_Section):
     stair_texts: tuple[str, ...] = Field(
         ("stairs", "staircase"),
         description="Not in the paper: texts of a second heat map, built like the target's "
-        "from the same image embedding. Once a floor has used explore_budget_steps without "
-        "usable stairs, frontiers are valued by the larger of the two normalised maps, so "
-        "exploration leans toward stairs. Empty: no stair heat map.",
+        "from the same image embedding. Once a floor with no recorded stairs has used "
+        "explore_budget_steps, frontiers are valued by the larger of the two normalised maps, "
+        "so exploration leans toward stairs. Empty: no stair heat map.",
     )
 
     @model_validator(mode="after")
