@@ -794,7 +794,7 @@ def test_explore_budget_without_known_stairs_keeps_exploring() -> None:
 def test_stairs_seen_after_the_budget_are_tried_at_once() -> None:
     """After a failed early crossing the next try waits 50 floor steps, unless at least
     ``_MIN_STAIR_EVIDENCE_CELLS`` more cells pass ``delta_stair``: then it comes the next step."""
-    ep = make_episodes("static", 1, seed=5, floors=(1,))[0]
+    ep = dataclasses.replace(make_episodes("static", 1, seed=5, floors=(1,))[0], target="unicorn")
     env = SimEnv(SIM)
     cfg = ZondaConfig().with_updates({"floors": {"explore_budget_steps": 5}})
     agent = sim_agent(env, ep, cfg)
