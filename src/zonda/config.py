@@ -272,8 +272,8 @@ class FloorsConfig(_Section):
         description="Not in the paper: after this many steps on a floor without a candidate, "
         "take known stairs toward a floor not visited yet before the floor is exhausted (None: "
         "only when no frontier is left, the paper's rule). 150 steps: static SR 53.0 % against "
-        "51.0 % without on 100 episodes (61.1 / 50.0 % and 50.0 / 38.9 % on the two 36-episode "
-        "sets it was chosen on; docs/agent.md).",
+        "51.0 % without on 100 episodes at 6b86c8b (61.1 / 50.0 % and 50.0 / 38.9 % on the two "
+        "36-episode sets it was chosen on; docs/agent.md).",
     )
 
     stair_texts: tuple[str, ...] = Field(
