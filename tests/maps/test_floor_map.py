@@ -262,7 +262,9 @@ def test_stair_similarity_fills_the_stair_heat_map_on_the_same_cells(scenes):
     stair_only.integrate(obs, Detections.empty(), None, stair_similarity=0.3)
     assert not stair_only.semantic.observed.any()
     assert np.array_equal(stair_only.stair_semantic.score, stair.score)
-    assert both.nbytes == target_only.nbytes  # same arrays, whatever they hold
+    # the stair heat map's arrays are counted, as large as the target's
+    assert both.stair_semantic.nbytes == sem.nbytes
+    assert both.nbytes == both.objects.nbytes + 2 * sem.nbytes + both.traversable.nbytes
 
 
 def test_load_of_a_file_without_the_stair_heat_map_leaves_it_empty(tmp_path, scenes):
@@ -273,7 +275,7 @@ def test_load_of_a_file_without_the_stair_heat_map_leaves_it_empty(tmp_path, sce
     path = fmap.save(tmp_path / "floor")
     with np.load(path) as data:
         kept = {k: data[k] for k in data.files if not k.startswith("stair_semantic__")}
-    assert len(kept) < len(np.load(path).files)
+        assert len(kept) < len(data.files)
     old = tmp_path / "old.npz"
     np.savez_compressed(old, **kept)
     loaded = FloorMap.load(old)

@@ -234,7 +234,7 @@ def test_forget_is_as_if_the_cells_were_never_observed(seed):
             assert np.array_equal(value, tmap.state()[key], equal_nan=True), key
 
 
-def test_forget_opens_a_doorway_closed_by_a_person(scenes):
+def test_forget_opens_a_doorway_closed_by_a_person():
     """A person's depth in a 1 m gap of a wall closes it for planning; forgotten, the cells are
     unknown, the wall stays, and floor seen there afterwards opens the gap."""
     grid = GridSpec((0.0, 0.0), 0.1, (30, 30))

@@ -77,8 +77,8 @@ _WALKED_STAIR_M = 0.5
 """Around the recorded path of a stair the robot walked, this far (about half a flight's width)
 is stairwell on the floors at its ends."""
 _TRAIL_M = 0.4
-"""Obstacle cells this close to a confirmed person's position may hold that person's depth
-(:meth:`ZondaAgent._forget_trail`)."""
+"""Obstacle cells this close to a tracked person's position (tentative tracks too) may hold
+that person's depth (:meth:`ZondaAgent._forget_trail`)."""
 _MIN_STAIR_EVIDENCE_CELLS = 6
 """Smaller groups of stair evidence are specks (a mislabelled cell), not worth a look."""
 _STAIR_LOOK_M = 1.0
@@ -1072,8 +1072,8 @@ class ZondaAgent:
 
     def _frontier_values(self, fmap: FloorMap) -> FloatArray:
         """The value map frontiers are scored on: the target's normalised heat map, or, once
-        the floor has used ``floors.explore_budget_steps`` (the early crossing found no usable
-        stairs), its cell-wise maximum with the stair heat map's (``floors.stair_texts``)."""
+        a floor with no recorded stairs has used ``floors.explore_budget_steps``, its cell-wise
+        maximum with the stair heat map's (``floors.stair_texts``)."""
         values = fmap.semantic.normalized()
         budget = self.config.floors.explore_budget_steps
         if self._stair_texts is None or budget is None or self._floor_steps < budget:
@@ -1233,8 +1233,8 @@ class ZondaAgent:
         usable stairs, the nearest stair evidence is looked at first (:meth:`_start_stair_look`),
         and exploration resumes here instead of giving up.
         """
-        budget = self.config.floors.explore_budget_steps
         floors = self.config.floors
+        budget = floors.explore_budget_steps
         if (
             budget is None
             or not floors.enable_cross_floor
