@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 
@@ -345,17 +346,56 @@ def test_stair_traversal_path_stays_on_stairs_and_keeps_clearance():
     clear = np.zeros_like(stairs)
     clear[4:8, :] = True
     path = stair_traversal_path(stairs, (2, 2), (9, 17), resolution_m=0.1, planning_mask=clear)
-    assert stairs[path[:, 0], path[:, 1]].all() and clear[path[:, 0], path[:, 1]].all()
+    assert stairs[path[:, 0], path[:, 1]].all()
     assert np.abs(np.diff(path, axis=0)).max() <= 1
-    # Without a planning mask the path keeps two cells from the region's edge where it can
-    # (its ends move inward by as much), and uses bare stair cells only where it must.
+    # The path keeps inside the planning mask and two cells from the region's edge (its start
+    # moves inward by as much) up to the goal's nearest such cell, then goes on to the goal.
+    inside = clear[path[:, 0], path[:, 1]]
+    head = int(np.argmin(inside))
+    assert np.array_equal(path[0], [4, 4]) and np.array_equal(path[-1], [9, 17])
+    assert np.array_equal(path[head - 1], [7, 15]) and not inside[head:].any()
+    # Without a planning mask, the same: clearance where it can, bare stair cells where it must.
     loose = stair_traversal_path(stairs, (2, 2), (9, 17), resolution_m=0.1)
-    assert np.array_equal(loose[0], [4, 4]) and np.array_equal(loose[-1], [7, 15])
-    assert (loose[:, 0] >= 4).all() and (loose[:, 0] <= 7).all()
+    assert np.array_equal(loose[0], [4, 4]) and np.array_equal(loose[-1], [9, 17])
+    k = int(np.flatnonzero((loose == [7, 15]).all(axis=1))[0])
+    assert (loose[: k + 1, 0] >= 4).all() and (loose[: k + 1, 0] <= 7).all()
+    # Along a flight's open side: a robot standing on the edge row is led inward first.
+    side = stair_traversal_path(stairs, (2, 3), (2, 17), resolution_m=0.1, planning_mask=stairs)
+    k = int(np.flatnonzero((side == [4, 15]).all(axis=1))[0])
+    assert np.array_equal(side[0], [4, 4]) and (side[: k + 1, 0] == 4).all()
+    assert np.array_equal(side[-1], [2, 17]) and side.shape[0] - k <= 4
     thin = np.zeros((5, 20), dtype=bool)
     thin[2, 2:18] = True  # one cell wide: no clearance anywhere
     bare = stair_traversal_path(thin, (2, 2), (2, 17), resolution_m=0.1)
     assert np.array_equal(bare[0], [2, 2]) and np.array_equal(bare[-1], [2, 17])
+
+
+@pytest.mark.parametrize("flip", [False, True])
+def test_stair_traversal_path_bridges_a_diagonal_only_link(flip):
+    # An 8-connected region whose two parts touch at one diagonal: a path that does not cut
+    # corners cannot join them on stair cells alone (traced: the bottom step seen weakly beside
+    # the robot split a flight from the cells under it).
+    stairs = np.zeros((6, 10), dtype=bool)
+    stairs[3, 0:3] = True  # the robot's part (one cell wide: no clearance tier applies)
+    stairs[2, 3:10] = True  # the flight, touching (3, 2) only at (2, 3)
+    if flip:
+        stairs = stairs[::-1].copy()
+    start, goal = ((3, 0), (2, 9)) if not flip else ((2, 0), (3, 9))
+    path = stair_traversal_path(stairs, start, goal, resolution_m=0.1)
+    assert np.array_equal(path[0], start) and np.array_equal(path[-1], goal)
+    steps = np.abs(np.diff(path, axis=0))
+    assert steps.max() <= 1
+    off = ~stairs[path[:, 0], path[:, 1]]
+    assert off.sum() == 1  # exactly one corner cell, beside the diagonal link
+    corner = path[off][0]
+    corners = [(2, 2), (3, 3)] if not flip else [(2, 3), (3, 2)]  # those of the link
+    assert tuple(corner.tolist()) in corners
+    # Each diagonal step has both of its corners free (in the stairs or the bridge).
+    free = stairs.copy()
+    free[corner[0], corner[1]] = True
+    for a, b in itertools.pairwise(path):
+        if np.abs(b - a).sum() == 2:
+            assert free[a[0], b[1]] and free[b[0], a[1]]
 
 
 def test_stair_traversal_path_errors():
@@ -569,3 +609,36 @@ def test_a_region_on_a_recorded_stair_path_is_that_stair_not_a_new_one():
     assert np.linalg.norm(path[0, :2] - [2.5, 1.5]) > g.merge_radius_m
     assert len(planner._region_edges(lower_part, grid, top)) == 1
     assert planner._region_edges(elsewhere, grid, top) == []
+
+
+def _walled(topo, world, door_rows=None):
+    """Floor 0's map with a wall across the floor at x = 1.55 m (column 15), open on
+    ``door_rows`` if given."""
+    m0 = topo.floor_map(world, 0.0)
+    rows = np.arange(world.grid.shape[0])
+    if door_rows is not None:
+        rows = rows[(rows < door_rows[0]) | (rows >= door_rows[1])]
+    z = np.linspace(0.3, 1.5, 7)
+    wall = np.array([(1.55, (r + 0.5) * topo.RES, h) for r in rows for h in z])
+    m0.traversable.integrate_points(wall)
+    return m0
+
+
+def test_a_path_to_the_stairs_never_starts_behind_a_wall(topo):
+    # The robot stands against a wall with the stairs behind it. The nearest free cell joined
+    # to the stairs is 0.3 m away, across the wall (traced: the robot pushed into a corridor's
+    # wall for 35 steps toward stairs it had seen through a doorway).
+    world, _, planner, _ = _setup(topo)
+    robot = topo.Robot(world, 1.45, 1.5)
+    cmd = planner.begin(_walled(topo, world), robot.pose, {0})
+    assert cmd.outcome is CrossFloorOutcome.NO_STAIRS
+    # With a door in the wall, the path starts on the robot's side and goes through the door.
+    planner = CrossFloorPlanner(
+        reasoner=RecordingReasoner(), new_map=lambda base, pose: topo.floor_map(world, base)
+    )
+    cmd = planner.begin(_walled(topo, world, door_rows=(1, 7)), robot.pose, {0})
+    assert cmd.phase is CrossFloorPhase.GO_TO_STAIRS
+    assert cmd.path_rc is not None
+    assert cmd.path_rc[0, 1] < 15
+    crossing = cmd.path_rc[cmd.path_rc[:, 1] == 15]
+    assert crossing.shape[0] > 0 and np.all((crossing[:, 0] >= 1) & (crossing[:, 0] < 7))

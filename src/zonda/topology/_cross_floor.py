@@ -179,6 +179,20 @@ def _nearest_true(mask: BoolArray, cell: IntArray) -> IntArray | None:
     return np.array([rows[k], cols[k]], dtype=np.int64)
 
 
+def _bridge_diagonals(mask: BoolArray) -> BoolArray:
+    """``mask`` plus one corner cell for each diagonal pair whose two corners are both off.
+
+    Without corner cutting, such a pair is not joined; with the corner added it is, so the
+    result's 4-connected parts are the input's 8-connected ones.
+    """
+    out = mask.copy()
+    a, b = mask[:-1, :-1], mask[1:, 1:]  # (r, c) and (r + 1, c + 1)
+    c, d = mask[:-1, 1:], mask[1:, :-1]  # (r, c + 1) and (r + 1, c)
+    out[:-1, 1:] |= a & b & ~c & ~d  # bridge the main diagonal at (r, c + 1)
+    out[:-1, :-1] |= c & d & ~a & ~b  # bridge the anti-diagonal at (r, c)
+    return out
+
+
 def stair_traversal_path(
     stair_mask: ArrayLike,
     start_rc: ArrayLike,
@@ -198,17 +212,20 @@ def stair_traversal_path(
     resolution_m : float
         Cell side (m).
     planning_mask : array-like of shape (R, C), bool, optional
-        The robot-radius-eroded traversable mask; when the stair cells inside it still join
-        start and goal the path keeps that clearance. Else the path keeps more than two cells,
-        then more than one cell, from the region's edge if it can (a path hugging the inner
-        corner of a half landing puts the robot over the next flight's higher steps), and
-        uses every stair cell only as the last resort. Start and goal move to the nearest
-        cell of whichever of these masks is used.
+        The robot-radius-eroded traversable mask. The path keeps more than two cells, then
+        more than one cell, from the region's edge if it can (a path hugging the inner corner
+        of a half landing, or a flight's open side, puts the robot's body over cells of another
+        height), each inside the planning mask first and then without it, and uses every
+        stair cell only as the last resort. The start moves to the nearest cell of whichever
+        of these masks is used; from the goal's nearest cell, the path goes on to the goal on
+        bare stair cells. Paths do not cut corners, so stair cells
+        joined only diagonally are bridged, as a final tier, by one corner cell each.
 
     Returns
     -------
     numpy.ndarray of shape (M, 2), int64
-        Cells from start to goal, each a stair cell.
+        Cells from start to goal, each a stair cell (or, in the final tier, a corner
+        cell bridging two diagonal ones).
 
     Raises
     ------
@@ -229,7 +246,7 @@ def stair_traversal_path(
     res = check_positive(resolution_m, "resolution_m")
     if not mask.any():
         raise InvalidInputError("stair_mask must have at least one True cell, got none")
-    masks = [mask]
+    plan: BoolArray | None = None
     if planning_mask is not None:
         plan = check_array(
             planning_mask,
@@ -239,23 +256,49 @@ def stair_traversal_path(
             kinds="b",
             shape_hint=f"(R, C) = {mask.shape} like stair_mask",
         )
-        if (mask & plan).any():
-            masks.insert(0, mask & plan)
-    # Between the planning mask and bare stair cells: paths that keep some clearance from the
-    # region's edge (a path hugging the inner corner of a half landing puts the robot's body
-    # over the next flight's higher steps).
+    # Clearance from the region's edge comes first, then the planning mask: a path hugging the
+    # inner corner of a half landing puts the robot's body over the next flight's higher steps,
+    # and one along a flight's open side puts it over the floor beside the steps (traced: a
+    # robot that entered a flight from its side could not climb along that side).
     inner = ndimage.distance_transform_edt(mask, sampling=res)
-    for clearance in (2.0 * res, res):
-        tier = mask & (inner > clearance)
-        if tier.any():
-            masks.insert(len(masks) - 1, tier)
+    masks: list[BoolArray] = []
+    for clearance in (2.0 * res, res, None):
+        base = mask if clearance is None else mask & (inner > clearance)
+        for tier in ([base & plan] if plan is not None else []) + [base]:
+            if tier.any() and not any(np.array_equal(tier, m) for m in masks):
+                masks.append(tier)
     last: NoPathError | None = None
+    end = _nearest_true(mask, goal)
+    assert end is not None
     for m in masks:
         s = _nearest_true(m, start)
         g = _nearest_true(m, goal)
         assert s is not None and g is not None
         try:
-            return _shortest_path(m, s, g, res)[0]
+            cells = _shortest_path(m, s, g, res)[0]
+        except NoPathError as exc:
+            last = exc
+            continue
+        if np.array_equal(g, end):
+            return cells
+        # The clearance moved the goal inward; the last stretch goes on to the far end itself
+        # (at a half landing, the next flight is seen only from there).
+        try:
+            tail = _shortest_path(mask, g, end, res)[0]
+        except NoPathError:
+            return cells
+        out: IntArray = np.vstack([cells, tail[1:]])
+        return out
+    # A region is 8-connected, but a path may not cut corners, so a flight joined to the
+    # robot's cells only diagonally splits in two (traced: the bottom step seen weakly beside
+    # the robot). The last tier bridges every such diagonal with one corner cell.
+    bridged = _bridge_diagonals(mask)
+    if bridged.sum() > mask.sum():
+        s = _nearest_true(mask, start)
+        g = _nearest_true(mask, goal)
+        assert s is not None and g is not None
+        try:
+            return _shortest_path(bridged, s, g, res)[0]
         except NoPathError as exc:
             last = exc
     assert last is not None
@@ -603,6 +646,31 @@ class CrossFloorPlanner:
         out[r0:r1, c0:c1] = near & ~np.asarray(observed, dtype=bool)[r0:r1, c0:c1]
         return out
 
+    def _reachable_around(self, pos: FloatArray) -> BoolArray:
+        """Cells within ``_START_SNAP_M`` of the robot joined to its cell (4-connected) by cells
+        that are not observed obstacles; the robot's own cell always counts as passable.
+        Without an obstacle layer, every cell within the distance."""
+        grid = _grid(self.active_map)
+        cell = self._cell_of(pos)
+        k = math.ceil(_START_SNAP_M / grid.resolution_m)
+        r0, r1 = max(0, cell[0] - k), min(grid.shape[0], cell[0] + k + 1)
+        c0, c1 = max(0, cell[1] - k), min(grid.shape[1], cell[1] + k + 1)
+        out = np.zeros(grid.shape, dtype=bool)
+        if r0 >= r1 or c0 >= c1:
+            return out
+        rr, cc = np.mgrid[r0:r1, c0:c1]
+        d2 = (rr - cell[0]) ** 2 + (cc - cell[1]) ** 2
+        near = d2 <= k * k
+        obstacle = getattr(self.active_map.traversable, "obstacle", None)
+        if obstacle is None or not bool(grid.contains(cell[None, :])[0]):
+            out[r0:r1, c0:c1] = near
+            return out
+        passable = near & ~np.asarray(obstacle, dtype=bool)[r0:r1, c0:c1]
+        passable[cell[0] - r0, cell[1] - c0] = True
+        parts, _ = ndimage.label(passable)
+        out[r0:r1, c0:c1] = parts == parts[cell[0] - r0, cell[1] - c0]
+        return out
+
     def _cell_of(self, pos: FloatArray) -> IntArray:
         cell: IntArray = _grid(self.active_map).world_to_cell(pos[None, :2])[0]
         return cell
@@ -628,13 +696,15 @@ class CrossFloorPlanner:
         # 4-connected components: with no corner cutting, 8-connected moves join exactly these.
         components, _ = ndimage.label(free)
         cell = self._cell_of(pos)
-        start = _nearest_true(components == components[goal[0], goal[1]], cell)
-        assert start is not None
-        gap_m = float(np.hypot(*(start - cell))) * grid.resolution_m
-        if gap_m > _START_SNAP_M:
+        # Only cells the robot can reach without crossing a wall the map has seen: the nearest
+        # free cell may lie behind the wall the robot stands against (traced: a path to stairs
+        # seen through a doorway started on the far side of the corridor's wall).
+        joined = (components == components[goal[0], goal[1]]) & self._reachable_around(pos)
+        start = _nearest_true(joined, cell)
+        if start is None:
             raise NoPathError(
-                f"the goal's free cells are {gap_m:.2f} m from the robot (more than "
-                f"{_START_SNAP_M} m)"
+                f"the goal's free cells are not within {_START_SNAP_M} m of the robot on its "
+                "side of the walls the map has seen"
             )
         return _shortest_path(
             free, start, goal, grid.resolution_m, self.config.control.astar_backend
