@@ -914,8 +914,9 @@ def test_floor_counts_as_explored_only_after_the_rechecks(rechecks: int) -> None
     obs = env.step(DiscreteAction.TURN_LEFT)[0]
     assert agent.step(obs) is DiscreteAction.STOP
     st = agent.state()
-    assert len(resets) == rechecks
     assert sum("re-checking" in e.message for e in st.events if e.kind == "plan") == rechecks
+    margin = sum("beside the stairwell" in e.message for e in st.events if e.kind == "plan")
+    assert margin <= 1 and len(resets) == rechecks + margin  # the margin's pass clears it too
     assert (st.stop_reason or "").startswith("gave up: floor explored")
 
 
@@ -1072,6 +1073,49 @@ def test_the_unknown_beyond_a_flight_is_not_an_exploration_frontier() -> None:
     off = sim_agent(env, episode(), ZondaConfig().with_updates({"agent": {"stairwell_seen_m": 0}}))
     off.reset("chair")
     assert np.array_equal(off._explore_observed(fmap), off._observed(fmap))
+
+
+def _walled_synthetic_floor(agent: ZondaAgent) -> tuple[Any, tuple[int, int]]:
+    """:func:`synthetic_floor` walled in, its flight's sides too, with one 0.8 m door: unknown
+    cells in the east wall 0.2 m to 0.9 m south of the flight."""
+    fmap, (r0, c0) = synthetic_floor(agent)
+    tr = fmap.traversable
+    wall = np.zeros(fmap.grid.shape, dtype=bool)
+    wall[r0 - 21, c0 - 31 : c0 + 31] = wall[r0 + 20, c0 - 31 : c0 + 31] = True
+    wall[r0 - 21 : r0 + 21, c0 - 31] = wall[r0 - 21 : r0 + 21, c0 + 30] = True
+    wall[r0 - 7, c0 + 30 : c0 + 41] = wall[r0 + 6, c0 + 30 : c0 + 41] = True  # flight's sides
+    wall[r0 - 6 : r0 + 6, c0 + 30] = False  # the flight's foot
+    tr._observed[wall] = tr._obstacle[wall] = True
+    tr._traversable[wall] = False
+    door = (slice(r0 + 7, r0 + 15), c0 + 30)
+    tr._observed[door] = tr._obstacle[door] = tr._traversable[door] = False
+    return fmap, (r0, c0)
+
+
+@pytest.mark.parametrize("margin_m", [1.0, 0.0])
+def test_a_door_beside_a_flight_is_looked_at_before_the_floor_counts_as_explored(
+    margin_m: float,
+) -> None:
+    """Traced: on an arrival floor, the stairwell margin counted the only door, beside the top
+    of the flight, as seen, and the floor as explored 73 steps after arrival. Once no other
+    frontier is left, the margin is dropped for the rest of the floor's search (an event)."""
+    cfg = ZondaConfig().with_updates(
+        {"agent": {"frontier_rechecks": 0, "stairwell_seen_m": margin_m}}
+    )
+    _, agent, _, _, obs = on_synthetic_floor(cfg)
+    fmap, (r0, c0) = _walled_synthetic_floor(agent)
+    agent._map = fmap
+    door = (r0 + 11, c0 + 30)  # the door's middle, within a 1 m margin of the flight
+    assert agent._explore_observed(fmap)[door] == (margin_m > 0)
+    agent._explore(obs, fmap)
+    plan = agent._plan
+    assert plan is not None and plan.goal_rc is not None
+    assert abs(plan.goal_rc[0] - door[0]) <= 5 and abs(plan.goal_rc[1] - door[1]) <= 5
+    dropped = [e for e in agent.state().events if "beside the stairwell" in e.message]
+    assert len(dropped) == (1 if margin_m > 0 else 0)  # without a margin nothing to drop
+    assert not agent._explore_observed(fmap)[door]
+    agent._new_floor_search()  # a new floor's search uses the margin again
+    assert agent._explore_observed(fmap)[door] == (margin_m > 0)
 
 
 def test_exploring_plans_over_the_first_steps_of_a_flight_only() -> None:

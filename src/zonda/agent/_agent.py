@@ -256,6 +256,7 @@ class ZondaAgent:
         self._plan_age = 0
         self._floor_steps = 0
         self._rechecks_left = self.config.agent.frontier_rechecks
+        self._stairwell_margin = True
         self._early_next = 0
         self._early_stair_cells = 0
         self._early_cross = False
@@ -518,6 +519,7 @@ class ZondaAgent:
         self._candidate = None
         self._floor_steps = 0
         self._rechecks_left = self.config.agent.frontier_rechecks
+        self._stairwell_margin = True
         self._early_next = 0
         self._early_stair_cells = 0
 
@@ -1063,6 +1065,14 @@ class ZondaAgent:
                     self._planner.reset()
                     self._event("plan", "no frontier left: re-checking the skipped ones")
                     continue
+                if self._stairwell_margin and self._margin_hides(fmap):
+                    # Last, the unknown cells the stairwell margin counts as seen: a door
+                    # beside the top of a flight lies within it (traced: an arrival floor
+                    # counted as explored 73 steps after arrival, its only door unseen).
+                    self._stairwell_margin = False
+                    self._planner.reset()
+                    self._event("plan", "no frontier left: looking beside the stairwell too")
+                    continue
                 return self._floor_exhausted(obs, fmap, plan.reason)
             action = self._navigate(obs, fmap, plan.goal_rc)
             if action is not None:
@@ -1345,11 +1355,13 @@ class ZondaAgent:
         flight beyond the floor map's height band is never mapped from this floor, so it must
         not count as a frontier. A stairwell the robot has walked (:meth:`_mark_walked_stairs`)
         counts as seen too, without the margin (it already has one: grown further, it sealed
-        the way out of a stairwell room)."""
+        the way out of a stairwell room). Once a floor has no other frontier left, the margin
+        is dropped for the rest of its search (:meth:`_explore`): a door beside the top of a
+        flight lies within it."""
         walked = self._layer(self._walked, fmap)
         seen = self._observed(fmap) | walked
         reach = math.floor(self.config.agent.stairwell_seen_m / self._res + 1e-9)
-        if reach == 0:
+        if reach == 0 or not self._stairwell_margin:
             return seen
         floors = self.config.floors
         grow = floors.delta_stair if floors.delta_stair_grow is None else floors.delta_stair_grow
@@ -1359,6 +1371,12 @@ class ZondaAgent:
             return seen
         out: BoolArray = seen | _dilate(stairs, reach)
         return out
+
+    def _margin_hides(self, fmap: FloorMap) -> bool:
+        """Whether the stairwell margin of :meth:`_explore_observed` counts any unknown cell
+        as seen on ``fmap``."""
+        seen = self._observed(fmap) | self._layer(self._walked, fmap)
+        return bool(np.any(self._explore_observed(fmap) & ~seen))
 
     def _static_mask(self, fmap: FloorMap) -> BoolArray:
         """Plannable cells: traversable (or assumed-free near field) and farther than the
