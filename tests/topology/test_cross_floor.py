@@ -642,3 +642,41 @@ def test_a_path_to_the_stairs_never_starts_behind_a_wall(topo):
     assert cmd.path_rc[0, 1] < 15
     crossing = cmd.path_rc[cmd.path_rc[:, 1] == 15]
     assert crossing.shape[0] > 0 and np.all((crossing[:, 0] >= 1) & (crossing[:, 0] < 7))
+
+
+def test_a_robot_stalled_beside_a_flight_approaches_it_again_from_its_foot(topo):
+    # The robot comes at the flight's near end from its side and cannot step on (a rail the
+    # map does not show; traced: a footprint over the floor and a step 0.31 m up, 20 steps in
+    # place 0.32 m from the near end). Once, it turns to a path to 0.6 m before the near end,
+    # straight along the flight, and on to the near end.
+    cfg = _config(climb_no_progress_steps=4)
+    world = topo.make_world(2)
+    r0, r1 = topo.STAIR_ROWS
+    c0 = topo.FLOOR_COLS
+    world.heights[r1 : r1 + 3, c0 : c0 + 6] = 0.0  # a ledge of floor beside the first steps
+    m0 = topo.floor_map(world, 0.0)
+    world.blocked[r1 - 1, c0 - 1 : c0 + 6] = True  # the flight's side, unmapped
+    planner = CrossFloorPlanner(
+        reasoner=RecordingReasoner(),
+        config=cfg,
+        new_map=lambda base, pose: topo.floor_map(world, base),
+    )
+    robot = topo.Robot(world, 2.35, 2.15)  # on the ledge
+    cmd = planner.begin(m0, robot.pose, {0})
+    near = cmd.path_rc[-1]
+    issued = []
+    for t in range(40):
+        robot.apply(cmd)
+        cmd = planner.step(topo.observation_at(robot.pose, float(t)), robot.pose)
+        issued.append(cmd)
+        if cmd.done:
+            break
+    foot = [c for c in issued if c.reason == "to the foot of the stairs"]
+    assert len(foot) == 1  # once per stair
+    assert np.array_equal(foot[0].path_rc[-1], near)
+    start = foot[0].path_rc[-2]  # the foot, before the near end
+    assert start[0] == near[0] and near[1] - start[1] == 6  # 0.6 m before it, along the flight
+    assert r0 <= start[0] < r1  # in line with the flight, not beside it
+    # The rail blocks the kinematic robot's way to the foot too: the stairs then fail.
+    assert cmd.outcome is CrossFloorOutcome.FAILED
+    assert issued.index(foot[0]) < len(issued) - 1

@@ -60,6 +60,10 @@ _START_SNAP_M = 1.5
 """A path may start at most this far from the robot (its first stretch crosses unseen cells):
 a forward camera 0.88 m up with a 60-degree vertical field of view first sees the floor about
 1.5 m ahead."""
+_FOOT_TRY_M = 1.0
+"""A robot stalled this close to the stairs' near end tries once more from the flight's foot."""
+_FOOT_M = 0.6
+"""How far before the near end, straight along the flight, the foot approach starts (m)."""
 _REPLAN_EVERY = 5
 """Paths to and over the stairs are re-planned on the growing map every this many steps."""
 _PROBE_M = 0.5
@@ -515,6 +519,8 @@ class CrossFloorPlanner:
         self._wp_index = 0
         self._route: list[StairEdge] = []
         self._target_floor: int | None = None
+        self._via: IntArray | None = None
+        self._foot_tried = False
 
     def disabled_mask(self, floor_id: int) -> BoolArray | None:
         """Cells of ``floor_id``'s map in stair regions marked as failed, or None."""
@@ -863,6 +869,8 @@ class CrossFloorPlanner:
         self._origin_map = self.active_map
         self._visited = np.zeros(shape, dtype=bool)
         self.phase = CrossFloorPhase.GO_TO_STAIRS
+        self._via = None
+        self._foot_tried = False
         self._set_path(cells, float(pos[2]))
         self._watch.reset()
 
@@ -1116,6 +1124,8 @@ class CrossFloorPlanner:
             return False
         self._region = best[1]
         self.phase = CrossFloorPhase.GO_TO_STAIRS
+        self._via = None
+        self._foot_tried = False
         self._set_path(best[2], base_z)
         self._watch.reset()
         return True
@@ -1233,8 +1243,20 @@ class CrossFloorPlanner:
         if remaining <= self.reach_m:
             return self._begin_traverse(pos)
         if self._watch.update(self._remaining_along(pos)):
+            if not self._foot_tried and remaining <= _FOOT_TRY_M and self._go_via_foot(pos):
+                return self._command("follow", reason="to the foot of the stairs")
             return self._fail_stairs(pos, "no progress toward the stairs")
         self._phase_steps += 1
+        if (
+            self._via is not None
+            and float(
+                np.linalg.norm(
+                    self._cells_to_world(self._via[None, :], float(pos[2]))[0, :2] - pos[:2]
+                )
+            )
+            <= self.reach_m
+        ):
+            self._via = None  # at the foot: on to the near end
         if dist > self.replan_m or self._phase_steps % _REPLAN_EVERY == 0:
             assert self._region is not None
             goal = (
@@ -1243,11 +1265,44 @@ class CrossFloorPlanner:
                 else self._cell_of(self._waypoints[-1])
             )
             try:
-                cells = self._path_to(pos, goal, self._region.mask(_grid(self.active_map).shape))
+                if self._via is not None:
+                    cells = np.vstack([self._path_to(pos, self._via, None), goal[None, :]])
+                else:
+                    extra = self._region.mask(_grid(self.active_map).shape)
+                    cells = self._path_to(pos, goal, extra)
             except NoPathError:
                 return self._fail_stairs(pos, "the stairs became unreachable")
             self._set_path(cells, float(pos[2]))
         return self._command("follow", reason="to the stairs")
+
+    def _go_via_foot(self, pos: FloatArray) -> bool:
+        """Stalled beside the stairs' near end: approach it again straight along the flight,
+        from ``_FOOT_M`` before it (once per stair); True when that path was set.
+
+        The near end's direction into the flight is the mean offset of the region's cells
+        within 1 m of it. A robot beside a flight's side cannot step onto it: its footprint
+        spans the floor and a step more than ``max_step_m`` above it."""
+        self._foot_tried = True
+        assert self._region is not None
+        grid = _grid(self.active_map)
+        near, _ = self._region.near_end(self._base())
+        offsets = (self._region.cells - near).astype(np.float64)
+        close = np.hypot(offsets[:, 0], offsets[:, 1]) * grid.resolution_m <= 1.0
+        into = offsets[close].mean(axis=0)
+        norm = float(np.hypot(*into))
+        if norm < 1e-9:
+            return False
+        foot = np.round(near - into / norm * (_FOOT_M / grid.resolution_m)).astype(np.int64)
+        if not bool(grid.contains(foot[None, :])[0]) or not self._planning_mask()[foot[0], foot[1]]:
+            return False
+        try:
+            cells = self._path_to(pos, foot, None)
+        except NoPathError:
+            return False
+        self._via = foot
+        self._set_path(np.vstack([cells, near[None, :]]), float(pos[2]))
+        self._watch.reset()
+        return True
 
     def _step_traverse(
         self, observation: Observation | None, pos: FloatArray, pose: FloatArray
