@@ -222,8 +222,8 @@ def stair_traversal_path(
         height), each inside the planning mask first and then without it, and uses every
         stair cell only as the last resort. The start moves to the nearest cell of whichever
         of these masks is used; from the goal's nearest cell, the path goes on to the goal on
-        bare stair cells. Paths do not cut corners, so stair cells
-        joined only diagonally are bridged, as a final tier, by one corner cell each.
+        bare stair cells. Paths do not cut corners, so stair cells joined only diagonally are
+        bridged, as a final tier, by one corner cell each.
 
     Returns
     -------
@@ -1247,16 +1247,10 @@ class CrossFloorPlanner:
                 return self._command("follow", reason="to the foot of the stairs")
             return self._fail_stairs(pos, "no progress toward the stairs")
         self._phase_steps += 1
-        if (
-            self._via is not None
-            and float(
-                np.linalg.norm(
-                    self._cells_to_world(self._via[None, :], float(pos[2]))[0, :2] - pos[:2]
-                )
-            )
-            <= self.reach_m
-        ):
-            self._via = None  # at the foot: on to the near end
+        if self._via is not None:
+            foot_xy = self._cells_to_world(self._via[None, :], float(pos[2]))[0, :2]
+            if float(np.linalg.norm(foot_xy - pos[:2])) <= self.reach_m:
+                self._via = None  # at the foot: on to the near end
         if dist > self.replan_m or self._phase_steps % _REPLAN_EVERY == 0:
             assert self._region is not None
             goal = (
