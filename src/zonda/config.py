@@ -517,7 +517,9 @@ class AgentConfig(_Section):
         "stair-labelled cells (confidence >= floors.delta_stair_grow) count as seen. A flight "
         "rises out of the floor map's height band, so the unknown beyond its mapped part is a "
         "frontier no view from this floor resolves; chasing it walks the robot up and down the "
-        "stairs and keeps the floor from ever counting as explored. 0 turns this off.",
+        "stairs and keeps the floor from ever counting as explored. Once a floor has no other "
+        "frontier left, the margin is dropped for the rest of its search (a door beside the top "
+        "of a flight lies within it). 0 turns this off.",
     )
 
 
