@@ -632,24 +632,33 @@ class CrossFloorPlanner:
             return np.asarray(trav.planning_mask(self.robot_radius_m), dtype=bool)
         return np.asarray(trav.traversable, dtype=bool)
 
+    def _disc_window(
+        self, pos: FloatArray, radius_m: float
+    ) -> tuple[IntArray, tuple[slice, slice], BoolArray] | None:
+        """The robot's cell, the grid window of cells within ``radius_m`` of it (clipped to the
+        grid) and the disc inside that window; None when the window is empty."""
+        grid = _grid(self.active_map)
+        cell = self._cell_of(pos)
+        k = math.ceil(radius_m / grid.resolution_m)
+        r0, r1 = max(0, cell[0] - k), min(grid.shape[0], cell[0] + k + 1)
+        c0, c1 = max(0, cell[1] - k), min(grid.shape[1], cell[1] + k + 1)
+        if r0 >= r1 or c0 >= c1:
+            return None
+        rr, cc = np.mgrid[r0:r1, c0:c1]
+        near: BoolArray = (rr - cell[0]) ** 2 + (cc - cell[1]) ** 2 <= k * k
+        return cell, (slice(r0, r1), slice(c0, c1)), near
+
     def _unseen_around(self, pos: FloatArray) -> BoolArray:
         """Unobserved cells within ``_UNSEEN_FREE_M`` of the robot: it stands there, and a camera
         does not see the floor right under and beside it, so they count as free."""
         grid = _grid(self.active_map)
-        trav = self.active_map.traversable
-        observed = getattr(trav, "observed", None)
-        if observed is None:
-            return np.zeros(grid.shape, dtype=bool)
-        cell = self._cell_of(pos)
-        k = math.ceil(_UNSEEN_FREE_M / grid.resolution_m)
-        r0, r1 = max(0, cell[0] - k), min(grid.shape[0], cell[0] + k + 1)
-        c0, c1 = max(0, cell[1] - k), min(grid.shape[1], cell[1] + k + 1)
         out = np.zeros(grid.shape, dtype=bool)
-        if r0 >= r1 or c0 >= c1:
+        observed = getattr(self.active_map.traversable, "observed", None)
+        window = None if observed is None else self._disc_window(pos, _UNSEEN_FREE_M)
+        if window is None:
             return out
-        rr, cc = np.mgrid[r0:r1, c0:c1]
-        near = (rr - cell[0]) ** 2 + (cc - cell[1]) ** 2 <= k * k
-        out[r0:r1, c0:c1] = near & ~np.asarray(observed, dtype=bool)[r0:r1, c0:c1]
+        _, win, near = window
+        out[win] = near & ~np.asarray(observed, dtype=bool)[win]
         return out
 
     def _reachable_around(self, pos: FloatArray) -> BoolArray:
@@ -657,24 +666,20 @@ class CrossFloorPlanner:
         that are not observed obstacles; the robot's own cell always counts as passable.
         Without an obstacle layer, every cell within the distance."""
         grid = _grid(self.active_map)
-        cell = self._cell_of(pos)
-        k = math.ceil(_START_SNAP_M / grid.resolution_m)
-        r0, r1 = max(0, cell[0] - k), min(grid.shape[0], cell[0] + k + 1)
-        c0, c1 = max(0, cell[1] - k), min(grid.shape[1], cell[1] + k + 1)
         out = np.zeros(grid.shape, dtype=bool)
-        if r0 >= r1 or c0 >= c1:
+        window = self._disc_window(pos, _START_SNAP_M)
+        if window is None:
             return out
-        rr, cc = np.mgrid[r0:r1, c0:c1]
-        d2 = (rr - cell[0]) ** 2 + (cc - cell[1]) ** 2
-        near = d2 <= k * k
+        cell, win, near = window
         obstacle = getattr(self.active_map.traversable, "obstacle", None)
         if obstacle is None or not bool(grid.contains(cell[None, :])[0]):
-            out[r0:r1, c0:c1] = near
+            out[win] = near
             return out
-        passable = near & ~np.asarray(obstacle, dtype=bool)[r0:r1, c0:c1]
-        passable[cell[0] - r0, cell[1] - c0] = True
+        passable = near & ~np.asarray(obstacle, dtype=bool)[win]
+        local = (int(cell[0]) - win[0].start, int(cell[1]) - win[1].start)
+        passable[local] = True
         parts, _ = ndimage.label(passable)
-        out[r0:r1, c0:c1] = parts == parts[cell[0] - r0, cell[1] - c0]
+        out[win] = parts == parts[local]
         return out
 
     def _cell_of(self, pos: FloatArray) -> IntArray:
