@@ -1118,6 +1118,53 @@ def test_a_door_beside_a_flight_is_looked_at_before_the_floor_counts_as_explored
     assert agent._explore_observed(fmap)[door] == (margin_m > 0)
 
 
+def _approaching_a_chair(agent: ZondaAgent, fmap: Any, rc: tuple[int, int]) -> None:
+    """Put a chair instance (3 x 3 cells centred on ``rc``) on the map and approach it."""
+    from zonda.maps._object_map import ObjectInstance
+
+    r, c = rc
+    cells = np.array([(r + i, c + j) for i in (-1, 0, 1) for j in (-1, 0, 1)], dtype=np.int64)
+    chair = ObjectInstance(7, "chair", cells, np.zeros(3), 0.9, 3)
+    fmap.objects.instance = lambda iid: chair  # the one instance this test asks for
+    tr = fmap.traversable
+    tr._traversable[r - 1 : r + 2, c - 1 : c + 2] = False
+    tr._obstacle[r - 1 : r + 2, c - 1 : c + 2] = True
+    agent._candidate = 7
+    agent._mode = Mode.APPROACH
+
+
+@pytest.mark.parametrize("how", ["goal mapped", "goal walled in"])
+def test_a_candidate_whose_viewing_cell_is_closed_gets_a_new_one_not_dropped(how: str) -> None:
+    """Traced (dyna-0-98): a person stood beside the bed; the kept viewing cell was mapped as
+    an obstacle and the candidate was dropped as "cannot be reached", though other cells around
+    the bed were reachable. A closed or cut-off kept cell is now chosen again."""
+    _, agent, fmap, (r0, c0), obs = on_synthetic_floor()
+    _approaching_a_chair(agent, fmap, (r0 - 16, c0 + 22))
+    assert agent._approach(obs, fmap) is not None
+    first = agent._approach_goal
+    assert first is not None and agent._path is not None
+    gr, gc = first.cell_rc
+    tr = fmap.traversable
+    if how == "goal mapped":  # the goal cell and its surroundings seen as an obstacle
+        box = (slice(gr - 2, gr + 3), slice(gc - 2, gc + 3))
+    else:  # the goal stays free but a ring of obstacles 0.5 m out cuts it off
+        ring = np.zeros(fmap.grid.shape, dtype=bool)
+        ring[gr - 5 : gr + 6, gc - 5 : gc + 6] = True
+        ring[gr - 4 : gr + 5, gc - 4 : gc + 5] = False
+        box = np.nonzero(ring)  # type: ignore[assignment]
+    tr._traversable[box] = False
+    tr._obstacle[box] = True
+    agent._step += 1  # the next step (the planning mask is cached per step)
+    assert agent._static_mask(fmap)[first.cell_rc] == (how == "goal walled in")
+    action = agent._approach(obs, fmap)
+    assert action is not None
+    assert agent._candidate == 7 and agent._mode is Mode.APPROACH
+    second = agent._approach_goal
+    assert second is not None and second.cell_rc != first.cell_rc
+    assert agent._static_mask(fmap)[second.cell_rc]
+    assert not [e for e in agent.state().events if "cannot be reached" in e.message]
+
+
 def test_exploring_plans_over_the_first_steps_of_a_flight_only() -> None:
     _, agent, fmap, (r0, c0), _ = on_synthetic_floor()
     mask = agent._static_mask(fmap)

@@ -969,18 +969,14 @@ class ZondaAgent:
         pose = obs.base2world
         robot_rc = self._robot_cell(fmap, pose)
         goal = self._approach_goal
-        if goal is None or self._path is None or self._path_age >= 10:
-            mask = self._free_start(self._plan_mask(fmap, dynamic=False), fmap, robot_rc)
-            dist = geodesic_distances(mask, [robot_rc], resolution_m=self._res)
-            goal = approach_cell(
-                inst.cells,
-                np.isfinite(dist),
-                robot_rc,
-                resolution_m=self._res,
-                distance_m=self.config.verify.approach_distance_m,
-                distance_from_robot_m=dist,
-            )
-            self._approach_goal = goal
+        fresh = (
+            goal is None
+            or self._path is None
+            or self._path_age >= 10
+            or not self._static_mask(fmap)[goal.cell_rc]  # closed since: mapped, or a person
+        )
+        if fresh:
+            goal = self._approach_goal = self._new_approach_goal(fmap, inst.cells, robot_rc)
         if goal is None:
             self._drop_candidate(f"no reachable cell near candidate #{inst.id}")
             return None
@@ -992,10 +988,29 @@ class ZondaAgent:
             self._set_mode(Mode.VERIFY, f"at candidate #{inst.id}, facing it")
             return None
         action = self._navigate(obs, fmap, goal.cell_rc)
+        if action is None and not fresh:  # the kept goal may be cut off now: choose again
+            goal = self._approach_goal = self._new_approach_goal(fmap, inst.cells, robot_rc)
+            action = None if goal is None else self._navigate(obs, fmap, goal.cell_rc)
         if action is None:
             self._drop_candidate(f"candidate #{inst.id} cannot be reached")
             return None
         return action
+
+    def _new_approach_goal(
+        self, fmap: FloorMap, cells: IntArray, robot_rc: tuple[int, int]
+    ) -> ApproachGoal | None:
+        """The viewing cell for a candidate's ``cells`` (K, 2), among the cells the robot can
+        reach on the static map now; ``None`` when there is none."""
+        mask = self._free_start(self._plan_mask(fmap, dynamic=False), fmap, robot_rc)
+        dist = geodesic_distances(mask, [robot_rc], resolution_m=self._res)
+        return approach_cell(
+            cells,
+            np.isfinite(dist),
+            robot_rc,
+            resolution_m=self._res,
+            distance_m=self.config.verify.approach_distance_m,
+            distance_from_robot_m=dist,
+        )
 
     def _verify(self) -> Action | None:
         assert self._candidate is not None and self._target is not None
