@@ -57,6 +57,28 @@ def test_stairs_have_real_step_geometry(kind):
     assert np.all(b.ceil_z[0][stair] == b.ceil_z[1][stair])
 
 
+@pytest.mark.parametrize("kind", ["straight", "landing"])
+def test_the_last_riser_is_solid_up_to_the_upper_slab(kind):
+    """Beside the top tread the lower floor's ceiling comes down to the tread: no slit under
+    the upper slab (through it a camera upstairs saw the lower floor's walls, whose points
+    pulled the landing's ground down; traced in dyna-0-71)."""
+    b = generate_building(2, floors=2, stair_kind=kind)
+    rise = 3.0 / 18
+    stair = b.region[0] == REGION_STAIRS
+    top = stair & np.isclose(b.ground_z[0], 17 * rise)
+    beside = np.zeros_like(top)
+    beside[1:] |= top[:-1]
+    beside[:-1] |= top[1:]
+    beside[:, 1:] |= top[:, :-1]
+    beside[:, :-1] |= top[:, 1:]
+    roofed = beside & ~stair & np.isclose(b.ground_z[1], 3.0) & (b.ground_z[0] < b.ceil_z[0])
+    assert roofed.sum() >= 8  # the flight's width, in cells
+    np.testing.assert_allclose(b.ceil_z[0][roofed], 17 * rise)
+    # elsewhere the lower floor keeps its full height under the slab
+    rest = ~beside & ~stair & np.isclose(b.ground_z[0], 0.0) & np.isclose(b.ground_z[1], 3.0)
+    np.testing.assert_allclose(b.ceil_z[0][rest], 2.9)
+
+
 def test_every_floor_is_reachable_through_the_stairs():
     scene = load_scene(BuildingSpec(seed=8, floors=3))
     from scipy.sparse.csgraph import connected_components

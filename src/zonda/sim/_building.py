@@ -547,6 +547,7 @@ def _extrude(
         region[f][h] = region[f - 1][h]
         room[f][h] = room[f - 1][h]
         ceil[f - 1][h] = ceil[f][h]
+    _close_top_risers(ground, ceil, plan, floor_z)
     return {
         "ground_z": ground,
         "ceil_z": ceil,
@@ -555,6 +556,29 @@ def _extrude(
         "room_index": room,
         "region": region,
     }
+
+
+def _close_top_risers(
+    ground: FloatArray, ceil: FloatArray, plan: _Plan, floor_z: Sequence[float]
+) -> None:
+    """Make each flight's last riser solid, in place: beside a top tread less than one riser
+    below the lower floor's ceiling, that ceiling comes down to the tread.
+
+    Without this the last riser (from the top tread up to the upper floor) is open between
+    the tread and the underside of the slab: a slit of a few centimetres into the room under
+    the landing, through which a camera on the upper floor saw the lower floor's walls. Those
+    points, binned with the landing's own, pulled its ground down and closed a doorway."""
+    nf = plan.floors
+    for f in range(nf - 1):
+        rise = (floor_z[f + 1] - floor_z[f]) / _N_RISERS
+        stairs = ~np.isnan(plan.stair_offset[f])
+        padded = np.pad(np.where(stairs, ground[f], -np.inf), 1, constant_values=-np.inf)
+        highest = np.maximum.reduce(  # the highest tread among the 4 neighbours
+            [padded[:-2, 1:-1], padded[2:, 1:-1], padded[1:-1, :-2], padded[1:-1, 2:]]
+        )
+        under_slab = ~stairs & ~plan.hole[f + 1] & (ground[f] < ceil[f])
+        top = under_slab & (highest > ground[f]) & (highest < ceil[f]) & (ceil[f] - highest < rise)
+        ceil[f][top] = highest[top]
 
 
 def _cells_box(grid: GridSpec, rc: tuple[int, int, int, int]) -> tuple[float, float, float, float]:
