@@ -246,6 +246,23 @@ def test_robot_off_the_mask_snaps_or_reports() -> None:
     assert not lost and "not on or near" in lost.reason
 
 
+def test_a_robot_off_the_mask_snaps_to_the_large_part_not_a_nearer_speck() -> None:
+    """Traced: at the top of a flight the nearest mask cell was a one-cell island, and the
+    new floor counted as explored at once. The snap takes the largest part within reach."""
+    observed = np.zeros((20, 40), dtype=bool)
+    observed[:, :15] = True
+    mask = observed.copy()
+    mask[:, :4] = False
+    mask[10, 1] = True  # a speck 1 cell from the robot; the room starts 3 cells away
+    robot = (10, 0)
+    plan = ExplorationPlanner(resolution_m=RES).plan(mask, observed, np.zeros(mask.shape), robot)
+    assert plan and plan.robot_rc == (10, 4)
+    assert plan.goal_rc is not None and plan.goal_rc[1] >= 13  # the unknown east of the room
+    mask[10, 1] = False  # without the speck: the same snap
+    again = ExplorationPlanner(resolution_m=RES).plan(mask, observed, np.zeros(mask.shape), robot)
+    assert again.robot_rc == (10, 4)
+
+
 def test_plan_rejects_bad_input() -> None:
     planner = ExplorationPlanner(resolution_m=RES)
     m = np.ones((5, 5), dtype=bool)

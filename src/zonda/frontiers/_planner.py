@@ -20,6 +20,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy import ndimage
 from scipy.spatial import cKDTree
 
 from zonda._typing import ArrayLike, BoolArray, FloatArray, IntArray
@@ -258,7 +259,8 @@ class ExplorationPlanner:
             Semantic heat map normalised to [0, 1] over observed cells.
         robot_rc : array-like of shape (2,), int
             The robot's cell. If it is off the planning mask (a robot brushing a wall), the
-            nearest mask cell within ``robot_snap_m`` is used.
+            nearest cell within ``robot_snap_m`` is used, among the cells of the largest
+            connected part of the mask that reaches that close (not a one-cell speck).
 
         Returns
         -------
@@ -349,7 +351,15 @@ class ExplorationPlanner:
         ok = d2 <= half * half
         if not np.any(ok):
             return None
-        best = cells[ok][np.argmin(d2[ok])]
+        cells, d2 = cells[ok], d2[ok]
+        # The nearest cell of the largest part of the mask within reach: the nearest cell alone
+        # may be a speck cut off from everything (traced: a robot at the top of a flight
+        # snapped to a one-cell island and its new floor counted as explored at once).
+        labels, _ = ndimage.label(plan_mask)
+        part = labels[cells[:, 0], cells[:, 1]]
+        sizes = np.bincount(labels.ravel())[part]
+        big = sizes == sizes.max()
+        best = cells[big][np.argmin(d2[big])]
         return int(best[0]), int(best[1])
 
     def _exhausted(self, robot: tuple[int, int], reason: str) -> ExplorationPlan:
