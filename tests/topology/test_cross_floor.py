@@ -543,6 +543,59 @@ def test_a_diagonal_touch_does_not_count_as_connected(topo):
     assert (cells >= 15).all()
 
 
+def test_a_goal_touching_its_side_by_a_diagonal_only_moves_to_the_nearest_joined_cell(topo):
+    # A stair region's lowest cell often touches the rest by a diagonal alone: without corner
+    # cutting nothing reaches it (traced: "no usable stairs" for 190 steps while the flight
+    # was in plain view). The goal moves to the nearest cell the robot's side joins.
+    world = topo.make_world(1)
+    world.heights[:, :] = -50.0
+    world.heights[0:17, 0:17] = 0.0
+    world.heights[17, 17] = 0.0  # the goal: joined to the patch at (16, 16) by a diagonal only
+    fmap = topo.floor_map(world, 0.0)
+    planner = CrossFloorPlanner()
+    planner.active_map = fmap
+    pos = np.array([*world.grid.cell_to_world([[2, 2]])[0], 0.0])  # 2.1 m from the goal
+    free = np.asarray(fmap.traversable.traversable)
+    cells = planner._path_to(pos, np.array([17, 17]), None, free)
+    assert cells[0].tolist() == [2, 2] and cells[-1].tolist() == [16, 16]
+    # Farther than _GOAL_SNAP_CELLS from every joined cell: still no path.
+    world.heights[17, 17] = -50.0
+    world.heights[19, 19] = 0.0
+    fmap = topo.floor_map(world, 0.0)
+    planner.active_map = fmap
+    with pytest.raises(NoPathError):
+        planner._path_to(pos, np.array([19, 19]), None, np.asarray(fmap.traversable.traversable))
+
+
+def test_the_unseen_strip_behind_a_step_edge_joins_the_stairs_to_the_floor(topo):
+    # Seen from the floor, the first tread's edge hides the cells right behind it, and the
+    # tread's near half is not labelled stairs: the region starts behind an unseen column
+    # (traced: the flight stayed unusable for 190 steps). Unseen cells within two cells of a
+    # region count as part of it for paths.
+    world = topo.make_world(2)
+    r0, r1 = topo.STAIR_ROWS
+    c0 = topo.FLOOR_COLS
+    world.stairs[r0:r1, c0] = False  # the first tread's near half: floor-like, no label
+    hidden = np.zeros(world.grid.shape, dtype=bool)
+    hidden[r0:r1, c0 + 1] = True  # its far half: behind the edge
+    m0 = topo.floor_map(world, 0.0, hidden)
+    planner = CrossFloorPlanner(
+        reasoner=RecordingReasoner(), new_map=lambda base, pose: topo.floor_map(world, base)
+    )
+    robot = topo.Robot(world, 0.5, 1.5)  # 1.6 m from the unseen column: no start across it
+    cmd = planner.begin(m0, robot.pose, {0})
+    assert cmd.phase is CrossFloorPhase.GO_TO_STAIRS
+    assert cmd.path_rc is not None and np.any(cmd.path_rc[:, 1] == c0 + 1)
+    # Hidden wider than the shadow (three columns): the flight stays cut off.
+    hidden[r0:r1, c0 + 1 : c0 + 4] = True
+    world.stairs[r0:r1, c0 : c0 + 4] = False
+    planner = CrossFloorPlanner(
+        reasoner=RecordingReasoner(), new_map=lambda base, pose: topo.floor_map(world, base)
+    )
+    cmd = planner.begin(topo.floor_map(world, 0.0, hidden), robot.pose, {0})
+    assert cmd.outcome is CrossFloorOutcome.NO_STAIRS
+
+
 def test_waypoints_do_not_run_away_while_the_robot_turns_in_place(topo):
     _world, m0, planner, robot = _setup(topo)
     first = planner.begin(m0, robot.pose, {0})

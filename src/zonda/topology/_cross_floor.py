@@ -64,6 +64,13 @@ _FOOT_TRY_M = 1.0
 """A robot stalled this close to the stairs' near end tries once more from the flight's foot."""
 _FOOT_M = 0.6
 """How far before the near end, straight along the flight, the foot approach starts (m)."""
+_RISER_SHADOW_CELLS = 2
+"""Unobserved cells this close to a stair region (in cells, 8-connected) join it for paths: seen
+from the floor, a step's edge hides the cells right behind it (traced: the first tread's back
+strip stayed unseen for 190 steps and cut the flight off from the floor)."""
+_GOAL_SNAP_CELLS = 3
+"""A path goal the robot's side does not join moves to the nearest joined cell this close (cells):
+a stair region's lowest cell may touch the rest by a diagonal only."""
 _REPLAN_EVERY = 5
 """Paths to and over the stairs are re-planned on the growing map every this many steps."""
 _PROBE_M = 0.5
@@ -648,6 +655,27 @@ class CrossFloorPlanner:
         near: BoolArray = (rr - cell[0]) ** 2 + (cc - cell[1]) ** 2 <= k * k
         return cell, (slice(r0, r1), slice(c0, c1)), near
 
+    def _region_cells(self, region: StairRegion) -> BoolArray:
+        """``region`` as an (R, C) mask, with the unobserved non-obstacle cells within
+        ``_RISER_SHADOW_CELLS`` of it: the cells a step's edge hides from the floor."""
+        trav = self.active_map.traversable
+        shape = _grid(self.active_map).shape
+        out = region.mask(shape)
+        observed = getattr(trav, "observed", None)
+        if observed is None:
+            return out
+        k = _RISER_SHADOW_CELLS
+        r0, c0 = np.maximum(region.cells.min(axis=0) - k, 0)
+        r1, c1 = np.minimum(region.cells.max(axis=0) + k + 1, shape)
+        win = (slice(int(r0), int(r1)), slice(int(c0), int(c1)))
+        grown = ndimage.binary_dilation(out[win], structure=np.ones((3, 3), bool), iterations=k)
+        hidden = ~np.asarray(observed, dtype=bool)[win]
+        obstacle = getattr(trav, "obstacle", None)
+        if obstacle is not None:
+            hidden &= ~np.asarray(obstacle, dtype=bool)[win]
+        out[win] |= grown & hidden
+        return out
+
     def _unseen_around(self, pos: FloatArray) -> BoolArray:
         """Unobserved cells within ``_UNSEEN_FREE_M`` of the robot: it stands there, and a camera
         does not see the floor right under and beside it, so they count as free."""
@@ -682,6 +710,26 @@ class CrossFloorPlanner:
         out[win] = parts == parts[local]
         return out
 
+    @staticmethod
+    def _snap_goal(components: IntArray, reach: BoolArray, goal: IntArray) -> IntArray | None:
+        """The cell within ``_GOAL_SNAP_CELLS`` of ``goal`` nearest to it whose component (of
+        the labelled free cells ``components``) also holds a cell of ``reach``; None if none."""
+        sides = np.unique(components[reach])
+        sides = sides[sides > 0]
+        if sides.size == 0:
+            return None
+        k = _GOAL_SNAP_CELLS
+        r0, c0 = max(0, int(goal[0]) - k), max(0, int(goal[1]) - k)
+        win = components[r0 : int(goal[0]) + k + 1, c0 : int(goal[1]) + k + 1]
+        rr, cc = np.nonzero(np.isin(win, sides))
+        if rr.size == 0:
+            return None
+        d2 = (rr + r0 - goal[0]) ** 2 + (cc + c0 - goal[1]) ** 2
+        i = int(np.argmin(d2))
+        if d2[i] > k * k:
+            return None
+        return np.array([rr[i] + r0, cc[i] + c0], dtype=np.int64)
+
     def _cell_of(self, pos: FloatArray) -> IntArray:
         cell: IntArray = _grid(self.active_map).world_to_cell(pos[None, :2])[0]
         return cell
@@ -710,9 +758,18 @@ class CrossFloorPlanner:
         # Only cells the robot can reach without crossing a wall the map has seen: the nearest
         # free cell may lie behind the wall the robot stands against (traced: a path to stairs
         # seen through a doorway started on the far side of the corridor's wall).
-        joined = (components == components[goal[0], goal[1]]) & self._reachable_around(pos)
+        reach = self._reachable_around(pos)
+        joined = (components == components[goal[0], goal[1]]) & reach
         start = _nearest_true(joined, cell)
         if start is None:
+            # The goal cell may hang on by a diagonal only (a stair region's lowest cell is
+            # often such a corner): take the nearest cell within _GOAL_SNAP_CELLS of it that
+            # the robot's side joins.
+            goal = self._snap_goal(components, reach, goal)
+            if goal is not None:
+                joined = (components == components[goal[0], goal[1]]) & reach
+                start = _nearest_true(joined, cell)
+        if start is None or goal is None:
             raise NoPathError(
                 f"the goal's free cells are not within {_START_SNAP_M} m of the robot on its "
                 "side of the walls the map has seen"
@@ -811,9 +868,7 @@ class CrossFloorPlanner:
         for region in self._untried_regions(self.active_map, self.current_floor):
             near_rc, _ = region.near_end(base)
             try:
-                cells = self._path_to(
-                    pos, near_rc, region.mask(_grid(self.active_map).shape), planning
-                )
+                cells = self._path_to(pos, near_rc, self._region_cells(region), planning)
             except NoPathError:
                 continue
             gap = np.linalg.norm(cells[0] - self._cell_of(pos))
@@ -1119,7 +1174,7 @@ class CrossFloorPlanner:
                 continue
             near = region.low_cell if self._direction > 0 else region.high_cell
             try:
-                cells = self._path_to(pos, near, region.mask(_grid(self.active_map).shape))
+                cells = self._path_to(pos, near, self._region_cells(region))
             except NoPathError:
                 continue
             length = float(np.linalg.norm(np.diff(cells, axis=0), axis=1).sum())
@@ -1267,8 +1322,7 @@ class CrossFloorPlanner:
                 if self._via is not None:
                     cells = np.vstack([self._path_to(pos, self._via, None), goal[None, :]])
                 else:
-                    extra = self._region.mask(_grid(self.active_map).shape)
-                    cells = self._path_to(pos, goal, extra)
+                    cells = self._path_to(pos, goal, self._region_cells(self._region))
             except NoPathError:
                 return self._fail_stairs(pos, "the stairs became unreachable")
             self._set_path(cells, float(pos[2]))
