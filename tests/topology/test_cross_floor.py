@@ -596,6 +596,33 @@ def test_the_unseen_strip_behind_a_step_edge_joins_the_stairs_to_the_floor(topo)
     assert cmd.outcome is CrossFloorOutcome.NO_STAIRS
 
 
+def test_the_exit_step_continues_the_flight_not_off_its_side(topo):
+    # Beside the top tread the floor can be one step up too (here a ledge 0.18 m above it,
+    # higher than the 0.15 m onto the landing). A side exit had won as the highest step; a
+    # robot cutting across to it met a lower tread's side (traced: static-0-58 turned off the
+    # flight two treads below its top). The exit now continues the flight.
+    world = topo.make_world(2)
+    r0, r1 = topo.STAIR_ROWS
+    end = world.stair_spans[0][1]
+    top = float(world.heights[r0, end - 1])
+    world.heights[r1 : r1 + 2, end - 2 : end] = top + 0.18  # the ledge beside the top tread
+    planner = CrossFloorPlanner(
+        reasoner=RecordingReasoner(), new_map=lambda base, pose: topo.floor_map(world, base)
+    )
+    robot = topo.Robot(world, 1.0, 1.5)
+    cmd = planner.begin(topo.floor_map(world, 0.0), robot.pose, {0})
+    for t in range(200):
+        robot.apply(cmd)
+        cmd = planner.step(topo.observation_at(robot.pose, float(t)), robot.pose)
+        if planner.phase is CrossFloorPhase.TRAVERSE and planner._exit_z is not None:
+            break
+    assert planner.phase is CrossFloorPhase.TRAVERSE
+    assert cmd.path_rc is not None
+    exit_rc = cmd.path_rc[-1]
+    assert exit_rc[1] >= end and r0 <= exit_rc[0] < r1  # on the landing, in line with the flight
+    assert planner._exit_z == pytest.approx(topo.FLOOR_HEIGHT, abs=0.01)
+
+
 def test_waypoints_do_not_run_away_while_the_robot_turns_in_place(topo):
     _world, m0, planner, robot = _setup(topo)
     first = planner.begin(m0, robot.pose, {0})

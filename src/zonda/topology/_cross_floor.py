@@ -1054,12 +1054,36 @@ class CrossFloorPlanner:
         if not ok.any():
             return far, None
         nb, src, rise = nb[ok], src[ok], rise[ok]
+        # Onward only when possible: beside the top tread the floor is often one step up too,
+        # and a robot that cuts across to such a side exit meets a lower tread's side, higher
+        # than a step (traced: static-0-58 turned off the flight two treads below its top).
+        along = self._along_flight(region, ends, far_h, np.vstack([ends, nb]))
+        forward = along[ends.shape[0] :] > along[: ends.shape[0]].max() + 0.5
+        if forward.any():
+            nb, src, rise = nb[forward], src[forward], rise[forward]
         # Highest onward step first, then the exit nearest the middle of the far end.
         d2 = ((nb - far) ** 2).sum(axis=1)
         k = int(np.lexsort((d2, -np.round(rise, 3)))[0])
         goal: IntArray = src[k]
         out: IntArray = nb[k]
         return goal, out
+
+    def _along_flight(
+        self, region: StairRegion, ends: IntArray, far_h: float, cells: IntArray
+    ) -> FloatArray:
+        """Each cell of ``cells`` (N, 2) projected on the flight's direction at its far end (the
+        mean direction from the cells up to 0.4 m before the far end toward the far-end cells
+        ``ends``), in cells; zeros when the region shows no such cells."""
+        before = self._direction * (far_h - region.heights_m)
+        back = region.cells[(before > 0.05) & (before <= 0.4)]
+        if back.shape[0] == 0:
+            return np.zeros(cells.shape[0])
+        u = ends.mean(axis=0) - back.mean(axis=0)
+        norm = float(np.hypot(u[0], u[1]))
+        if norm < 1e-9:
+            return np.zeros(cells.shape[0])
+        out: FloatArray = cells.astype(np.float64) @ (u / norm)
+        return out
 
     def _begin_traverse(self, pos: FloatArray) -> CrossFloorCommand:
         if self._egress is None:
