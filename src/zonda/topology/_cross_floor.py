@@ -719,16 +719,13 @@ class CrossFloorPlanner:
         if sides.size == 0:
             return None
         k = _GOAL_SNAP_CELLS
-        r0, c0 = max(0, int(goal[0]) - k), max(0, int(goal[1]) - k)
-        win = components[r0 : int(goal[0]) + k + 1, c0 : int(goal[1]) + k + 1]
-        rr, cc = np.nonzero(np.isin(win, sides))
-        if rr.size == 0:
+        corner = np.maximum(np.asarray(goal, dtype=np.int64) - k, 0)
+        win = components[corner[0] : int(goal[0]) + k + 1, corner[1] : int(goal[1]) + k + 1]
+        near = _nearest_true(np.isin(win, sides), goal - corner)
+        if near is None or int(((near + corner - goal) ** 2).sum()) > k * k:
             return None
-        d2 = (rr + r0 - goal[0]) ** 2 + (cc + c0 - goal[1]) ** 2
-        i = int(np.argmin(d2))
-        if d2[i] > k * k:
-            return None
-        return np.array([rr[i] + r0, cc[i] + c0], dtype=np.int64)
+        out: IntArray = near + corner
+        return out
 
     def _cell_of(self, pos: FloatArray) -> IntArray:
         cell: IntArray = _grid(self.active_map).world_to_cell(pos[None, :2])[0]
@@ -1057,10 +1054,11 @@ class CrossFloorPlanner:
         # Onward only when possible: beside the top tread the floor is often one step up too,
         # and a robot that cuts across to such a side exit meets a lower tread's side, higher
         # than a step (traced: static-0-58 turned off the flight two treads below its top).
-        along = self._along_flight(region, ends, far_h, np.vstack([ends, nb]))
-        forward = along[ends.shape[0] :] > along[: ends.shape[0]].max() + 0.5
-        if forward.any():
-            nb, src, rise = nb[forward], src[forward], rise[forward]
+        u = self._flight_direction(region, ends, far_h)
+        if u is not None:
+            forward = nb @ u > (ends @ u).max() + 0.5  # beyond the far-end cells, in cells
+            if forward.any():
+                nb, src, rise = nb[forward], src[forward], rise[forward]
         # Highest onward step first, then the exit nearest the middle of the far end.
         d2 = ((nb - far) ** 2).sum(axis=1)
         k = int(np.lexsort((d2, -np.round(rise, 3)))[0])
@@ -1068,21 +1066,21 @@ class CrossFloorPlanner:
         out: IntArray = nb[k]
         return goal, out
 
-    def _along_flight(
-        self, region: StairRegion, ends: IntArray, far_h: float, cells: IntArray
-    ) -> FloatArray:
-        """Each cell of ``cells`` (N, 2) projected on the flight's direction at its far end (the
-        mean direction from the cells up to 0.4 m before the far end toward the far-end cells
-        ``ends``), in cells; zeros when the region shows no such cells."""
+    def _flight_direction(
+        self, region: StairRegion, ends: IntArray, far_h: float
+    ) -> FloatArray | None:
+        """The flight's unit direction (row, col) at its far end: from the cells up to 0.4 m
+        before the far end toward the far-end cells ``ends``; None when the region shows no
+        such cells."""
         before = self._direction * (far_h - region.heights_m)
         back = region.cells[(before > 0.05) & (before <= 0.4)]
         if back.shape[0] == 0:
-            return np.zeros(cells.shape[0])
+            return None
         u = ends.mean(axis=0) - back.mean(axis=0)
         norm = float(np.hypot(u[0], u[1]))
         if norm < 1e-9:
-            return np.zeros(cells.shape[0])
-        out: FloatArray = cells.astype(np.float64) @ (u / norm)
+            return None
+        out: FloatArray = u / norm
         return out
 
     def _begin_traverse(self, pos: FloatArray) -> CrossFloorCommand:
