@@ -249,6 +249,17 @@ class FloorsConfig(_Section):
         "seen once has confidences around delta_stair and a single threshold cuts it into "
         "pieces). None: delta_stair alone. At most delta_stair.",
     )
+    delta_stair_down: float | None = Field(
+        0.1,
+        ge=0.0,
+        le=1.0,
+        description="Not in the paper: the minimum confidence of stair-labelled traversable "
+        "cells that form a flight leading down (its ground at least two risers, 0.3 m, below "
+        "the floor). Seen from above, a flight down fills a small part of the view and the "
+        "detector scores it low: its cells stayed at 0.1-0.3, below delta_stair, and no floor "
+        "was ever left downwards (0 of 4 such episodes). The drop is the evidence the label "
+        "lacks. None: delta_stair for every flight. At most delta_stair.",
+    )
     panorama_turns: int = Field(12, ge=1, description="Turns of the 360-degree panorama.")
     floor_change_m: float = Field(
         1.5, gt=0.0, description="Base-height change that signals another floor (m)."
@@ -288,6 +299,8 @@ class FloorsConfig(_Section):
     def _check_grow(self) -> FloorsConfig:
         if self.delta_stair_grow is not None and self.delta_stair_grow > self.delta_stair:
             raise ValueError("delta_stair_grow must be at most delta_stair")
+        if self.delta_stair_down is not None and self.delta_stair_down > self.delta_stair:
+            raise ValueError("delta_stair_down must be at most delta_stair")
         if any(not text.strip() for text in self.stair_texts):
             raise ValueError(f"stair_texts must hold non-empty strings, got {self.stair_texts!r}")
         return self

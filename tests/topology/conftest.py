@@ -84,10 +84,14 @@ def make_world(n_floors: int = 2, *, landing: bool = False) -> World:
 
 
 def floor_map_of_world(
-    world: World, base_height_m: float, hidden: np.ndarray | None = None
+    world: World,
+    base_height_m: float,
+    hidden: np.ndarray | None = None,
+    *,
+    confidence: float = 0.9,
 ) -> FloorMap:
     """A real :class:`FloorMap` fed with one ground point per cell of ``world`` (those in the
-    floor's height band are kept) and the stair label (confidence 0.9) on stair cells; cells of
+    floor's height band are kept) and the stair label (``confidence``) on stair cells; cells of
     ``hidden`` (R, C) are never seen."""
     fmap = FloorMap(world.grid, base_height_m)
     seen = np.ones(world.grid.shape, dtype=bool) if hidden is None else ~hidden
@@ -95,7 +99,7 @@ def floor_map_of_world(
     points = np.column_stack([xy, world.heights[seen]])
     fmap.traversable.integrate_points(points)
     fmap.objects.integrate(
-        points, labels=["stairs"], delta=[0.9], membership=world.stairs[seen][None, :]
+        points, labels=["stairs"], delta=[confidence], membership=world.stairs[seen][None, :]
     )
     return fmap
 

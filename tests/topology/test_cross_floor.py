@@ -760,3 +760,106 @@ def test_a_robot_stalled_beside_a_flight_approaches_it_again_from_its_foot(topo)
     # The rail blocks the kinematic robot's way to the foot too: the stairs then fail.
     assert cmd.outcome is CrossFloorOutcome.FAILED
     assert issued.index(foot[0]) < len(issued) - 1
+
+
+# ------------------------------------------------------------------ flights down, weakly labelled
+def _descend(topo, world, maps):
+    """Start on floor 1 (its middle), floor 1 explored: drive the planner down."""
+    planner = CrossFloorPlanner(reasoner=RecordingReasoner("new_floor"), new_map=maps)
+    x = (world.stair_spans[0][1] + topo.FLOOR_COLS // 2) * topo.RES
+    robot = topo.Robot(world, x, 1.5, yaw=math.pi)
+    cmd = planner.begin(maps(topo.FLOOR_HEIGHT, robot.pose), robot.pose, {1})
+    return topo.drive(planner, cmd, robot)[0], robot
+
+
+def test_a_weakly_labelled_flight_down_counts_as_stairs_and_one_up_does_not(topo):
+    # Seen from above, a flight down fills a small part of the view: its cells stayed at
+    # confidence 0.1-0.3 in the simulator, below delta_stair = 0.5, and no floor was ever left
+    # downwards. The drop of the ground is the evidence: a weak label counts on a flight down.
+    from zonda.topology._cross_floor import _map_stairs
+
+    world = topo.make_world(2)
+    cfg = ZondaConfig()
+    radius = cfg.robot.radius_m
+    weak_top = topo.floor_map(world, topo.FLOOR_HEIGHT, confidence=0.2)
+    (region,) = _map_stairs(weak_top, cfg.floors, radius)
+    assert region.height_range_m[0] <= topo.FLOOR_HEIGHT - 1.0  # it leads down
+    assert region.id == 0
+    # Going up, the flight fills the view and the paper's threshold stands.
+    assert _map_stairs(topo.floor_map(world, 0.0, confidence=0.2), cfg.floors, radius) == []
+    # Below delta_stair_down, or with the rule off, a weak flight down is not stairs either.
+    assert (
+        _map_stairs(topo.floor_map(world, topo.FLOOR_HEIGHT, confidence=0.05), cfg.floors, radius)
+        == []
+    )
+    off = _config(delta_stair_down=None).floors
+    assert _map_stairs(weak_top, off, radius) == []
+    # A strong region keeps its place; the weak one that shares its cells is not added twice.
+    strong = topo.floor_map(world, topo.FLOOR_HEIGHT)
+    assert len(_map_stairs(strong, cfg.floors, radius)) == 1
+
+
+def test_delta_stair_down_is_at_most_delta_stair():
+    with pytest.raises(ValueError, match="delta_stair_down must be at most delta_stair"):
+        _config(delta_stair=0.3, delta_stair_down=0.4)
+
+
+def test_a_weakly_labelled_flight_down_is_taken_to_the_floor_below(topo):
+    world = topo.make_world(2)
+    cmd, robot = _descend(
+        topo, world, lambda base, pose: topo.floor_map(world, base, confidence=0.2)
+    )
+    assert cmd.outcome is CrossFloorOutcome.NEW_FLOOR
+    assert cmd.base_height_m == pytest.approx(0.0)
+    assert robot.position[2] <= topo.RISE + 1e-9  # at the foot of the flight
+
+
+@pytest.mark.parametrize("lower_treads", ["seen, unlabelled", "unseen, a ledge beside"])
+def test_going_down_the_treads_past_the_labelled_ones_are_not_an_exit(topo, lower_treads):
+    # Seen from above, a flight is often labelled on its top treads only. The tread below the
+    # lowest labelled one (or a level ledge beside it, when the treads ahead are unseen) had
+    # been taken for the flight's exit: the robot stopped on the fourth tread down and took
+    # the stairs for a dead end. Going down, the exit lies ahead, and not above more steps.
+    world = topo.make_world(2)
+    r0, r1 = topo.STAIR_ROWS
+    start, end = world.stair_spans[0]
+    half = (start + end) // 2
+    world.stairs[:, :half] = False  # the lower half of the flight carries no label
+    hidden = None
+    if lower_treads == "unseen, a ledge beside":
+        hidden = np.zeros(world.grid.shape, dtype=bool)
+        hidden[r0:r1, start:half] = True
+        world.heights[r1 : r1 + 2, half : half + 2] = world.heights[r0, half]
+    maps = lambda base, pose: topo.floor_map(world, base, hidden, confidence=0.2)  # noqa: E731
+    cmd, robot = _descend(topo, world, maps)
+    assert cmd.outcome is CrossFloorOutcome.NEW_FLOOR
+    assert cmd.base_height_m == pytest.approx(0.0)
+    assert robot.position[2] <= topo.RISE + 1e-9  # at the foot of the flight
+
+
+def test_probes_that_go_down_steps_chain_on_and_end_once_level() -> None:
+    """Probing restarts its count after each step down (a 3 m flight never seen ahead of the
+    feet had ended after six probes, four treads above the floor), and ends once the robot has
+    walked ``_PROBE_M`` level after going down (the flight has ended under it)."""
+    from types import SimpleNamespace
+
+    from zonda.geometry import GridSpec
+    from zonda.topology._cross_floor import _MAX_PROBES, _PROBE_M
+
+    grid = GridSpec((0.0, 0.0), 0.1, (40, 200))
+    unseen = np.zeros(grid.shape, dtype=bool)
+    fmap = SimpleNamespace(
+        grid=grid,
+        base_height_m=0.0,
+        traversable=SimpleNamespace(observed=unseen, traversable=unseen),
+    )
+    planner = CrossFloorPlanner()
+    planner.active_map = fmap
+    planner._direction = -1.0
+    planner._flight_dir = np.array([1.0, 0.0])
+    pos = np.array([1.0, 2.0, 3.0])
+    for _ in range(2 * _MAX_PROBES):  # each probe lands a step lower: the flight leads on
+        assert planner._probe_ahead(pos)
+        pos = pos + np.array([_PROBE_M / 2, 0.0, -0.15])
+    assert planner._probe_ahead(pos)  # less than _PROBE_M level since the last step down
+    assert not planner._probe_ahead(pos + np.array([_PROBE_M, 0.0, 0.0]))  # level: the foot

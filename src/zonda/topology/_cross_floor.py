@@ -23,7 +23,7 @@ import enum
 import math
 import time
 from collections.abc import Callable, Collection
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal, get_args
 
 import numpy as np
@@ -77,6 +77,18 @@ _PROBE_M = 0.5
 """How far a traversal walks into unobserved cells beyond a flight's visible end (m)."""
 _MAX_PROBES = 6
 """Straight probes of ``_PROBE_M`` a traversal may chain without finding the flight again."""
+_PROBE_DROP_M = 0.08
+"""A probe that took the robot at least this far down (m, about half a riser) found more steps:
+the count of probes in a row starts again (traced: a 3 m flight down, never seen ahead of the
+robot's feet, ended after six probes four treads above the floor). Once probes have gone down,
+``_PROBE_M`` walked level since the last step down ends the probing: the flight has ended under
+the robot (traced: probes walked on into the wall at the foot of the flight)."""
+_DESCENT_M = 0.3
+"""A weakly labelled stair region counts (``floors.delta_stair_down``) when its ground falls at
+least this far below the floor (m, about two risers): steps down, not a dip in the mapped ground."""
+_BEYOND_M = 0.6
+"""Going down, how far past an exit candidate the ground is checked for more steps down (m,
+about two treads)."""
 _FORCE_SWITCH_M = 0.3
 """At a flight's end without an exit, switch maps when the robot is this far off the base (m)."""
 
@@ -382,22 +394,50 @@ def _grid(floor_map: Any) -> GridSpec:
 
 
 def _map_stairs(floor_map: Any, cfg: FloorsConfig, robot_radius_m: float) -> list[StairRegion]:
-    """Stair regions of a floor map large enough for the robot's footprint to stand on."""
+    """Stair regions of a floor map large enough for the robot's footprint to stand on.
+
+    With ``cfg.delta_stair_down``, regions found at that lower confidence whose ground falls
+    ``_DESCENT_M`` or more below the map's base height join those found at ``delta_stair``
+    (when they share no cell with one); ids are renumbered in list order.
+    """
     objects = floor_map.objects
     trav = floor_map.traversable
     grid = _grid(floor_map)
     footprint = max(1, math.ceil(math.pi * (robot_radius_m / grid.resolution_m) ** 2))
-    return stair_candidates(
-        objects.label_mask(cfg.stair_label),
-        objects.bev_confidence(),
-        np.asarray(trav.traversable, dtype=bool),
-        ground_height=trav.ground_height,
-        stair_label=cfg.stair_label,
-        delta_stair=cfg.delta_stair,
-        delta_grow=cfg.delta_stair_grow,
-        grid=grid,
-        min_cells=footprint,
-    )
+    labels = objects.label_mask(cfg.stair_label)
+    conf = objects.bev_confidence()
+    free = np.asarray(trav.traversable, dtype=bool)
+
+    def find(delta: float, grow: float | None) -> list[StairRegion]:
+        return stair_candidates(
+            labels,
+            conf,
+            free,
+            ground_height=trav.ground_height,
+            stair_label=cfg.stair_label,
+            delta_stair=delta,
+            delta_grow=grow,
+            grid=grid,
+            min_cells=footprint,
+        )
+
+    regions = find(cfg.delta_stair, cfg.delta_stair_grow)
+    down = cfg.delta_stair_down
+    if down is None or down >= cfg.delta_stair:
+        return regions
+    floor_z = float(floor_map.base_height_m)
+    taken = np.zeros(grid.shape, dtype=bool)
+    for region in regions:
+        taken[region.cells[:, 0], region.cells[:, 1]] = True
+    extra = [
+        r
+        for r in find(down, None)
+        if r.height_range_m[0] <= floor_z - _DESCENT_M
+        and not taken[r.cells[:, 0], r.cells[:, 1]].any()
+    ]
+    if not extra:
+        return regions
+    return [replace(r, id=i) for i, r in enumerate([*regions, *extra])]
 
 
 @dataclass
@@ -519,6 +559,8 @@ class CrossFloorPlanner:
         self._exit_z: float | None = None
         self._flight_dir: FloatArray | None = None
         self._probes = 0
+        self._probe_at: FloatArray | None = None  # where probing last went down (or began)
+        self._probe_went_down = False
         self._phase_steps = 0
         self._turns = 0
         self._waypoints = np.zeros((0, 3))
@@ -967,6 +1009,7 @@ class CrossFloorPlanner:
             self._flight_dir = d / float(np.hypot(*d))
         if best[0] > 0.02:
             self._probes = 0  # the flight still leads on: probing may start afresh
+            self._probe_went_down = False
         if self._visited is not None and self._visited.shape == shape:
             self._visited |= mask
         try:
@@ -1057,6 +1100,10 @@ class CrossFloorPlanner:
         u = self._flight_direction(region, ends, far_h)
         if u is not None:
             forward = nb @ u > (ends @ u).max() + 0.5  # beyond the far-end cells, in cells
+            if not forward.any() and self._direction < 0:
+                # Going down, a level cell beside the lowest labelled tread is the same tread:
+                # the flight's foot lies ahead (traced: stopped on the fourth tread down).
+                return far, None
             if forward.any():
                 nb, src, rise = nb[forward], src[forward], rise[forward]
         # Highest onward step first, then the exit nearest the middle of the far end.
@@ -1064,7 +1111,27 @@ class CrossFloorPlanner:
         k = int(np.lexsort((d2, -np.round(rise, 3)))[0])
         goal: IntArray = src[k]
         out: IntArray = nb[k]
+        if self._direction < 0 and u is not None and self._descends_beyond(out, u, heights, trav):
+            return far, None
         return goal, out
+
+    def _descends_beyond(
+        self, cell: IntArray, u: FloatArray, heights: FloatArray, trav: BoolArray
+    ) -> bool:
+        """Going down: True when traversable ground within ``_BEYOND_M`` straight on from
+        ``cell`` (along the flight's unit direction ``u``, in cells) lies ``_PROBE_DROP_M`` or
+        more below it. Such a cell is an unlabelled tread of the same flight, not its exit: a
+        flight seen from above is often labelled on its top treads only (traced: the robot
+        stopped on the fourth tread down and took the stairs for a dead end)."""
+        grid = _grid(self.active_map)
+        n = math.ceil(_BEYOND_M / grid.resolution_m)
+        ahead = np.round(cell[None, :] + np.arange(1, n + 1)[:, None] * u[None, :]).astype(np.int64)
+        ahead = ahead[grid.contains(ahead)]
+        if ahead.shape[0] == 0:
+            return False
+        r, c = ahead[:, 0], ahead[:, 1]
+        lower = trav[r, c] & (heights[r, c] <= heights[cell[0], cell[1]] - _PROBE_DROP_M)
+        return bool(lower.any())
 
     def _flight_direction(
         self, region: StairRegion, ends: IntArray, far_h: float
@@ -1417,10 +1484,23 @@ class CrossFloorPlanner:
         Going down, the lowest camera ray meets the steps ahead only about 3 m away (the floor
         under them is a metre lower), so a flight seems to end at the robot's feet, and a fresh
         transit map shows no stairs at all; the robot walks a little further and looks again
-        (at most ``_MAX_PROBES`` probes in a row).
+        (at most ``_MAX_PROBES`` probes in a row that do not take it down a step).
         """
-        if self._direction > 0 or self._flight_dir is None or self._probes >= _MAX_PROBES:
+        if self._direction > 0 or self._flight_dir is None:
             return False  # going up, the steps ahead rise into view: nothing to probe
+        if self._probes == 0 or self._probe_at is None:
+            self._probe_at = pos.copy()
+        elif float(pos[2]) <= self._probe_at[2] - _PROBE_DROP_M:
+            self._probes = 0  # the probes went down steps: the flight leads on
+            self._probe_went_down = True
+            self._probe_at = pos.copy()
+        elif (
+            self._probe_went_down
+            and float(np.linalg.norm(pos[:2] - self._probe_at[:2])) >= _PROBE_M - 1e-9
+        ):
+            return False  # level since the last step down: the flight has ended under the robot
+        if self._probes >= _MAX_PROBES:
+            return False
         grid = _grid(self.active_map)
         steps = np.arange(1, math.ceil(_PROBE_M / grid.resolution_m) + 1) * grid.resolution_m
         xy = pos[None, :2] + steps[:, None] * self._flight_dir[None, :]
