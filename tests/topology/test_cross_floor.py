@@ -863,3 +863,44 @@ def test_probes_that_go_down_steps_chain_on_and_end_once_level() -> None:
         pos = pos + np.array([_PROBE_M / 2, 0.0, -0.15])
     assert planner._probe_ahead(pos)  # less than _PROBE_M level since the last step down
     assert not planner._probe_ahead(pos + np.array([_PROBE_M, 0.0, 0.0]))  # level: the foot
+
+
+@pytest.mark.parametrize("direction", [1.0, -1.0])
+def test_the_direction_of_travel_follows_the_treads_not_a_skewed_patch(direction) -> None:
+    """Seen from above, a flight's mapped part is often a skewed patch; the line between its
+    two ends' middle cells ran 28 degrees off the flight (each probe down cost two turns and
+    scraped the side wall). The ground plane's slope follows the treads."""
+    from types import SimpleNamespace
+
+    from zonda.geometry import GridSpec
+
+    grid = GridSpec((0.0, 0.0), 0.1, (30, 40))
+    rr, cc = np.mgrid[0:30, 0:40]
+    heights = np.floor(cc / 3) * 0.17  # treads 0.3 m deep across the columns
+    patch = (rr >= 5) & (rr < 20) & (cc >= 5) & (cc < 30) & (cc - 5 >= rr - 5)  # a skewed part
+    (region,) = stair_candidates(
+        patch,
+        np.where(patch, 0.9, 0.0),
+        np.ones(grid.shape, bool),
+        ground_height=heights,
+        grid=grid,
+    )
+    planner = CrossFloorPlanner()
+    planner.active_map = SimpleNamespace(grid=grid)
+    planner._direction = direction
+    along = grid.cell_to_world(np.array([[0, 1]])) - grid.cell_to_world(np.array([[0, 0]]))
+    along = along[0] / np.linalg.norm(along[0])  # world direction of rising columns
+    ends = grid.cell_to_world(np.stack([region.high_cell, region.low_cell]))
+    chord = (ends[0] - ends[1]) / np.linalg.norm(ends[0] - ends[1])
+    assert math.degrees(math.acos(float(chord @ along))) > 10.0  # the ends' line is skewed
+    got = planner._slope_direction(region)
+    assert got is not None
+    np.testing.assert_allclose(got, direction * along, atol=0.05)
+    flat = stair_candidates(
+        patch,
+        np.where(patch, 0.9, 0.0),
+        np.ones(grid.shape, bool),
+        ground_height=np.zeros(grid.shape),
+        grid=grid,
+    )[0]
+    assert planner._slope_direction(flat) is None  # no slope: no direction

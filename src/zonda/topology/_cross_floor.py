@@ -89,6 +89,9 @@ least this far below the floor (m, about two risers): steps down, not a dip in t
 _BEYOND_M = 0.6
 """Going down, how far past an exit candidate the ground is checked for more steps down (m,
 about two treads)."""
+_MIN_SLOPE = 0.2
+"""A stair region whose ground plane rises less (m per m) gives no direction of travel (a flight
+rises about 0.6 m per m)."""
 _FORCE_SWITCH_M = 0.3
 """At a flight's end without an exit, switch maps when the robot is this far off the base (m)."""
 
@@ -1002,11 +1005,15 @@ class CrossFloorPlanner:
         if best[0] <= 0.02 and probe is None:
             return False
         self._region = region
-        near = region.low_cell if self._direction > 0 else region.high_cell
-        grid_xy = _grid(self.active_map).cell_to_world(np.stack([near, far]))
-        d = grid_xy[1] - grid_xy[0]
-        if float(np.hypot(*d)) > 0.2:
-            self._flight_dir = d / float(np.hypot(*d))
+        direction = self._slope_direction(region)
+        if direction is None:
+            near = region.low_cell if self._direction > 0 else region.high_cell
+            grid_xy = _grid(self.active_map).cell_to_world(np.stack([near, far]))
+            d = grid_xy[1] - grid_xy[0]
+            if float(np.hypot(*d)) > 0.2:
+                direction = d / float(np.hypot(*d))
+        if direction is not None:
+            self._flight_dir = direction
         if best[0] > 0.02:
             self._probes = 0  # the flight still leads on: probing may start afresh
             self._probe_went_down = False
@@ -1030,6 +1037,25 @@ class CrossFloorPlanner:
             cells = np.vstack([cells, probe])
         self._set_path(cells, float(pos[2]))
         return True
+
+    def _slope_direction(self, region: StairRegion) -> FloatArray | None:
+        """World (x, y) unit direction of travel over ``region``: up or down its least-squares
+        ground plane's slope; None when the region is flatter than ``_MIN_SLOPE``.
+
+        Seen from above, a flight's mapped part is often a skewed patch, and the line between
+        its two ends' middle cells ran 28 degrees off the flight: each probe down then cost two
+        turns and scraped the side wall. The plane's slope follows the treads."""
+        if region.size < 3:
+            return None
+        xy = _grid(self.active_map).cell_to_world(region.cells)
+        xy = xy - xy.mean(axis=0)
+        a = np.column_stack([xy, np.ones(xy.shape[0])])
+        coef, *_ = np.linalg.lstsq(a, region.heights_m, rcond=None)
+        slope = float(np.hypot(coef[0], coef[1]))
+        if not math.isfinite(slope) or slope < _MIN_SLOPE:
+            return None
+        out: FloatArray = self._direction * coef[:2] / slope
+        return out
 
     def _probe_cells(self, region: StairRegion, far: IntArray) -> IntArray | None:
         """Unobserved cells straight beyond the far end along the flight, up to ``_PROBE_M``.
