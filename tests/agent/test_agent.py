@@ -1357,3 +1357,25 @@ def test_an_early_crossing_takes_new_stairs_only_not_a_stored_route(
     monkeypatch.setattr(cross, "begin", route)
     assert agent._explore_budget_used(obs, fmap) is None
     assert agent.mode is Mode.EXPLORE
+
+
+@pytest.mark.parametrize("mapped", [True, False])
+def test_an_arrival_whose_map_holds_the_panorama_explores_without_a_spin(mapped: bool) -> None:
+    from zonda.topology import CrossFloorCommand, CrossFloorOutcome, CrossFloorPhase
+
+    _, agent, fmap, _, obs = on_synthetic_floor()
+    agent._mode = Mode.CROSS_FLOOR
+    agent._cross_cmd = CrossFloorCommand(
+        kind="done",
+        phase=CrossFloorPhase.DONE,
+        floor_map=fmap,
+        outcome=CrossFloorOutcome.NEW_FLOOR,
+        floor_id=1,
+        base_height_m=fmap.base_height_m,
+        reason="arrived on floor 1",
+        panorama_mapped=mapped,
+    )
+    agent._cross_floor(obs, fresh=True)
+    assert agent.mode is (Mode.EXPLORE if mapped else Mode.INITIAL_SPIN)
+    if mapped:
+        assert agent.state().events[-1].message.endswith("its map holds the panorama")

@@ -904,3 +904,25 @@ def test_the_direction_of_travel_follows_the_treads_not_a_skewed_patch(direction
         grid=grid,
     )[0]
     assert planner._slope_direction(flat) is None  # no slope: no direction
+
+
+@pytest.mark.parametrize("landing", [False, True])
+def test_a_transit_map_at_the_new_floors_height_becomes_its_map(topo, landing):
+    # The arrival panorama is taken on the active map. When that is a transit map started at
+    # the new floor's height, it becomes the floor's map and says so (the agent then skips a
+    # 12-step spin that would repeat the panorama); otherwise the floor gets a fresh map.
+    world = topo.make_world(2, landing=landing)
+    planner = CrossFloorPlanner(new_map=lambda base, pose: topo.floor_map(world, base))
+    robot = topo.Robot(world, 1.0, 1.5)
+    m0 = topo.floor_map(world, 0.0)
+    cmd, issued = topo.drive(planner, planner.begin(m0, robot.pose, {0}), robot)
+    assert cmd.outcome is CrossFloorOutcome.NEW_FLOOR
+    panorama_map = [c.floor_map for c in issued if c.phase is CrossFloorPhase.PANORAMA][-1]
+    assert panorama_map is not m0
+    if landing:  # the reasoner calls the landing (1.5 m) a floor: the transit map is there
+        assert cmd.base_height_m == pytest.approx(1.5)
+        assert cmd.panorama_mapped and cmd.floor_map is panorama_map
+    else:  # the panorama's transit map was started at 1.5 m, the floor is at 3 m
+        assert cmd.base_height_m == pytest.approx(topo.FLOOR_HEIGHT)
+        assert not cmd.panorama_mapped and cmd.floor_map is not panorama_map
+    assert planner.graph.floor_map(cmd.floor_id) is cmd.floor_map

@@ -1331,6 +1331,12 @@ class ZondaAgent:
                 self._early_cross = False
                 self._spin_turns = 0
                 self._spin_yaw = 0.0
+                if cmd.panorama_mapped:
+                    # The arrival panorama is in this map already: a spin would repeat it.
+                    self._set_mode(
+                        Mode.EXPLORE, f"on floor {cmd.floor_id}: its map holds the panorama"
+                    )
+                    return self._explore(obs, self._map_or_fail())
                 self._set_mode(Mode.INITIAL_SPIN, f"on floor {cmd.floor_id}")
                 spin = self._spin(obs)
                 return spin if spin is not None else DiscreteAction.TURN_LEFT

@@ -92,6 +92,8 @@ about two treads)."""
 _MIN_SLOPE = 0.2
 """A stair region whose ground plane rises less (m per m) gives no direction of travel (a flight
 rises about 0.6 m per m)."""
+_ADOPT_M = 0.05
+"""A transit map whose base height is this close to a new floor's becomes that floor's map (m)."""
 _FORCE_SWITCH_M = 0.3
 """At a flight's end without an exit, switch maps when the robot is this far off the base (m)."""
 
@@ -149,6 +151,10 @@ class CrossFloorCommand:
         Base height of ``floor_map`` (m).
     reason : str
         A short human-readable reason for ``"done"`` and phase changes.
+    panorama_mapped : bool
+        On arrival: ``floor_map`` is the map the arrival panorama was taken on (a transit map
+        started at the new floor's height, or the re-activated map of a known floor), so it
+        already holds a 360-degree view around the robot and an initial spin would repeat it.
     """
 
     kind: Literal["follow", "turn", "done"]
@@ -161,6 +167,7 @@ class CrossFloorCommand:
     floor_id: int | None = None
     base_height_m: float | None = None
     reason: str = ""
+    panorama_mapped: bool = False
 
     @property
     def done(self) -> bool:
@@ -594,6 +601,7 @@ class CrossFloorPlanner:
         turn_rad: float = 0.0,
         outcome: CrossFloorOutcome | None = None,
         reason: str = "",
+        panorama_mapped: bool = False,
     ) -> CrossFloorCommand:
         if kind == "follow":
             first = min(self._wp_index + 1, max(self._waypoints.shape[0] - 1, 0))
@@ -612,13 +620,18 @@ class CrossFloorPlanner:
             floor_id=self._active_floor_id(),
             base_height_m=None if self.active_map is None else self._base(),
             reason=reason,
+            panorama_mapped=panorama_mapped,
         )
         self._last = cmd
         return cmd
 
-    def _done(self, outcome: CrossFloorOutcome, reason: str) -> CrossFloorCommand:
+    def _done(
+        self, outcome: CrossFloorOutcome, reason: str, *, panorama_mapped: bool = False
+    ) -> CrossFloorCommand:
         self.phase = CrossFloorPhase.DONE
-        return self._command("done", outcome=outcome, reason=reason)
+        return self._command(
+            "done", outcome=outcome, reason=reason, panorama_mapped=panorama_mapped
+        )
 
     def _cells_to_world(self, cells: IntArray, z_default: float) -> FloatArray:
         grid = _grid(self.active_map)
@@ -1323,15 +1336,30 @@ class CrossFloorPlanner:
                 fmap = self._new_map(self.graph.base_height(known), pose)
                 self.graph.set_floor_map(known, fmap)
         elif known is None:
-            fmap = self._new_map(z, pose)
+            adopted = self._transit_at(z)
+            fmap = adopted if adopted is not None else self._new_map(z, pose)
             fid, outcome = self.graph.add_floor(z, fmap), CrossFloorOutcome.NEW_FLOOR
         else:  # pragma: no cover - resolve_floor_answer turns this into same_floor
             return self._fail_stairs(pos, "back on the floor it left")
         trace = np.array([*self._trace, entry])
         self.graph.add_edge(self._origin_floor, fid, self._egress, entry, trace)
+        panorama = fmap is self.active_map
         self.active_map = fmap
         self.current_floor = fid
-        return self._done(outcome, f"arrived on floor {fid}")
+        return self._done(outcome, f"arrived on floor {fid}", panorama_mapped=panorama)
+
+    def _transit_at(self, z: float) -> Any:
+        """The active map when it is a transit map whose base height is the new floor's (within
+        ``_ADOPT_M``), else None. It holds the arrival panorama and the top of the flight; a new
+        map would start empty and need a spin of its own (12 steps per crossing)."""
+        fmap = self.active_map
+        if fmap is None or fmap is self._origin_map:
+            return None
+        if any(self.graph.floor_map(f) is fmap for f in self.graph.floor_ids):
+            return None
+        if abs(float(fmap.base_height_m) - z) > _ADOPT_M:
+            return None
+        return fmap
 
     # ---------------------------------------------------------------- routes
     def _start_route(self, pos: FloatArray, target: int) -> CrossFloorCommand:
