@@ -633,23 +633,29 @@ def test_waypoints_do_not_run_away_while_the_robot_turns_in_place(topo):
         assert np.array_equal(cmd.waypoints_world[0], first.waypoints_world[0]), k
 
 
-def test_probe_walks_on_along_the_flight_unless_the_map_shows_a_wall() -> None:
-    """Descending, the steps ahead stay unseen: the traversal probes 0.5 m straight on, at most
-    a few times in a row, and never into a wall the map has observed."""
+def _probe_planner(shape):
+    """A planner on a bare 0.1 m map of ``shape`` for probe tests; returns it with the map's
+    ``observed`` and ``traversable`` arrays (all false, to be edited in place)."""
     from types import SimpleNamespace
 
     from zonda.geometry import GridSpec
 
-    grid = GridSpec((0.0, 0.0), 0.1, (40, 40))
+    grid = GridSpec((0.0, 0.0), 0.1, shape)
     observed = np.zeros(grid.shape, dtype=bool)
     free = np.zeros(grid.shape, dtype=bool)
-    fmap = SimpleNamespace(
+    planner = CrossFloorPlanner()
+    planner.active_map = SimpleNamespace(
         grid=grid,
         base_height_m=0.0,
         traversable=SimpleNamespace(observed=observed, traversable=free),
     )
-    planner = CrossFloorPlanner()
-    planner.active_map = fmap
+    return planner, observed, free
+
+
+def test_probe_walks_on_along_the_flight_unless_the_map_shows_a_wall() -> None:
+    """Descending, the steps ahead stay unseen: the traversal probes 0.5 m straight on, at most
+    a few times in a row, and never into a wall the map has observed."""
+    planner, observed, free = _probe_planner((40, 40))
     pos = np.array([1.0, 2.0, 1.2])
     planner._direction = -1.0  # going down
     assert not planner._probe_ahead(pos)  # no flight walked yet: no direction
@@ -841,20 +847,9 @@ def test_probes_that_go_down_steps_chain_on_and_end_once_level() -> None:
     """Probing restarts its count after each step down (a 3 m flight never seen ahead of the
     feet had ended after six probes, four treads above the floor), and ends once the robot has
     walked ``_PROBE_M`` level after going down (the flight has ended under it)."""
-    from types import SimpleNamespace
-
-    from zonda.geometry import GridSpec
     from zonda.topology._cross_floor import _MAX_PROBES, _PROBE_M
 
-    grid = GridSpec((0.0, 0.0), 0.1, (40, 200))
-    unseen = np.zeros(grid.shape, dtype=bool)
-    fmap = SimpleNamespace(
-        grid=grid,
-        base_height_m=0.0,
-        traversable=SimpleNamespace(observed=unseen, traversable=unseen),
-    )
-    planner = CrossFloorPlanner()
-    planner.active_map = fmap
+    planner, _, _ = _probe_planner((40, 200))  # nothing observed
     planner._direction = -1.0
     planner._flight_dir = np.array([1.0, 0.0])
     pos = np.array([1.0, 2.0, 3.0])
