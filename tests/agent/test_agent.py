@@ -21,6 +21,8 @@ from zonda.agent import AgentEvent, AgentState, Mode, ZondaAgent
 from zonda.agent import _agent as agent_module
 from zonda.config import ZondaConfig
 from zonda.errors import InvalidInputError
+from zonda.geometry import invert_pose, pose_from_xyz_yaw
+from zonda.maps import FloorMap
 from zonda.sim import (
     PEDESTRIAN_ID_BASE,
     Episode,
@@ -1379,3 +1381,73 @@ def test_an_arrival_whose_map_holds_the_panorama_explores_without_a_spin(mapped:
     assert agent.mode is (Mode.EXPLORE if mapped else Mode.INITIAL_SPIN)
     if mapped:
         assert agent.state().events[-1].message.endswith("its map holds the panorama")
+
+
+@pytest.mark.parametrize("offset_m", [0.0, 1.0])
+def test_an_arrival_maps_the_panorama_into_a_fresh_map_instead_of_spinning(
+    offset_m: float,
+) -> None:
+    """The frames of a panorama taken where the robot stands go into the new floor's map
+    (no second spin); a panorama taken elsewhere (``offset_m``) does not, and the robot spins."""
+    from zonda.topology import CrossFloorCommand, CrossFloorOutcome, CrossFloorPhase
+
+    _, agent, fmap, _, obs = on_synthetic_floor()
+    fresh = FloorMap.create(obs.base2world[:2, 3], fmap.base_height_m, agent.config)
+    frames = []
+    x, y, z = obs.base2world[:3, 3]
+    turns = agent.config.floors.panorama_turns
+    for k in range(turns + 1):
+        pose = pose_from_xyz_yaw(x + (offset_m if k == 3 else 0.0), y, z, k * 2.0 * math.pi / turns)
+        moved = pose @ invert_pose(obs.base2world)
+        view = dataclasses.replace(obs, base2world=pose, cam2world=moved @ obs.cam2world)
+        frames.append(agent_module._Frame(view, Detections.empty(), None, None, None))
+    agent._panorama, agent._frame = frames[:-1], frames[-1]
+    agent._mode = Mode.CROSS_FLOOR
+    agent._cross_cmd = CrossFloorCommand(
+        kind="done",
+        phase=CrossFloorPhase.DONE,
+        floor_map=fresh,
+        outcome=CrossFloorOutcome.NEW_FLOOR,
+        floor_id=1,
+        base_height_m=fresh.base_height_m,
+        reason="arrived on floor 1",
+    )
+    agent._cross_floor(obs, fresh=True)
+    seen = int(np.count_nonzero(fresh.traversable.observed))
+    if offset_m == 0.0:
+        assert agent.mode is Mode.EXPLORE and agent._panorama == []
+        assert any(
+            e.message.endswith("the panorama's 13 frames mapped") for e in agent.state().events
+        )
+        assert seen > 0
+    else:
+        assert agent.mode is Mode.INITIAL_SPIN and seen == 0
+
+
+def test_a_climb_ends_with_the_panorama_in_the_new_floors_map() -> None:
+    """End to end: the stair episode's robot climbs, turns its arrival panorama on the last
+    tread (a transit map below the floor's height holds it), and the new floor's map starts
+    with those frames, observed all around the robot; it explores without a second spin."""
+    ep = stair_episode()
+    env = SimEnv(SIM)
+    agent = sim_agent(env, ep)
+    explore = agent._explore
+    agent._explore = lambda obs, fmap: (  # type: ignore[method-assign]
+        agent._floor_exhausted(obs, fmap, "forced") if agent._floor_id == 0 else explore(obs, fmap)
+    )
+    arrived = lambda a: a.state().floor_id == 1  # noqa: E731
+    drive(env, agent, ep, 200, until=arrived)
+    st = agent.state()
+    assert st.floor_id == 1, "the robot did not reach floor 1"
+    assert st.mode is Mode.EXPLORE
+    assert any(e.message.endswith("frames mapped") for e in st.events if e.kind == "mode")
+    assert not any("-> initial_spin" in e.message for e in st.events[2:] if e.kind == "mode")
+    fm = st.floor_map
+    assert fm is not None
+    xy = fm.grid.cell_to_world(np.argwhere(fm.traversable.observed))
+    assert agent._last_pose is not None
+    d = xy - agent._last_pose[:2, 3]
+    r = np.hypot(d[:, 0], d[:, 1])
+    sector = np.floor((np.arctan2(d[:, 1], d[:, 0]) + math.pi) / (math.pi / 2)).astype(int) % 4
+    near = (r > 0.6) & (r < 3.0)
+    assert all(np.count_nonzero(near & (sector == k)) >= 20 for k in range(4))

@@ -121,6 +121,21 @@ class _Threat:
     until_s: float
 
 
+@dataclass(frozen=True)
+class _Frame:
+    """One frame and what perception made of it: the inputs of :meth:`FloorMap.integrate`."""
+
+    observation: Observation
+    static: Detections
+    similarity: float | None
+    stair_similarity: float | None
+    exclude: BoolArray | None
+
+
+_REPLAY_M = 0.3
+"""Panorama frames are mapped into an arrival floor's new map only when each was taken within
+this of the robot (m): the panorama turns in place."""
+
 _HEADING_SPREAD = 0.2
 """Heading uncertainty of a walking person's straight-line prediction (rad, about 11 degrees):
 the swath a threat sweeps widens by this times the distance walked."""
@@ -307,6 +322,8 @@ class ZondaAgent:
         self._threats: list[_Threat] = []
         self._recent_z: list[float] = []
         self._evade_goal: tuple[int, int] | None = None
+        self._frame: _Frame | None = None
+        self._panorama: list[_Frame] = []
 
     def reset(self, target: str) -> None:
         """Start an episode searching for ``target`` (an open-vocabulary label).
@@ -419,19 +436,61 @@ class ZondaAgent:
         self._timing["embedding_ms"] = (self._clock() - t0) * 1e3
 
         t0 = self._clock()
-        fmap.integrate(observation, static, sim, exclude_mask=exclude, stair_similarity=stair_sim)
-        self._mark_near_field(observation, fmap)
-        self._collect_views(observation, static, fmap)
+        frame = _Frame(observation, static, sim, stair_sim, exclude)
+        self._integrate(frame, fmap)
         self._timing["mapping_ms"] = (self._clock() - t0) * 1e3
 
         t0 = self._clock()
+        self._frame = frame
         action = self._decide(observation, fmap)
+        if self._mode is Mode.CROSS_FLOOR and self._cross.phase is CrossFloorPhase.PANORAMA:
+            self._panorama.append(frame)
+        else:
+            self._panorama = []
         self._timing["planning_ms"] = (self._clock() - t0) * 1e3
         self._timing["total_ms"] = (self._clock() - t_start) * 1e3
         self._last_pose = pose.copy()
         self._last_action = action
         self._last_t = observation.timestamp_s
         return action
+
+    def _integrate(self, frame: _Frame, fmap: FloorMap) -> None:
+        """Map one frame's perception outputs into ``fmap`` (all three maps, the near field
+        and the verification views)."""
+        obs = frame.observation
+        fmap.integrate(
+            obs,
+            frame.static,
+            frame.similarity,
+            exclude_mask=frame.exclude,
+            stair_similarity=frame.stair_similarity,
+        )
+        self._mark_near_field(obs, fmap)
+        self._collect_views(obs, frame.static, fmap)
+
+    def _replay_panorama(self, obs: Observation, fmap: FloorMap) -> int:
+        """Map the arrival panorama's frames into ``fmap``, the map of the floor just reached,
+        when the panorama was taken into another map (a transit map started below the floor,
+        or the map of the floor left). Returns the number of frames mapped; 0 when there is no
+        complete panorama taken within ``_REPLAY_M`` of the robot.
+
+        The frames hold what the detector, tracker and embedder made of them when they were
+        taken, so nothing is asked of the models again. Without this, the robot spun a second
+        time where it had just turned 360 degrees (22 of 31 arrivals on the 40 cross-floor
+        static episodes at 9b14f45, 12 steps each)."""
+        frames = [*self._panorama, self._frame] if self._frame is not None else []
+        if len(frames) <= self.config.floors.panorama_turns:
+            return 0
+        here = obs.base2world[:2, 3]
+        if any(
+            float(np.linalg.norm(f.observation.base2world[:2, 3] - here)) > _REPLAY_M
+            for f in frames
+        ):
+            return 0
+        for f in frames:
+            self._integrate(f, fmap)
+        self._panorama = []
+        return len(frames)
 
     # ================================================================== bookkeeping
 
@@ -1331,10 +1390,16 @@ class ZondaAgent:
                 self._early_cross = False
                 self._spin_turns = 0
                 self._spin_yaw = 0.0
-                if cmd.panorama_mapped:
-                    # The arrival panorama is in this map already: a spin would repeat it.
+                replayed = (
+                    0 if cmd.panorama_mapped else self._replay_panorama(obs, self._map_or_fail())
+                )
+                if cmd.panorama_mapped or replayed:
+                    # The arrival panorama is in this map: a spin would repeat it.
                     self._set_mode(
-                        Mode.EXPLORE, f"on floor {cmd.floor_id}: its map holds the panorama"
+                        Mode.EXPLORE,
+                        f"on floor {cmd.floor_id}: its map holds the panorama"
+                        if cmd.panorama_mapped
+                        else f"on floor {cmd.floor_id}: the panorama's {replayed} frames mapped",
                     )
                     return self._explore(obs, self._map_or_fail())
                 self._set_mode(Mode.INITIAL_SPIN, f"on floor {cmd.floor_id}")
