@@ -1451,3 +1451,24 @@ def test_a_climb_ends_with_the_panorama_in_the_new_floors_map() -> None:
     sector = np.floor((np.arctan2(d[:, 1], d[:, 0]) + math.pi) / (math.pi / 2)).astype(int) % 4
     near = (r > 0.6) & (r < 3.0)
     assert all(np.count_nonzero(near & (sector == k)) >= 20 for k in range(4))
+
+
+def test_stair_evidence_joined_to_a_walked_flight_is_not_looked_at_again() -> None:
+    """A piece of stair evidence that holds a cell of a flight the robot walked is that known
+    flight, and no look goes back to it; evidence elsewhere still counts."""
+    _, agent, fmap, (r0, c0), obs = on_synthetic_floor()
+    tr = fmap.traversable
+    tr._ground[r0 - 18 : r0 - 14, c0 - 28 : c0 - 24] = (
+        0.5  # a second, unwalked patch up off the floor
+    )
+    reach = np.isfinite(agent._reachable(fmap, (r0, c0)))
+    before = agent._stair_evidence(fmap, reach)
+    assert before[r0, c0 + 35] and before[r0 - 16, c0 - 26]
+    agent._layer(agent._walked, fmap)[r0 - 1 : r0 + 2, c0 + 33 : c0 + 35] = True  # walked cells
+    after = agent._stair_evidence(fmap, reach)
+    assert not after[:, c0 + 30 : c0 + 40].any()  # the whole walked flight is gone
+    assert after[r0 - 16, c0 - 26]
+    goal = agent._stair_look_goal(obs, fmap)
+    assert goal is not None and goal.cell_rc[1] < c0  # the look goes to the west patch
+    agent._layer(agent._walked, fmap)[r0 - 16, c0 - 26] = True
+    assert agent._stair_look_goal(obs, fmap) is None

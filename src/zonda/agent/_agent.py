@@ -1212,11 +1212,20 @@ class ZondaAgent:
         """Cells that may be stairs but are not a usable stair region yet: labelled stairs at
         any confidence, or reachable cells more than ``_OFF_LEVEL_M`` off the floor's level
         (furniture tops are flat and traversable too, but no step leads onto them); minus what
-        was inspected from close by already."""
+        was inspected from close by already, and minus every 8-connected piece that holds a cell
+        of a flight the robot has walked (:meth:`_mark_walked_stairs`): those stairs are an edge
+        of the floor graph already. Seen from above, the rest of the flight the robot came up
+        stays weakly labelled (the other arm of a half-landing stair, say), and the budget's
+        look went back to it: 29-38 steps of the target floor's search in static-0-11 and -48 at
+        89bd62c, both timeouts."""
         objects = fmap.objects
         weak = objects.label_mask(self.config.floors.stair_label) & (objects.bev_confidence() > 0.0)
         weak |= reachable & (_off_floor_m(fmap) > _OFF_LEVEL_M)
         out: BoolArray = weak & ~self._layer(self._inspected, fmap)
+        walked = self._layer(self._walked, fmap) & out
+        if walked.any():
+            labels, _ = ndimage.label(out, structure=np.ones((3, 3), dtype=bool))
+            out &= ~np.isin(labels, np.unique(labels[walked]))
         return out
 
     def _reachable(self, fmap: FloorMap, robot_rc: tuple[int, int]) -> FloatArray:
