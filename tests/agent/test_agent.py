@@ -1472,3 +1472,29 @@ def test_stair_evidence_joined_to_a_walked_flight_is_not_looked_at_again() -> No
     assert goal is not None and goal.cell_rc[1] < c0  # the look goes to the west patch
     agent._layer(agent._walked, fmap)[r0 - 16, c0 - 26] = True
     assert agent._stair_look_goal(obs, fmap) is None
+
+
+def _map_with_target(agent: ZondaAgent, label: str) -> Any:
+    """A fresh floor map whose object map holds one ``label`` instance (id 0, confidence 0.9)."""
+    fmap = FloorMap.create((0.0, 0.0), 0.0, agent.config)
+    xs, ys = np.meshgrid(np.linspace(1.0, 1.3, 4), np.linspace(1.0, 1.3, 4))
+    pts = np.column_stack([xs.ravel(), ys.ravel(), np.full(xs.size, 0.5)])
+    membership = np.ones((1, pts.shape[0]), dtype=bool)
+    fmap.objects.integrate(pts, labels=[label], delta=np.array([0.9]), membership=membership)
+    return fmap
+
+
+def test_a_rejection_on_one_floor_does_not_reject_the_same_id_on_another() -> None:
+    """Each map numbers its instances from 0: a look-alike rejected on floor 0 and the real
+    target on floor 1 can both be #0, and the second is still a candidate (its own views too)."""
+    _, agent, _, _, _ = on_synthetic_floor()
+    floor0, floor1 = _map_with_target(agent, "chair"), _map_with_target(agent, "chair")
+    assert [i.id for i in floor0.objects.instances()] == [i.id for i in floor1.objects.instances()]
+    assert agent._best_candidate(floor0) == 0
+    agent._candidate, agent._candidate_key = 0, agent._instance_key(floor0, 0)
+    agent._drop_candidate("candidate #0 rejected")
+    assert agent._best_candidate(floor0) is None
+    assert agent._best_candidate(floor1) == 0
+    assert agent._mv is not None and not agent._mv.is_rejected(agent._instance_key(floor1, 0))
+    assert agent._instance_key(floor0, 0) == agent._instance_key(floor0, 0)  # stable per map
+    assert agent._instance_key(floor0, 0) != agent._instance_key(floor1, 0)

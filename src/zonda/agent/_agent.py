@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import time
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -131,6 +132,10 @@ class _Frame:
     stair_similarity: float | None
     exclude: BoolArray | None
 
+
+_KEY_STRIDE = 1 << 32
+"""Instance keys are ``map serial * _KEY_STRIDE + instance id``, see
+:meth:`ZondaAgent._instance_key`."""
 
 _REPLAY_M = 0.3
 """Panorama frames are mapped into an arrival floor's new map only when each was taken within
@@ -285,7 +290,10 @@ class ZondaAgent:
         )
         self._candidate: int | None = None
         self._approach_goal: ApproachGoal | None = None
-        self._given_up_candidates: set[int] = set()
+        self._given_up_candidates: set[int] = set()  # instance keys (_instance_key)
+        self._candidate_key = -1
+        self._map_serials: weakref.WeakKeyDictionary[FloorMap, int] = weakref.WeakKeyDictionary()
+        self._next_map_serial = 0
         self._blocked: dict[int, BoolArray] = {}
         self._inspected: dict[int, BoolArray] = {}
         self._walked: dict[int, BoolArray] = {}
@@ -797,7 +805,7 @@ class ZondaAgent:
             )
             if view is not None:
                 self._view_seq += 1
-                self._mv.add_view(iid, view)
+                self._mv.add_view(self._instance_key(fmap, iid), view)
 
     def _detection_cell(
         self, obs: Observation, dets: Detections, i: int, grid: GridSpec
@@ -868,6 +876,7 @@ class ZondaAgent:
             cand = self._best_candidate(fmap)
             if cand is not None:
                 self._candidate = cand
+                self._candidate_key = self._instance_key(fmap, cand)
                 inst = fmap.objects.instance(cand)
                 self._event(
                     "candidate",
@@ -995,15 +1004,29 @@ class ZondaAgent:
 
     # ---------------------------------------------------------------- candidates
 
+    def _instance_key(self, fmap: FloorMap, instance_id: int) -> int:
+        """An id of ``fmap``'s instance that is unique over every map of the episode, for the
+        verifier's memory and the given-up set.
+
+        Each floor map (and transit map) numbers its instances from 0, so floor 1's bed and a
+        look-alike rejected on floor 0 could share id #2: the bed was then never a candidate,
+        and views of both went into one buffer."""
+        serial = self._map_serials.get(fmap)
+        if serial is None:
+            serial = self._map_serials[fmap] = self._next_map_serial
+            self._next_map_serial += 1
+        return serial * _KEY_STRIDE + int(instance_id)
+
     def _best_candidate(self, fmap: FloorMap) -> int | None:
         best: tuple[float, int] | None = None
         for inst in fmap.objects.instances():
-            if inst.label != self._target or inst.id in self._given_up_candidates:
+            key = self._instance_key(fmap, inst.id)
+            if inst.label != self._target or key in self._given_up_candidates:
                 continue
             ok = (
                 inst.confidence >= self.config.verify.delta_target
                 if self._mv is None
-                else self._mv.is_candidate(inst.id, inst.confidence)
+                else self._mv.is_candidate(key, inst.confidence)
             )
             if ok and (best is None or inst.confidence > best[0]):
                 best = (inst.confidence, inst.id)
@@ -1012,9 +1035,10 @@ class ZondaAgent:
     def _drop_candidate(self, why: str) -> None:
         self._approach_goal = None
         if self._candidate is not None:
-            self._given_up_candidates.add(self._candidate)
-            if self._mv is not None and not self._mv.is_rejected(self._candidate):
-                self._mv.reject(self._candidate, why)
+            key = self._candidate_key
+            self._given_up_candidates.add(key)
+            if self._mv is not None and not self._mv.is_rejected(key):
+                self._mv.reject(key, why)
         self._candidate = None
         self._set_mode(Mode.EXPLORE, why)
 
@@ -1077,7 +1101,7 @@ class ZondaAgent:
         if self.config.verify.mode == "none" or self._mv is None:
             return self._stop(f"target reached (candidate #{cid}, no verification)")
         failures_before = self._mv.n_failures
-        verdict: Verdict = self._mv.verify(self._target, cid)
+        verdict: Verdict = self._mv.verify(self._target, self._candidate_key)
         new = self._mv.n_failures - failures_before
         for failure in self._mv.failures[len(self._mv.failures) - new :] if new else ():
             self._guard.fail("verifier", f"{failure.kind}: {failure.error}")
