@@ -1361,11 +1361,13 @@ def test_an_early_crossing_takes_new_stairs_only_not_a_stored_route(
     assert agent.mode is Mode.EXPLORE
 
 
-@pytest.mark.parametrize("mapped", [True, False])
-def test_an_arrival_whose_map_holds_the_panorama_explores_without_a_spin(mapped: bool) -> None:
+def _arrive_on_floor_1(
+    agent: ZondaAgent, fmap: Any, obs: Observation, *, panorama_mapped: bool = False
+) -> None:
+    """Hand the agent, in CROSS_FLOOR, the planner's ``done`` command of an arrival on a new
+    floor 1 whose map is ``fmap``, and let it act on it."""
     from zonda.topology import CrossFloorCommand, CrossFloorOutcome, CrossFloorPhase
 
-    _, agent, fmap, _, obs = on_synthetic_floor()
     agent._mode = Mode.CROSS_FLOOR
     agent._cross_cmd = CrossFloorCommand(
         kind="done",
@@ -1375,9 +1377,15 @@ def test_an_arrival_whose_map_holds_the_panorama_explores_without_a_spin(mapped:
         floor_id=1,
         base_height_m=fmap.base_height_m,
         reason="arrived on floor 1",
-        panorama_mapped=mapped,
+        panorama_mapped=panorama_mapped,
     )
     agent._cross_floor(obs, fresh=True)
+
+
+@pytest.mark.parametrize("mapped", [True, False])
+def test_an_arrival_whose_map_holds_the_panorama_explores_without_a_spin(mapped: bool) -> None:
+    _, agent, fmap, _, obs = on_synthetic_floor()
+    _arrive_on_floor_1(agent, fmap, obs, panorama_mapped=mapped)
     assert agent.mode is (Mode.EXPLORE if mapped else Mode.INITIAL_SPIN)
     if mapped:
         assert agent.state().events[-1].message.endswith("its map holds the panorama")
@@ -1389,8 +1397,6 @@ def test_an_arrival_maps_the_panorama_into_a_fresh_map_instead_of_spinning(
 ) -> None:
     """The frames of a panorama taken where the robot stands go into the new floor's map
     (no second spin); a panorama taken elsewhere (``offset_m``) does not, and the robot spins."""
-    from zonda.topology import CrossFloorCommand, CrossFloorOutcome, CrossFloorPhase
-
     _, agent, fmap, _, obs = on_synthetic_floor()
     fresh = FloorMap.create(obs.base2world[:2, 3], fmap.base_height_m, agent.config)
     frames = []
@@ -1402,17 +1408,7 @@ def test_an_arrival_maps_the_panorama_into_a_fresh_map_instead_of_spinning(
         view = dataclasses.replace(obs, base2world=pose, cam2world=moved @ obs.cam2world)
         frames.append(agent_module._Frame(view, Detections.empty(), None, None, None))
     agent._panorama, agent._frame = frames[:-1], frames[-1]
-    agent._mode = Mode.CROSS_FLOOR
-    agent._cross_cmd = CrossFloorCommand(
-        kind="done",
-        phase=CrossFloorPhase.DONE,
-        floor_map=fresh,
-        outcome=CrossFloorOutcome.NEW_FLOOR,
-        floor_id=1,
-        base_height_m=fresh.base_height_m,
-        reason="arrived on floor 1",
-    )
-    agent._cross_floor(obs, fresh=True)
+    _arrive_on_floor_1(agent, fresh, obs)
     seen = int(np.count_nonzero(fresh.traversable.observed))
     if offset_m == 0.0:
         assert agent.mode is Mode.EXPLORE and agent._panorama == []
