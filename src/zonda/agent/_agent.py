@@ -1020,8 +1020,10 @@ class ZondaAgent:
     def _best_candidate(self, fmap: FloorMap) -> int | None:
         best: tuple[float, int] | None = None
         for inst in fmap.objects.instances():
+            if inst.label != self._target:
+                continue
             key = self._instance_key(fmap, inst.id)
-            if inst.label != self._target or key in self._given_up_candidates:
+            if key in self._given_up_candidates:
                 continue
             ok = (
                 inst.confidence >= self.config.verify.delta_target
