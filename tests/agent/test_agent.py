@@ -1167,6 +1167,78 @@ def test_a_candidate_whose_viewing_cell_is_closed_gets_a_new_one_not_dropped(how
     assert not [e for e in agent.state().events if "cannot be reached" in e.message]
 
 
+def _chair_in_a_niche(agent: ZondaAgent, fmap: Any, *, open_mouth: bool) -> tuple[int, int]:
+    """A chair at the back of a 0.4 m wide niche with 0.6 m thick walls, 1.1 m deep (open to
+    the south, or closed), approached by the agent. The robot (radius 0.18 m) fits the niche;
+    with the 0.1 m planning margin no cell of it is plannable. Returns the chair's cell."""
+    r0, c0 = (np.asarray(fmap.grid.shape) // 2).tolist()
+    r, c = r0 - 10, c0 - 15
+    _approaching_a_chair(agent, fmap, (r, c))
+    wall = np.zeros(fmap.grid.shape, dtype=bool)
+    wall[r - 7 : r - 1, c - 8 : c + 8] = True
+    wall[r - 2 : r + 10, c - 8 : c - 2] = wall[r - 2 : r + 10, c + 2 : c + 8] = True
+    if not open_mouth:
+        wall[r + 4 : r + 10, c - 2 : c + 2] = True
+    tr = fmap.traversable
+    tr._traversable[wall] = False
+    tr._obstacle[wall] = True
+    return r, c
+
+
+def test_a_candidate_in_a_niche_gets_a_viewing_cell_planned_with_the_radius_alone() -> None:
+    """Traced (static-0-60): a plant 2 m from the start, by walls, was a candidate after the
+    initial spin, but the planning margin closed every cell within 0.6 m of it and the
+    candidate was given up for good. Viewing cells are now also looked for without the margin."""
+    _, agent, fmap, _, obs = on_synthetic_floor()
+    r, c = _chair_in_a_niche(agent, fmap, open_mouth=True)
+    assert not agent._static_mask(fmap)[r + 3 : r + 10, c - 2 : c + 2].any()  # margin: closed
+    action = agent._approach(obs, fmap)
+    assert action is not None
+    assert agent._candidate == 7 and agent._mode is Mode.APPROACH
+    goal = agent._approach_goal
+    assert (
+        goal is not None and r + 2 <= goal.cell_rc[0] <= r + 7 and c - 2 <= goal.cell_rc[1] < c + 2
+    )
+    assert agent._path is not None and tuple(agent._path[-1]) == goal.cell_rc
+    assert agent._tight  # the path into the niche fell back to the radius alone by itself
+    assert not [e for e in agent.state().events if "no reachable cell" in e.message]
+
+
+def test_a_candidate_with_no_reachable_viewing_cell_is_tried_again_not_given_up() -> None:
+    """No reachable viewing cell defers the candidate for _CANDIDATE_RETRY_STEPS steps (it is
+    not given up or rejected). A retry that still finds none defers it again without an event;
+    once its surroundings open, it is approached."""
+    _, agent, fmap, _, obs = on_synthetic_floor()
+    r, c = _chair_in_a_niche(agent, fmap, open_mouth=False)
+    agent._candidate_key = key = agent._instance_key(fmap, 7)
+    assert agent._approach(obs, fmap) is None
+    assert agent._candidate is None and agent._mode is Mode.EXPLORE
+    assert key not in agent._given_up_candidates
+    assert agent._mv is not None and not agent._mv.is_rejected(key)
+    retry = agent._step + agent_module._CANDIDATE_RETRY_STEPS
+    assert agent._deferred_candidates == {key: retry}
+    n_events = len(agent.state().events)
+    agent._step = retry  # still closed: deferred again, silently
+    assert not agent._retry_ready(fmap, 7, obs.base2world)
+    assert agent._deferred_candidates[key] == retry + agent_module._CANDIDATE_RETRY_STEPS
+    assert len(agent.state().events) == n_events
+    fmap.traversable._obstacle[r + 4 : r + 10, c - 2 : c + 2] = False  # the niche opens
+    fmap.traversable._traversable[r + 4 : r + 10, c - 2 : c + 2] = True
+    agent._step += 1
+    assert agent._retry_ready(fmap, 7, obs.base2world)
+    assert key not in agent._deferred_candidates
+
+
+def test_a_deferred_candidate_is_skipped_until_its_retry_step() -> None:
+    _, agent, _, _, _ = on_synthetic_floor()
+    fmap = _map_with_target(agent, "chair")
+    assert agent._best_candidate(fmap) == 0
+    agent._deferred_candidates[agent._instance_key(fmap, 0)] = agent._step + 3
+    assert agent._best_candidate(fmap) is None
+    agent._step += 3
+    assert agent._best_candidate(fmap) == 0
+
+
 def test_exploring_plans_over_the_first_steps_of_a_flight_only() -> None:
     _, agent, fmap, (r0, c0), _ = on_synthetic_floor()
     mask = agent._static_mask(fmap)

@@ -86,6 +86,9 @@ _STAIR_LOOK_M = 1.0
 """Stair evidence is looked at from this close."""
 _STAIR_LOOK_STEPS = 80
 """Steps allowed for one look at stair evidence."""
+_CANDIDATE_RETRY_STEPS = 10
+"""A candidate with no reachable viewing cell is tried again this many steps later: the cells
+around it may be mapped by then (:meth:`ZondaAgent._defer_candidate`)."""
 
 
 def _off_floor_m(fmap: FloorMap) -> FloatArray:
@@ -291,6 +294,7 @@ class ZondaAgent:
         self._candidate: int | None = None
         self._approach_goal: ApproachGoal | None = None
         self._given_up_candidates: set[int] = set()  # instance keys (_instance_key)
+        self._deferred_candidates: dict[int, int] = {}  # instance key -> step to retry at
         self._candidate_key = -1
         self._map_serials: weakref.WeakKeyDictionary[FloorMap, int] = weakref.WeakKeyDictionary()
         self._next_map_serial = 0
@@ -874,6 +878,8 @@ class ZondaAgent:
             self._set_mode(Mode.EXPLORE, "initial spin done")
         if self._mode in (Mode.EXPLORE, Mode.APPROACH) and self._candidate is None:
             cand = self._best_candidate(fmap)
+            while cand is not None and not self._retry_ready(fmap, cand, pose):
+                cand = self._best_candidate(fmap)
             if cand is not None:
                 self._candidate = cand
                 self._candidate_key = self._instance_key(fmap, cand)
@@ -1025,6 +1031,8 @@ class ZondaAgent:
             key = self._instance_key(fmap, inst.id)
             if key in self._given_up_candidates:
                 continue
+            if self._deferred_candidates.get(key, -1) > self._step:
+                continue
             ok = (
                 inst.confidence >= self.config.verify.delta_target
                 if self._mv is None
@@ -1043,6 +1051,33 @@ class ZondaAgent:
                 self._mv.reject(key, why)
         self._candidate = None
         self._set_mode(Mode.EXPLORE, why)
+
+    def _defer_candidate(self, why: str) -> None:
+        """Leave the candidate for ``_CANDIDATE_RETRY_STEPS`` steps, not for good.
+
+        No reachable cell within ``verify.approach_distance_m`` of it is routine early on: an
+        object by a wall, seen during the initial spin, has unmapped or unplannable cells
+        around it. Giving it up for good lost true targets 2 m from the start (static-0-60).
+        A retry that finds no cell again costs no step, only one geodesic field.
+        """
+        self._approach_goal = None
+        if self._candidate is not None:
+            self._deferred_candidates[self._candidate_key] = self._step + _CANDIDATE_RETRY_STEPS
+        self._candidate = None
+        self._set_mode(Mode.EXPLORE, why)
+
+    def _retry_ready(self, fmap: FloorMap, cand: int, pose: FloatArray) -> bool:
+        """Whether candidate ``cand`` may be approached: True unless it was deferred and still
+        has no reachable viewing cell, in which case it is deferred again, without an event."""
+        key = self._instance_key(fmap, cand)
+        if key not in self._deferred_candidates:
+            return True
+        cells = fmap.objects.instance(cand).cells
+        if self._new_approach_goal(fmap, cells, self._robot_cell(fmap, pose)) is not None:
+            del self._deferred_candidates[key]
+            return True
+        self._deferred_candidates[key] = self._step + _CANDIDATE_RETRY_STEPS
+        return False
 
     def _approach(self, obs: Observation, fmap: FloorMap) -> Action | None:
         assert self._candidate is not None
@@ -1063,7 +1098,7 @@ class ZondaAgent:
         if fresh:
             goal = self._approach_goal = self._new_approach_goal(fmap, inst.cells, robot_rc)
         if goal is None:
-            self._drop_candidate(f"no reachable cell near candidate #{inst.id}")
+            self._defer_candidate(f"no reachable cell near candidate #{inst.id}")
             return None
         here = fmap.grid.cell_to_world([goal.cell_rc])[0]
         if float(np.linalg.norm(pose[:2, 3] - here)) <= max(self._res * 2.5, 0.25):
@@ -1085,17 +1120,32 @@ class ZondaAgent:
         self, fmap: FloorMap, cells: IntArray, robot_rc: tuple[int, int]
     ) -> ApproachGoal | None:
         """The viewing cell for a candidate's ``cells`` (K, 2), among the cells the robot can
-        reach on the static map now; ``None`` when there is none."""
-        mask = self._free_start(self._plan_mask(fmap, dynamic=False), fmap, robot_rc)
-        dist = geodesic_distances(mask, [robot_rc], resolution_m=self._res)
-        return approach_cell(
-            cells,
-            np.isfinite(dist),
-            robot_rc,
-            resolution_m=self._res,
-            distance_m=self.config.verify.approach_distance_m,
-            distance_from_robot_m=dist,
-        )
+        reach on the static map now; ``None`` when there is none.
+
+        Cells are looked for with the planning margin, then with the robot radius alone: by a
+        wall or in a corner the margin can close every cell within
+        ``verify.approach_distance_m`` of an object the robot fits beside (:meth:`_navigate`
+        falls back to the radius alone for the path on its own).
+        """
+        tight = self._tight
+        try:
+            for use_tight in (False, True) if not tight else (True,):
+                self._tight = use_tight
+                mask = self._free_start(self._plan_mask(fmap, dynamic=False), fmap, robot_rc)
+                dist = geodesic_distances(mask, [robot_rc], resolution_m=self._res)
+                goal = approach_cell(
+                    cells,
+                    np.isfinite(dist),
+                    robot_rc,
+                    resolution_m=self._res,
+                    distance_m=self.config.verify.approach_distance_m,
+                    distance_from_robot_m=dist,
+                )
+                if goal is not None:
+                    return goal
+        finally:
+            self._tight = tight
+        return None
 
     def _verify(self) -> Action | None:
         assert self._candidate is not None and self._target is not None
