@@ -88,7 +88,7 @@ _STAIR_LOOK_STEPS = 80
 """Steps allowed for one look at stair evidence."""
 _CANDIDATE_RETRY_STEPS = 10
 """A candidate with no reachable viewing cell is tried again this many steps later: the cells
-around it may be mapped by then (:meth:`ZondaAgent._defer_candidate`)."""
+around it may be mapped by then (:meth:`ZondaAgent._drop_candidate`)."""
 
 
 def _off_floor_m(fmap: FloorMap) -> FloatArray:
@@ -1042,27 +1042,24 @@ class ZondaAgent:
                 best = (inst.confidence, inst.id)
         return None if best is None else best[1]
 
-    def _drop_candidate(self, why: str) -> None:
-        self._approach_goal = None
-        if self._candidate is not None:
-            key = self._candidate_key
-            self._given_up_candidates.add(key)
-            if self._mv is not None and not self._mv.is_rejected(key):
-                self._mv.reject(key, why)
-        self._candidate = None
-        self._set_mode(Mode.EXPLORE, why)
+    def _drop_candidate(self, why: str, *, for_good: bool = True) -> None:
+        """Leave the candidate and explore: given up (and rejected in the verifier) for good,
+        or, with ``for_good=False``, deferred for ``_CANDIDATE_RETRY_STEPS`` steps.
 
-    def _defer_candidate(self, why: str) -> None:
-        """Leave the candidate for ``_CANDIDATE_RETRY_STEPS`` steps, not for good.
-
-        No reachable cell within ``verify.approach_distance_m`` of it is routine early on: an
-        object by a wall, seen during the initial spin, has unmapped or unplannable cells
+        Deferring is for no reachable cell within ``verify.approach_distance_m``, routine early
+        on: an object by a wall, seen during the initial spin, has unmapped or unplannable cells
         around it. Giving it up for good lost true targets 2 m from the start (static-0-60).
         A retry that finds no cell again costs no step, only one geodesic field.
         """
         self._approach_goal = None
         if self._candidate is not None:
-            self._deferred_candidates[self._candidate_key] = self._step + _CANDIDATE_RETRY_STEPS
+            key = self._candidate_key
+            if not for_good:
+                self._deferred_candidates[key] = self._step + _CANDIDATE_RETRY_STEPS
+            else:
+                self._given_up_candidates.add(key)
+                if self._mv is not None and not self._mv.is_rejected(key):
+                    self._mv.reject(key, why)
         self._candidate = None
         self._set_mode(Mode.EXPLORE, why)
 
@@ -1098,7 +1095,7 @@ class ZondaAgent:
         if fresh:
             goal = self._approach_goal = self._new_approach_goal(fmap, inst.cells, robot_rc)
         if goal is None:
-            self._defer_candidate(f"no reachable cell near candidate #{inst.id}")
+            self._drop_candidate(f"no reachable cell near candidate #{inst.id}", for_good=False)
             return None
         here = fmap.grid.cell_to_world([goal.cell_rc])[0]
         if float(np.linalg.norm(pose[:2, 3] - here)) <= max(self._res * 2.5, 0.25):
@@ -1127,24 +1124,20 @@ class ZondaAgent:
         ``verify.approach_distance_m`` of an object the robot fits beside (:meth:`_navigate`
         falls back to the radius alone for the path on its own).
         """
-        tight = self._tight
-        try:
-            for use_tight in (False, True) if not tight else (True,):
-                self._tight = use_tight
-                mask = self._free_start(self._plan_mask(fmap, dynamic=False), fmap, robot_rc)
-                dist = geodesic_distances(mask, [robot_rc], resolution_m=self._res)
-                goal = approach_cell(
-                    cells,
-                    np.isfinite(dist),
-                    robot_rc,
-                    resolution_m=self._res,
-                    distance_m=self.config.verify.approach_distance_m,
-                    distance_from_robot_m=dist,
-                )
-                if goal is not None:
-                    return goal
-        finally:
-            self._tight = tight
+        for tight in (False, True) if not self._tight else (True,):
+            plan = self._plan_mask(fmap, dynamic=False, tight=tight)
+            mask = self._free_start(plan, fmap, robot_rc)
+            dist = geodesic_distances(mask, [robot_rc], resolution_m=self._res)
+            goal = approach_cell(
+                cells,
+                np.isfinite(dist),
+                robot_rc,
+                resolution_m=self._res,
+                distance_m=self.config.verify.approach_distance_m,
+                distance_from_robot_m=dist,
+            )
+            if goal is not None:
+                return goal
         return None
 
     def _verify(self) -> Action | None:
@@ -1549,10 +1542,11 @@ class ZondaAgent:
         seen = self._observed(fmap) | self._layer(self._walked, fmap)
         return bool(np.any(self._explore_observed(fmap) & ~seen))
 
-    def _static_mask(self, fmap: FloorMap) -> BoolArray:
+    def _static_mask(self, fmap: FloorMap, *, tight: bool | None = None) -> BoolArray:
         """Plannable cells: traversable (or assumed-free near field) and farther than the
-        inflation radius from every obstacle (observed or marked by a stuck step). Cached per
-        step.
+        inflation radius (the robot radius alone when ``tight``; default: the agent's current
+        tight-planning state) from every obstacle (observed or marked by a stuck step). Cached
+        per step.
 
         Outside CROSS_FLOOR, cells more than ``_OFF_FLOOR_PLAN_M`` (1.0 m) above or below the
         floor's base are left out: the first steps of a flight stay plannable, the rest of it
@@ -1564,9 +1558,10 @@ class ZondaAgent:
         higher); trusting only floor-level rays was tried before and left robots boxed in on
         upper floors. A floor change made while exploring anyway is followed, see
         :meth:`_check_level`."""
+        tight = self._tight if tight is None else tight
         on_floor = self._mode is not Mode.CROSS_FLOOR
-        key = (id(fmap), self._step, self._tight, on_floor)
-        cached = self._mask_cache.get(self._tight)
+        key = (id(fmap), self._step, tight, on_floor)
+        cached = self._mask_cache.get(tight)
         if cached is not None and cached[0] == key:
             return cached[1]
         trav = fmap.traversable
@@ -1590,14 +1585,14 @@ class ZondaAgent:
         mask = planning_mask(
             walkable | near,
             trav.obstacle | self._blocked_mask(fmap),
-            robot_radius_m=self._radius if self._tight else self._inflation,
+            robot_radius_m=self._radius if tight else self._inflation,
             resolution_m=self._res,
         )
-        self._mask_cache[self._tight] = (key, mask)
+        self._mask_cache[tight] = (key, mask)
         return mask
 
-    def _plan_mask(self, fmap: FloorMap, *, dynamic: bool) -> BoolArray:
-        mask = self._static_mask(fmap)
+    def _plan_mask(self, fmap: FloorMap, *, dynamic: bool, tight: bool | None = None) -> BoolArray:
+        mask = self._static_mask(fmap, tight=tight)
         if dynamic and self._dynamic is not None:
             mask = mask & ~self._dynamic
         return mask
