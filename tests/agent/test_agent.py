@@ -1344,6 +1344,42 @@ def test_a_second_stuck_step_in_a_row_turns_before_the_next_plan() -> None:
     assert actions[steps[-1] - 1] is DiscreteAction.STOP
 
 
+def test_a_path_keeps_the_robot_radius_from_a_stuck_mark_while_another_way_is_open() -> None:
+    """Traced on the seed-1 set (static-1-5): the start disc reopened every free cell around
+    the robot except the marked one, so the next path ran 0.1 m beside the cell a stuck step
+    had marked, through the same contact, and every later stuck step marked that cell again
+    until the agent gave up. Cells within the robot radius of a mark now stay closed when the
+    robot can leave its surroundings without them."""
+    _, agent, fmap, (r0, c0), _ = on_synthetic_floor()
+    mark = (r0, c0 + 2)  # the cell ahead of a robot facing east, as a stuck step marks it
+    agent._blocked_mask(fmap)[mark] = True
+    path = agent._find_path(fmap, (r0, c0), (r0, c0 + 12))
+    assert path is not None and tuple(path[-1]) == (r0, c0 + 12)
+    gap_m = np.hypot(path[:, 0] - mark[0], path[:, 1] - mark[1]) * agent._res
+    assert gap_m.min() > agent.config.robot.radius_m
+    start = agent._free_start(agent._static_mask(fmap), fmap, (r0, c0))
+    assert not start[r0 - 1, c0 + 2] and not start[r0 + 1, c0 + 3]  # beside the mark
+    assert start[r0 - 3, c0] and start[r0, c0 - 3]  # the rest of the disc is open
+
+
+def test_cells_beside_stuck_marks_are_reopened_when_the_robot_is_boxed_in() -> None:
+    """Three marks 0.2 m east of the robot, the only plannable space east of them: without
+    the cells beside the marks the robot could not leave its surroundings, so the start disc
+    reopens them (the gaps between the marks) and a path leads out, as before the marks'
+    surroundings were kept closed."""
+    _, agent, fmap, (r0, c0), _ = on_synthetic_floor()
+    blocked = agent._blocked_mask(fmap)
+    for dr in (-2, 0, 2):
+        blocked[r0 + dr, c0 + 2] = True
+    mask = np.zeros(fmap.grid.shape, dtype=bool)
+    mask[r0 - 10 : r0 + 11, c0 + 4 : c0 + 15] = True  # plannable only east of the marks
+    start = agent._free_start(mask, fmap, (r0, c0))
+    assert start[r0 + 1, c0 + 2] and start[r0 - 1, c0 + 2]  # the gaps, beside the marks
+    assert not start[blocked].any()
+    dist = agent_module.geodesic_distances(start, [(r0, c0)], resolution_m=agent._res)
+    assert np.isfinite(dist[r0, c0 + 10])
+
+
 def walked_stair(agent: ZondaAgent, fmap: Any, robot_rc: tuple[int, int]) -> Any:
     """Record in the agent's floor graph a stair walked from a floor 3 m below up to ``fmap``'s
     floor, arriving at the robot's cell from the west: 12 path points 3.0-4.1 m west of it, 2.7

@@ -1607,19 +1607,65 @@ class ZondaAgent:
         """Open the robot's surroundings for planning: free (or assumed-free) cells that are not
         obstacles, within the inflation radius plus a cell. A robot pushed close to a wall
         (or boxed in by cells marked after stuck steps) then still connects to the plannable
-        space around it."""
-        out = mask.copy()
+        space around it.
+
+        Cells within the robot radius of a stuck mark stay closed while the robot can still
+        leave its surroundings without them: reopened, they let the next path run beside the
+        marked cell, through the same contact, and every later stuck step marked that cell
+        again until the agent gave up (traced in static-1-5 of the seed-1 set). When the robot
+        is boxed in without them (its component of the opened surroundings holds no cell of
+        ``mask``), they are reopened as before."""
         cells = self._disc_cells(fmap.grid, robot_rc, self._inflation + self._res)
         r, c = cells[:, 0], cells[:, 1]
         trav = fmap.traversable
+        blocked = self._blocked_mask(fmap)
         free = (
             (trav.traversable[r, c] | self._layer(self._near, fmap)[r, c])
             & ~trav.obstacle[r, c]
-            & ~self._blocked_mask(fmap)[r, c]
+            & ~blocked[r, c]
         )
+        by_mark = self._near_stuck_marks(blocked, cells, robot_rc)
+        if np.any(free & by_mark):
+            out = mask.copy()
+            keep = free & ~by_mark
+            out[r[keep], c[keep]] = True
+            out[robot_rc] = True
+            if self._leaves_surroundings(out, mask, cells, robot_rc):
+                return out
+        out = mask.copy()
         out[r[free], c[free]] = True
         out[robot_rc] = True
         return out
+
+    def _near_stuck_marks(
+        self, blocked: BoolArray, cells: IntArray, robot_rc: tuple[int, int]
+    ) -> BoolArray:
+        """(M,) whether each of ``cells`` (M, 2), around ``robot_rc``, lies within the robot
+        radius of a cell marked by a stuck step."""
+        reach = math.ceil((self._inflation + self._radius) / self._res) + 2
+        r0, c0 = max(robot_rc[0] - reach, 0), max(robot_rc[1] - reach, 0)
+        marks = np.argwhere(blocked[r0 : robot_rc[0] + reach + 1, c0 : robot_rc[1] + reach + 1])
+        if marks.shape[0] == 0:
+            return np.zeros(cells.shape[0], dtype=bool)
+        marks += np.array([r0, c0])
+        d = np.hypot(cells[:, None, 0] - marks[None, :, 0], cells[:, None, 1] - marks[None, :, 1])
+        near: BoolArray = d.min(axis=1) * self._res <= self._radius
+        return near
+
+    @staticmethod
+    def _leaves_surroundings(
+        out: BoolArray, mask: BoolArray, cells: IntArray, robot_rc: tuple[int, int]
+    ) -> bool:
+        """Whether, in ``out``, the robot's component reaches past the opened ``cells`` (M, 2)
+        to a cell that ``mask`` allows (the way out of the surroundings). Components are
+        4-connected: without corner cutting, paths join exactly those (``zonda.control``)."""
+        lo = np.maximum(cells.min(axis=0) - 1, 0)
+        hi = np.minimum(cells.max(axis=0) + 2, np.asarray(out.shape))
+        win = (slice(int(lo[0]), int(hi[0])), slice(int(lo[1]), int(hi[1])))
+        labels, _ = ndimage.label(out[win])
+        own = labels == labels[robot_rc[0] - lo[0], robot_rc[1] - lo[1]]
+        own[cells[:, 0] - lo[0], cells[:, 1] - lo[1]] = False
+        return bool(np.any(own & mask[win]))
 
     def _find_path(
         self, fmap: FloorMap, robot_rc: tuple[int, int], goal_rc: tuple[int, int]
