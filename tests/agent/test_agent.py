@@ -1602,3 +1602,21 @@ def test_a_rejection_on_one_floor_does_not_reject_the_same_id_on_another() -> No
     assert agent._mv is not None and not agent._mv.is_rejected(agent._instance_key(floor1, 0))
     assert agent._instance_key(floor0, 0) == agent._instance_key(floor0, 0)  # stable per map
     assert agent._instance_key(floor0, 0) != agent._instance_key(floor1, 0)
+
+
+def test_a_stuck_step_while_crossing_reaches_the_crossings_paths() -> None:
+    """The crossing plans its own paths to the stairs on the floor map, without the agent's
+    stuck marks; traced in static-0-63, it pushed into the same unmapped obstacle for 60 steps.
+    A stuck forward step in CROSS_FLOOR gives the marked cell to the crossing as well."""
+    _, agent, fmap, (r0, c0), obs = on_synthetic_floor()
+    agent._cross.begin(fmap, obs.base2world, set())
+    agent._mode = Mode.CROSS_FLOOR
+    assert agent._cross._planning_mask()[r0, c0 + 3]
+    agent._last_pose = obs.base2world
+    agent._last_action = DiscreteAction.MOVE_FORWARD
+    agent._check_motion(obs.base2world)  # a forward step that did not move: stuck
+    marked = np.argwhere(agent._blocked_mask(fmap))
+    assert marked.tolist() == [[r0, c0 + 3]]  # 0.25 m ahead, facing east
+    assert agent._cross._avoid.tolist() == marked.tolist()
+    closed = agent._cross._planning_mask()
+    assert not closed[r0, c0 + 3] and not closed[r0 + 1, c0 + 3]

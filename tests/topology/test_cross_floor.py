@@ -921,3 +921,75 @@ def test_a_transit_map_at_the_new_floors_height_becomes_its_map(topo, landing):
         assert cmd.base_height_m == pytest.approx(topo.FLOOR_HEIGHT)
         assert not cmd.panorama_mapped and cmd.floor_map is not panorama_map
     assert planner.graph.floor_map(cmd.floor_id) is cmd.floor_map
+
+
+def _drive_marking_stalls(topo, planner, cmd, robot, *, avoid):
+    """Like ``topo.drive``; when a follow step on the way to the stairs leaves the robot where
+    it was, the first waypoint cell it could not enter is given to ``avoid_cells`` (what the
+    agent does after a stuck step). Returns (final command, cells given)."""
+    given = []
+    for t in range(600):
+        if cmd.done:
+            return cmd, given
+        before = robot.xy.copy()
+        robot.apply(cmd)
+        if (
+            avoid
+            and cmd.kind == "follow"
+            and cmd.phase is CrossFloorPhase.GO_TO_STAIRS
+            and np.allclose(robot.xy, before)
+        ):
+            cells = np.array([robot.world.cell_of(wp) for wp in cmd.waypoints_world[:, :2]])
+            blocked = cells[robot.world.blocked[cells[:, 0], cells[:, 1]]]
+            if blocked.shape[0]:
+                planner.avoid_cells(blocked[0])
+                given.append(tuple(blocked[0]))
+        cmd = planner.step(topo.observation_at(robot.pose, float(t)), robot.pose)
+    raise AssertionError("planner did not finish within 600 steps")
+
+
+@pytest.mark.parametrize("avoid", [True, False])
+def test_cells_the_robot_could_not_enter_are_planned_around_on_the_way_to_the_stairs(topo, avoid):
+    """Traced in the simulator (static-0-63): a path to the stairs ran through cells the map
+    showed free but the robot could not enter, and the crossing pushed into them for 60 steps,
+    since the agent's stuck marks did not reach its paths. Given to ``avoid_cells``, they are
+    planned around (the robot radius away) and the robot reaches the new floor; without, the
+    stairs fail for want of progress and are disabled."""
+    world, m0, planner, robot = _setup(topo)
+    world.blocked[12:19, 14] = True  # unmapped, across the straight way; free around its ends
+    cmd, given = _drive_marking_stalls(
+        topo, planner, planner.begin(m0, robot.pose, {0}), robot, avoid=avoid
+    )
+    if avoid:
+        assert cmd.outcome is CrossFloorOutcome.NEW_FLOOR
+        assert given and all(world.blocked[r, c] for r, c in given)
+    else:
+        assert cmd.outcome is CrossFloorOutcome.FAILED and planner.disabled_mask(0) is not None
+
+
+def test_avoided_cells_are_forgotten_by_the_next_crossing_and_ignored_on_the_flight(topo):
+    _, m0, planner, robot = _setup(topo)
+    cmd = planner.begin(m0, robot.pose, {0})
+    free = planner._planning_mask()
+    cell = np.array([15, 12])
+    assert free[15, 12] and free[15, 13]
+    planner.avoid_cells(cell)
+    planner.avoid_cells(np.array([[15, 12], [400, 400]]))  # repeated and off-grid: no-ops
+    closed = planner._planning_mask()
+    assert not closed[15, 12] and not closed[15, 13] and closed[15, 15]  # radius 0.18 m
+    assert np.array_equal(closed | free, free)
+    planner.phase = CrossFloorPhase.TRAVERSE  # on a flight: a stalled tread is still the way
+    assert np.array_equal(planner._planning_mask(), free)
+    planner.phase = cmd.phase
+    planner.begin(m0, robot.pose, {0})
+    assert np.array_equal(planner._planning_mask(), free)
+
+
+def test_avoid_cells_errors(topo):
+    _, m0, planner, robot = _setup(topo)
+    with pytest.raises(InvalidInputError, match="begin"):
+        planner.avoid_cells(np.array([1, 2]))
+    planner.begin(m0, robot.pose, {0})
+    for bad in (np.array([1.0, 2.0]), np.array([1, 2, 3]), np.zeros((2, 3), dtype=int), "a"):
+        with pytest.raises(InvalidInputError, match="cells_rc"):
+            planner.avoid_cells(bad)

@@ -710,6 +710,9 @@ class ZondaAgent:
                 self._recover_turns = 1
             if not person_near and grid.contains([ahead_rc])[0]:
                 self._blocked_mask(self._map)[ahead_rc] = True
+                if self._mode is Mode.CROSS_FLOOR and self._cross.active_map is self._map:
+                    # the crossing plans its own paths to the stairs: around the mark too
+                    self._cross.avoid_cells(np.asarray(ahead_rc, dtype=np.int64))
             self._event(
                 "stuck",
                 f"forward step moved {moved:.3f} m, too little forward: marked the cell ahead",

@@ -580,6 +580,9 @@ class CrossFloorPlanner:
         self._target_floor: int | None = None
         self._via: IntArray | None = None
         self._foot_tried = False
+        self._avoid: IntArray = np.zeros((0, 2), dtype=np.int64)
+        self._avoid_map: Any = None
+        self._avoid_new = False
 
     def disabled_mask(self, floor_id: int) -> BoolArray | None:
         """Cells of ``floor_id``'s map in stair regions marked as failed, or None."""
@@ -691,11 +694,71 @@ class CrossFloorPlanner:
             return 0.0
         return float(np.linalg.norm(self._waypoints[-1, :2] - pos[:2]))
 
+    def avoid_cells(self, cells_rc: ArrayLike) -> None:
+        """Keep this crossing's paths on the floor the robot radius away from ``cells_rc``.
+
+        For cells of the active map the caller found the robot cannot enter although the map
+        shows them free (a forward step that did not move: a door jamb seen at an angle, a
+        drop the camera has not seen). The next step re-plans around them. Paths on a flight
+        (the traverse) ignore them: a tread the robot stalled on is still the way up. They are
+        forgotten when the next crossing begins or the active map changes.
+
+        Parameters
+        ----------
+        cells_rc : array-like of shape (2,) or (K, 2), int
+            Cells of the active map; cells outside its grid are ignored.
+
+        Raises
+        ------
+        InvalidInputError
+            Before :meth:`begin`, or on cells that are not integer (row, col) pairs.
+        """
+        if self.active_map is None:
+            raise InvalidInputError("avoid_cells() needs an active map: call begin() first")
+        arr = np.asarray(cells_rc)
+        if arr.ndim == 1:
+            arr = arr[None, :]
+        if arr.ndim != 2 or arr.shape[1] != 2 or not np.issubdtype(arr.dtype, np.integer):
+            raise InvalidInputError(
+                f"cells_rc must be integer (row, col) cells of shape (2,) or (K, 2), got "
+                f"{describe(cells_rc)}"
+            )
+        grid = _grid(self.active_map)
+        cells = arr[grid.contains(arr)].astype(np.int64)
+        if self._avoid_map is not self.active_map:
+            self._avoid, self._avoid_map = np.zeros((0, 2), dtype=np.int64), self.active_map
+        fresh = cells[~(cells[:, None, :] == self._avoid[None, :, :]).all(axis=2).any(axis=1)]
+        if fresh.shape[0]:
+            self._avoid = np.unique(np.vstack([self._avoid, fresh]), axis=0)
+            self._avoid_new = True
+
     def _planning_mask(self) -> BoolArray:
         trav = self.active_map.traversable
         if hasattr(trav, "planning_mask"):
-            return np.asarray(trav.planning_mask(self.robot_radius_m), dtype=bool)
-        return np.asarray(trav.traversable, dtype=bool)
+            mask = np.asarray(trav.planning_mask(self.robot_radius_m), dtype=bool)
+        else:
+            mask = np.asarray(trav.traversable, dtype=bool)
+        return self._without_avoided(mask)
+
+    def _without_avoided(self, mask: BoolArray) -> BoolArray:
+        """``mask`` (R, C) with the cells within the robot radius of :meth:`avoid_cells`'
+        cells closed, off the flight; ``mask`` itself when there are none."""
+        if (
+            self._avoid.shape[0] == 0
+            or self._avoid_map is not self.active_map
+            or self.phase is CrossFloorPhase.TRAVERSE
+        ):
+            return mask
+        grid = _grid(self.active_map)
+        k = int(self.robot_radius_m / grid.resolution_m)
+        dr, dc = np.mgrid[-k : k + 1, -k : k + 1]
+        disc = np.hypot(dr, dc) * grid.resolution_m <= self.robot_radius_m
+        offsets = np.column_stack([dr[disc], dc[disc]])
+        cells = (self._avoid[:, None, :] + offsets[None]).reshape(-1, 2)
+        cells = cells[grid.contains(cells)]
+        out = mask.copy()
+        out[cells[:, 0], cells[:, 1]] = False
+        return out
 
     def _disc_window(
         self, pos: FloatArray, radius_m: float
@@ -801,7 +864,7 @@ class CrossFloorPlanner:
         free = self._planning_mask() if planning is None else planning
         if extra is not None:
             free = free | extra
-        free = free | self._unseen_around(pos)
+        free = self._without_avoided(free | self._unseen_around(pos))
         goal = _nearest_true(free, goal_rc)
         if goal is None:
             raise NoPathError("the active map has no free cells")
@@ -1454,7 +1517,8 @@ class CrossFloorPlanner:
             foot_xy = self._cells_to_world(self._via[None, :], float(pos[2]))[0, :2]
             if float(np.linalg.norm(foot_xy - pos[:2])) <= self.reach_m:
                 self._via = None  # at the foot: on to the near end
-        if dist > self.replan_m or self._phase_steps % _REPLAN_EVERY == 0:
+        if dist > self.replan_m or self._phase_steps % _REPLAN_EVERY == 0 or self._avoid_new:
+            self._avoid_new = False
             assert self._region is not None
             goal = (
                 self._path_rc[-1]
