@@ -749,11 +749,10 @@ class CrossFloorPlanner:
             or self.phase is CrossFloorPhase.TRAVERSE
         ):
             return mask
+        from zonda.maps import disk_offsets
+
         grid = _grid(self.active_map)
-        k = int(self.robot_radius_m / grid.resolution_m)
-        dr, dc = np.mgrid[-k : k + 1, -k : k + 1]
-        disc = np.hypot(dr, dc) * grid.resolution_m <= self.robot_radius_m
-        offsets = np.column_stack([dr[disc], dc[disc]])
+        offsets = disk_offsets(self.robot_radius_m, grid.resolution_m)
         cells = (self._avoid[:, None, :] + offsets[None]).reshape(-1, 2)
         cells = cells[grid.contains(cells)]
         out = mask.copy()
