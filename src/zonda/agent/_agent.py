@@ -1627,18 +1627,19 @@ class ZondaAgent:
             & ~trav.obstacle[r, c]
             & ~blocked[r, c]
         )
-        by_mark = self._near_stuck_marks(blocked, cells, robot_rc)
-        if np.any(free & by_mark):
+
+        def opened(keep: BoolArray) -> BoolArray:
             out = mask.copy()
-            keep = free & ~by_mark
             out[r[keep], c[keep]] = True
             out[robot_rc] = True
-            if self._leaves_surroundings(out, mask, cells, robot_rc):
-                return out
-        out = mask.copy()
-        out[r[free], c[free]] = True
-        out[robot_rc] = True
-        return out
+            return out
+
+        by_mark = self._near_stuck_marks(blocked, cells, robot_rc)
+        if np.any(free & by_mark):
+            strict = opened(free & ~by_mark)
+            if self._leaves_surroundings(strict, mask, cells, robot_rc):
+                return strict
+        return opened(free)
 
     def _near_stuck_marks(
         self, blocked: BoolArray, cells: IntArray, robot_rc: tuple[int, int]

@@ -727,10 +727,9 @@ class CrossFloorPlanner:
         cells = arr[grid.contains(arr)].astype(np.int64)
         if self._avoid_map is not self.active_map:
             self._avoid, self._avoid_map = np.zeros((0, 2), dtype=np.int64), self.active_map
-        fresh = cells[~(cells[:, None, :] == self._avoid[None, :, :]).all(axis=2).any(axis=1)]
-        if fresh.shape[0]:
-            self._avoid = np.unique(np.vstack([self._avoid, fresh]), axis=0)
-            self._avoid_new = True
+        merged = np.unique(np.vstack([self._avoid, cells]), axis=0)
+        if merged.shape[0] > self._avoid.shape[0]:
+            self._avoid, self._avoid_new = merged, True
 
     def _planning_mask(self) -> BoolArray:
         trav = self.active_map.traversable
