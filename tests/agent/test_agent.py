@@ -1434,6 +1434,50 @@ def test_a_walked_stairwell_is_not_plannable_and_not_a_frontier() -> None:
     assert agent._static_mask(fmap)[r0, c0 - 35]
 
 
+def _heights_seen_by_check_level(
+    agent: ZondaAgent, obs: Observation, poses: Sequence[tuple[float, float, float, float]]
+) -> list[int | None]:
+    """Feed :meth:`ZondaAgent._check_level` one observation per ``(x, y, z, yaw)`` and return
+    the floor id after each."""
+    out: list[int | None] = []
+    for x, y, z, yaw in poses:
+        pose = pose_from_xyz_yaw(x, y, z, yaw)
+        agent._check_level(dataclasses.replace(obs, base2world=pose))
+        out.append(agent._floor_id)
+    return out
+
+
+def test_a_robot_standing_on_a_step_below_its_floor_starts_no_floor_there() -> None:
+    """A robot that walked down most of a flight from a floor at 3 m, then turned and stalled on
+    a step at 0.67 m, keeps its height for four steps without being off the steps: no floor
+    starts there (at 85252f9 one did, and static-1-80 gave up). Walking on, at a steady
+    height, on the floor below, does start one."""
+    env = SimEnv(SIM)
+    agent = sim_agent(env, episode())
+    agent.reset("chair")
+    obs = env.reset(episode())
+    top = FloorMap.create(np.zeros(2), 3.0, agent.config)
+    agent._map, agent._mode = top, Mode.EXPLORE
+    agent._floor_id = agent._cross.graph.add_floor(3.0, top)
+    start = agent._floor_id
+    down = [(0.0, -0.25 * i, 1.5 - 0.167 * i, -math.pi / 2) for i in range(6)]  # a flight
+    stalled = [
+        (0.0, -1.25, 0.67, -math.pi / 2 + 0.52),  # turn
+        (0.0, -1.25, 0.67, -math.pi / 2),  # turn back
+        (0.0, -1.25, 0.67, -math.pi / 2),  # a stuck step
+        (0.2, -1.25, 0.67, 0.0),  # along the tread: one place more
+        (0.2, -1.25, 0.67, 0.52),
+        (0.2, -1.25, 0.67, 1.05),
+    ]
+    assert _heights_seen_by_check_level(agent, obs, down + stalled) == [start] * 12
+    assert agent._map is top
+    walk = [(0.2, -1.5 - 0.25 * i, 0.0, -math.pi / 2) for i in range(5)]
+    floors = _heights_seen_by_check_level(agent, obs, walk)
+    assert floors[:3] == [start] * 3 and floors[3] not in (None, start)
+    assert agent._map is not top and agent._map.base_height_m == pytest.approx(0.0)
+    assert agent.state().events[-1].message.startswith(f"walked onto floor {floors[3]} at z = 0.00")
+
+
 def test_walked_stairs_are_marked_on_arrival_only_for_off_level_points() -> None:
     _, agent, fmap, (r0, c0), _ = on_synthetic_floor()
     graph = agent._cross.graph

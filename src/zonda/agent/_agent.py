@@ -332,7 +332,7 @@ class ZondaAgent:
         )
         self._view_seq = 0
         self._threats: list[_Threat] = []
-        self._recent_z: list[float] = []
+        self._recent_xyz: list[FloatArray] = []
         self._evade_goal: tuple[int, int] | None = None
         self._frame: _Frame | None = None
         self._panorama: list[_Frame] = []
@@ -554,17 +554,28 @@ class ZondaAgent:
         The blind disc in front of a forward camera is assumed free, so an exploring robot can
         walk down (or up) a whole flight. Once its height is ``floor_change_m +
         floor_match_tolerance_m`` away from its map's base (past any half landing) and steady
-        over the last four steps (off the steps), the map is archived and the floor at that
-        height is re-activated, or a new one started.
+        over the last four places it stood at (off the steps), the map is archived and the floor
+        at that height is re-activated, or a new one started.
+
+        A place counts once the robot has moved half a ``control.forward_m`` from the last one:
+        standing on a step (turning, or stuck) keeps the height steady too. The last four steps
+        in time (two turns, one stuck step and one move along a tread) started a floor at
+        0.67 m, two thirds of the way down a flight, in static-1-80 at 85252f9 (and -44), and
+        both episodes gave up.
         """
         assert self._map is not None
         floors = self.config.floors
-        z = float(obs.base2world[2, 3])
-        self._recent_z = [*self._recent_z[-3:], z]
+        xyz = obs.base2world[:3, 3].copy()
+        z = float(xyz[2])
+        recent = self._recent_xyz
+        apart = 0.5 * self.config.control.forward_m
+        if not recent or float(np.linalg.norm(xyz[:2] - recent[-1][:2])) >= apart:
+            self._recent_xyz = recent = [*recent[-3:], xyz]
         beyond = floors.floor_change_m + floors.floor_match_tolerance_m
-        if abs(z - self._map.base_height_m) < beyond or len(self._recent_z) < 4:
+        if abs(z - self._map.base_height_m) < beyond or len(recent) < 4:
             return
-        if float(np.ptp(self._recent_z)) > 0.05:
+        heights = [float(p[2]) for p in recent]
+        if max(heights) - min(heights) > 0.05 or abs(z - heights[-1]) > 0.05:
             return  # still on the steps: the height keeps changing
         graph = self._cross.graph
         if self._floor_id is not None:
