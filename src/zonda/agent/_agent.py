@@ -823,8 +823,10 @@ class ZondaAgent:
         says where the person is when the detector misses. Before, such depth stayed an
         obstacle until the floor counted as explored (:meth:`_forget_trail`): in dyna-0-32 at
         ef8e6e2 a missed frame put 23 obstacle cells across the corridor to the target's room at
-        step 24, the robot explored the rest of the floor and timed out; the static episode
-        verifies its toilet at step 43. Unknown, the cells are seen again as what they are.
+        step 24, and the robot explored the rest of the floor (the static episode verifies its
+        toilet at step 43). Now it walks that way at once; the episode still times out, as the
+        toilet is not detected from where the robot looks. Unknown, the cells are seen again as
+        what they are. Depth seen before the track exists is left to :meth:`_forget_trail`.
         """
         if beside.shape[0] == 0:
             return
