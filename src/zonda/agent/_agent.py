@@ -834,7 +834,11 @@ class ZondaAgent:
         new = fmap.traversable.obstacle[rows, cols] & ~was_obstacle
         if not new.any():
             return
-        fmap.traversable.forget(beside[new])
+        cells = beside[new]
+        fmap.traversable.forget(cells)
+        # Not assumed free either: unknown, the cells are not planned over until seen again
+        # (assumed free, a person standing in the blind disc was walked into: dyna-0-40, -69).
+        self._layer(self._near, fmap)[cells[:, 0], cells[:, 1]] = False
         self._mask_cache.clear()
         self._event(
             "people",
