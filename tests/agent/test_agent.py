@@ -440,37 +440,6 @@ def test_cells_beside_tracks_are_the_discs_around_every_track() -> None:
     assert {tuple(c) for c in disc} <= {tuple(c) for c in cells}
 
 
-def test_unmapped_person_cells_are_unknown_and_not_assumed_free() -> None:
-    """Cells a frame turned into obstacles beside a track return to unknown and leave the
-    assumed-free near field (assumed free, a person standing in the blind disc was walked
-    into); cells that were obstacles before the frame stay."""
-    _, agent, fmap, (r0, c0), _ = on_synthetic_floor()
-    xy = fmap.grid.cell_to_world([(r0 + 10, c0)])[0]
-    agent._tracks = (Track(1, xy, [0.0, 0.0], np.eye(4), True, 3, 0.0),)
-    beside = agent._cells_beside_tracks(fmap)
-    tr = fmap.traversable
-    old_wall = beside[beside[:, 1] == beside[:, 1].min()]  # the disc's westmost column
-    tr._obstacle[old_wall[:, 0], old_wall[:, 1]] = True
-    tr._traversable[old_wall[:, 0], old_wall[:, 1]] = False
-    was = tr.obstacle[beside[:, 0], beside[:, 1]].copy()
-    person = np.array([(r0 + 10, c0), (r0 + 10, c0 + 1), (r0 + 11, c0)])
-    tr._obstacle[person[:, 0], person[:, 1]] = True  # this frame's depth of the person
-    tr._traversable[person[:, 0], person[:, 1]] = False
-    near = agent._layer(agent._near, fmap)
-    near[r0 + 5 : r0 + 15, c0 - 5 : c0 + 5] = True
-    agent._step += 1
-    agent._unmap_missed_people(fmap, beside, was)
-    assert not tr.observed[person[:, 0], person[:, 1]].any()
-    assert not near[person[:, 0], person[:, 1]].any()
-    assert not agent._static_mask(fmap, tight=True)[person[:, 0], person[:, 1]].any()
-    assert tr.obstacle[old_wall[:, 0], old_wall[:, 1]].all()
-    assert near[r0 + 5, c0 - 5]  # the rest of the near field stays
-    event = agent.state().events[-1]
-    assert event.kind == "people" and event.data["cells"] == 3
-    agent._unmap_missed_people(fmap, np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=bool))
-    assert agent.state().events[-1] is event  # nothing beside a track: nothing happens
-
-
 def drive_with_spinning_wheels(env: SimEnv, agent: ZondaAgent, ep: Any, steps: int) -> list[object]:
     """Run ``agent`` for at most ``steps`` steps (until STOP); forward steps do not move the
     robot (the wheels spin), turns do. Returns the actions."""

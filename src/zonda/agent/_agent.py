@@ -834,11 +834,7 @@ class ZondaAgent:
         new = fmap.traversable.obstacle[rows, cols] & ~was_obstacle
         if not new.any():
             return
-        cells = beside[new]
-        fmap.traversable.forget(cells)
-        # Not assumed free either: unknown, the cells are not planned over until seen again
-        # (assumed free, a person standing in the blind disc was walked into: dyna-0-40, -69).
-        self._layer(self._near, fmap)[cells[:, 0], cells[:, 1]] = False
+        fmap.traversable.forget(beside[new])
         self._mask_cache.clear()
         self._event(
             "people",
