@@ -33,7 +33,6 @@ from zonda.sim import (
     sim_perception,
 )
 from zonda.testing import FakeDetector, FakeEmbedder, FakeRoomPrior, FakeVerifier
-from zonda.tracking import Track
 from zonda.types import (
     CameraIntrinsics,
     Detections,
@@ -350,40 +349,16 @@ class PersonBlindDetector:
         return out.without_labels(["person"])
 
 
-class FlickeringPersonDetector:
-    """Wraps a detector and drops its person detections in every third frame from the
-    ``start``-th on: a detector that misses a person now and then."""
-
-    def __init__(self, inner: Any, start: int = 3) -> None:
-        self.inner, self.start, self.calls = inner, start, 0
-
-    def detect(self, frame: Observation, labels: Sequence[str]) -> Detections:
-        self.calls += 1
-        out: Detections = self.inner.detect(frame, labels)
-        if self.calls >= self.start and (self.calls - self.start) % 3 == 0:
-            return out.without_labels(["person"])
-        return out
-
-
-def person_obstacle_cells(
-    blind: bool, *, flicker: bool = False, unmap: bool = True
-) -> tuple[int, int]:
+def person_obstacle_cells(blind: bool) -> tuple[int, int]:
     """(obstacle cells newly mapped within a person radius of the pedestrian, frames that show
     the pedestrian) over the first 18 steps of a dyna episode with a detector that misses
-    nothing (or, with ``blind``, never reports people; with ``flicker``, misses them in every
-    third frame). ``unmap=False`` turns :meth:`ZondaAgent._unmap_missed_people` off."""
+    nothing (or, with ``blind``, never reports people)."""
     ep = make_episodes("dyna", 1, seed=0, floors=(1,))[0]  # the pedestrian is seen in the spin
     env = SimEnv(SIM)
     perfect = PerceptionConfig(miss_rate_near=0.0, miss_rate_far=0.0, full_visibility=0.01)
     sim = sim_perception(env, perfect, seed=ep.seed)
-    detector: Any = sim.detector
-    if blind:
-        detector = PersonBlindDetector(sim.detector)
-    elif flicker:
-        detector = FlickeringPersonDetector(sim.detector)
+    detector: Any = PersonBlindDetector(sim.detector) if blind else sim.detector
     agent = sim_agent(env, ep, detector=detector, verifier=sim.verifier)
-    if not unmap:
-        agent._unmap_missed_people = lambda *a: None  # type: ignore[method-assign]
     obs = env.reset(ep)
     agent.reset(ep.target)
     radius = SIM.pedestrian_radius_m + ZondaConfig().maps.resolution_m
@@ -411,33 +386,6 @@ def test_person_pixels_are_not_mapped_as_static_obstacles() -> None:
     assert leaked == 0
     blind_leaked, _ = person_obstacle_cells(blind=True)  # the measurement can see a leak
     assert blind_leaked > 0
-
-
-def test_depth_of_a_tracked_person_the_detector_missed_is_not_kept_as_an_obstacle() -> None:
-    """In a frame where the detector misses a person it is tracking, the person's depth is not
-    cut from static mapping; the new obstacle cells beside the track are returned to unknown.
-    Without that they stayed (in dyna-0-32 at ef8e6e2 they closed the corridor to the target's
-    room for the rest of the episode)."""
-    leaked, shown = person_obstacle_cells(blind=False, flicker=True)
-    assert shown >= 4, "the pedestrian was not in view long enough: choose another seed"
-    assert leaked == 0
-    kept, _ = person_obstacle_cells(blind=False, flicker=True, unmap=False)
-    assert kept > 0  # the missed frames do map the person
-
-
-def test_cells_beside_tracks_are_the_discs_around_every_track() -> None:
-    _, agent, fmap, (r0, c0), _ = on_synthetic_floor()
-    assert agent._cells_beside_tracks(fmap).shape == (0, 2)
-    xy = fmap.grid.cell_to_world([(r0, c0), (r0, c0 + 3)])
-    agent._tracks = tuple(
-        Track(i + 1, p, [0.0, 0.0], np.eye(4), i == 0, 1 + i, 0.0) for i, p in enumerate(xy)
-    )  # a confirmed and a tentative track, 0.3 m apart
-    cells = agent._cells_beside_tracks(fmap)
-    assert len(np.unique(cells, axis=0)) == len(cells)  # overlapping discs: each cell once
-    d = np.min([np.hypot(*(fmap.grid.cell_to_world(cells) - p).T) for p in xy], axis=0)
-    assert d.max() <= agent_module._TRAIL_M + 1e-9
-    disc = agent._disc_cells(fmap.grid, (r0, c0), agent_module._TRAIL_M)
-    assert {tuple(c) for c in disc} <= {tuple(c) for c in cells}
 
 
 def drive_with_spinning_wheels(env: SimEnv, agent: ZondaAgent, ep: Any, steps: int) -> list[object]:

@@ -449,10 +449,7 @@ class ZondaAgent:
 
         t0 = self._clock()
         frame = _Frame(observation, static, sim, stair_sim, exclude)
-        beside = self._cells_beside_tracks(fmap)
-        was_obstacle = fmap.traversable.obstacle[beside[:, 0], beside[:, 1]]
         self._integrate(frame, fmap)
-        self._unmap_missed_people(fmap, beside, was_obstacle)
         self._timing["mapping_ms"] = (self._clock() - t0) * 1e3
 
         t0 = self._clock()
@@ -797,50 +794,6 @@ class ZondaAgent:
         keep = static_depth_mask(obs.depth, people, person_label=cfg.person_label)
         exclude: BoolArray = ~keep
         return exclude
-
-    def _cells_beside_tracks(self, fmap: FloorMap) -> IntArray:
-        """The cells within ``_TRAIL_M`` of every track of this step (tentative ones too), as
-        (K, 2) rows and columns, unique; (0, 2) without tracks (or with tracking off)."""
-        if not self._tracks:
-            return np.zeros((0, 2), dtype=np.int64)
-        discs = []
-        for track in self._tracks:
-            rc = fmap.grid.world_to_cell(np.asarray(track.position)[None, :])[0]
-            discs.append(self._disc_cells(fmap.grid, (int(rc[0]), int(rc[1])), _TRAIL_M))
-        out: IntArray = np.unique(np.vstack(discs), axis=0)
-        return out
-
-    def _unmap_missed_people(
-        self, fmap: FloorMap, beside: IntArray, was_obstacle: BoolArray
-    ) -> None:
-        """Return to unknown the cells beside a track (``beside``, from
-        :meth:`_cells_beside_tracks` before this step's frame was mapped) that this frame made
-        obstacles: a person's depth the detector missed in this frame, or its box did not
-        cover. ``was_obstacle`` holds the cells' obstacle flags before the frame, so what was
-        mapped before stays (a wall the person walks along).
-
-        Person pixels are cut from static mapping only where a person is detected; the track
-        says where the person is when the detector misses. Before, such depth stayed an
-        obstacle until the floor counted as explored (:meth:`_forget_trail`): in dyna-0-32 at
-        ef8e6e2 a missed frame put 23 obstacle cells across the corridor to the target's room at
-        step 24, and the robot explored the rest of the floor (the static episode verifies its
-        toilet at step 43). Now it walks that way at once; the episode still times out, as the
-        toilet is not detected from where the robot looks. Unknown, the cells are seen again as
-        what they are. Depth seen before the track exists is left to :meth:`_forget_trail`.
-        """
-        if beside.shape[0] == 0:
-            return
-        rows, cols = beside[:, 0], beside[:, 1]
-        new = fmap.traversable.obstacle[rows, cols] & ~was_obstacle
-        if not new.any():
-            return
-        fmap.traversable.forget(beside[new])
-        self._mask_cache.clear()
-        self._event(
-            "people",
-            f"{int(new.sum())} new obstacle cells beside a tracked person unmapped",
-            cells=int(new.sum()),
-        )
 
     def _collect_views(self, obs: Observation, static: Detections, fmap: FloorMap) -> None:
         """Add a view of every target detection to its object instance's buffer."""

@@ -37,8 +37,7 @@ class AgentEvent:
         The agent step (1 is the first call of :meth:`ZondaAgent.step` after ``reset``).
     kind : str
         One of ``"mode"``, ``"floor"``, ``"verdict"``, ``"candidate"``, ``"model_failure"``,
-        ``"stuck"``, ``"wait"``, ``"yield"``, ``"plan"``, ``"people"``, ``"pose_jump"``,
-        ``"stop"``.
+        ``"stuck"``, ``"wait"``, ``"pose_jump"``, ``"stop"``.
     message : str
         Human-readable detail.
     data : mapping
