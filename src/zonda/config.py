@@ -278,13 +278,13 @@ class FloorsConfig(_Section):
         30.0, gt=0.0, description="A floor reasoner answer that took longer counts as failed (s)."
     )
     explore_budget_steps: int | None = Field(
-        150,
+        120,
         ge=1,
         description="Not in the paper: after this many steps on a floor without a candidate, "
         "take known stairs toward a floor not visited yet before the floor is exhausted (None: "
-        "only when no frontier is left, the paper's rule). 150 steps: static SR 53.0 % against "
-        "51.0 % without on 100 episodes at 6b86c8b (61.1 / 50.0 % and 50.0 / 38.9 % on the two "
-        "36-episode sets it was chosen on; docs/agent.md).",
+        "only when no frontier is left, the paper's rule). 120 steps: on 100 static episodes at "
+        "d93ec6b, SR 69.0 against 68.0 % with 150 (seed 0) and 66.0 against 64.0 % (seed 1). "
+        "150 was chosen at 6b86c8b (53.0 against 51.0 % without a budget); docs/agent.md.",
     )
 
     stair_texts: tuple[str, ...] = Field(

@@ -37,7 +37,7 @@ class AgentEvent:
         The agent step (1 is the first call of :meth:`ZondaAgent.step` after ``reset``).
     kind : str
         One of ``"mode"``, ``"floor"``, ``"verdict"``, ``"candidate"``, ``"model_failure"``,
-        ``"stuck"``, ``"wait"``, ``"pose_jump"``, ``"stop"``.
+        ``"stuck"``, ``"wait"``, ``"yield"``, ``"plan"``, ``"pose_jump"``, ``"stop"``.
     message : str
         Human-readable detail.
     data : mapping
