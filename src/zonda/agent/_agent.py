@@ -559,9 +559,8 @@ class ZondaAgent:
 
         A place counts once the robot has moved half a ``control.forward_m`` from the last one:
         standing on a step (turning, or stuck) keeps the height steady too. The last four steps
-        in time (two turns, one stuck step and one move along a tread) started a floor at
-        0.67 m, two thirds of the way down a flight, in static-1-80 at 85252f9 (and -44), and
-        both episodes gave up.
+        in time (a move along a tread, then two turns in place) started a floor at 0.67 m, two
+        thirds of the way down a flight, in static-1-80 at 85252f9, and the episode gave up.
         """
         assert self._map is not None
         floors = self.config.floors
