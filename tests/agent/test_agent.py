@@ -1448,10 +1448,11 @@ def _heights_seen_by_check_level(
 
 
 def test_a_robot_standing_on_a_step_below_its_floor_starts_no_floor_there() -> None:
-    """A robot that walked down most of a flight from a floor at 3 m, then turned and stalled on
-    a step at 0.67 m, keeps its height for four steps without being off the steps: no floor
-    starts there (at 85252f9 one did, and static-1-80 gave up). Walking on, at a steady
-    height, on the floor below, does start one."""
+    """A robot that walked down most of a flight from a floor at 3 m, then turned, stalled and
+    moved once along a step at 0.67 m, keeps its height for four steps without being off the
+    steps: no floor starts there (at 85252f9 one did; in static-1-80 a move along a tread and
+    two turns in place did, and the episode gave up). Walking on, at a steady height, on the
+    floor below, does start one."""
     env = SimEnv(SIM)
     agent = sim_agent(env, episode())
     agent.reset("chair")
