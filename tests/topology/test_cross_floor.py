@@ -11,7 +11,8 @@ import pytest
 
 from zonda.config import ZondaConfig
 from zonda.errors import InvalidInputError, NoPathError
-from zonda.geometry import pose_from_xyz_yaw
+from zonda.geometry import GridSpec, pose_from_xyz_yaw
+from zonda.maps import disk_offsets
 from zonda.testing.fakes import FakeFloorReasoner
 from zonda.topology import (
     CrossFloorOutcome,
@@ -993,3 +994,57 @@ def test_avoid_cells_errors(topo):
     for bad in (np.array([1.0, 2.0]), np.array([1, 2, 3]), np.zeros((2, 3), dtype=int), "a"):
         with pytest.raises(InvalidInputError, match="cells_rc"):
             planner.avoid_cells(bad)
+
+
+def _footprint_spread(fmap, cell, radius_m=0.18):
+    """Largest height difference (m) between the cell and the traversable cells the robot's
+    footprint touches when its centre stands there (within the radius plus half a cell, as
+    the simulator counts them), on the map's ground heights."""
+    res = fmap.grid.resolution_m
+    near = cell[None, :] + disk_offsets(radius_m + res / 2.0, res)
+    inside = np.all((near >= 0) & (near < np.array(fmap.grid.shape)), axis=1)
+    near = near[inside]
+    trav = np.asarray(fmap.traversable.traversable)[near[:, 0], near[:, 1]]
+    z = np.asarray(fmap.traversable.ground_height)[near[trav, 0], near[trav, 1]]
+    return float(np.max(np.abs(z - fmap.traversable.ground_height[cell[0], cell[1]])))
+
+
+def test_a_path_over_a_flight_keeps_the_robots_footprint_within_a_step(topo):
+    """Traced in static-0-33: where the top of a half landing's lower arm and the upper arm's
+    first step lie side by side, the map showed the gap between them as a ramp whose cells
+    were each within a step of their neighbours; the path turned from one arm onto the other
+    there, and the robot, its body over both, pushed against the upper step ten times until
+    the stairs were given up. A path over a flight now puts the robot's centre only where the
+    traversable ground its footprint touches lies within ``max_step_m`` of the centre's, so
+    it goes round by the landing; with no such path it keeps the old one."""
+    # Lower arm (rows 2-9, z 1.0) and upper arm (rows 13-20, z 1.44) joined by a landing
+    # (cols 30-37) that rises 0.02 m a row, and by a band (rows 10-12) rising 0.11 m a row.
+    rows, cols = 23, 40
+    heights = np.full((rows, cols), -50.0)
+    heights[2:10, 0:30] = 1.0
+    heights[10:13, 0:30] = (1.0 + 0.11 * np.arange(1, 4))[:, None]
+    heights[13:21, 0:30] = 1.44
+    heights[2:21, 30:38] = np.linspace(1.0, 1.44, 19)[:, None]
+    stairs = heights > -10.0
+    world = topo.World(
+        GridSpec((0.0, 0.0), topo.RES, (rows, cols)), heights, stairs, [0.0, 3.0], [(0, 38)]
+    )
+    fmap = topo.floor_map(world, 0.0)
+    assert np.asarray(fmap.traversable.traversable)[2:21, 0:38].all()  # every cell looks free
+    planner = CrossFloorPlanner(reasoner=RecordingReasoner())
+    planner.active_map = fmap
+    flight = np.asarray(stairs)
+    start, far = np.array([6, 3]), np.array([17, 3])
+    direct = stair_traversal_path(flight, start, far, resolution_m=topo.RES)
+    limit = ZondaConfig().robot.max_step_m + 1e-9
+    assert max(_footprint_spread(fmap, c) for c in direct) > limit  # the old way: the band
+    path = planner._traversal_path(flight, start, far)
+    assert path is not None
+    assert np.array_equal(path[0], start) and np.array_equal(path[-1], far)
+    assert max(_footprint_spread(fmap, c) for c in path) <= limit
+    assert path[:, 1].max() >= 30  # round by the landing
+    # A flight whose every way needs such cells keeps the old path instead of none.
+    narrow = flight.copy()
+    narrow[:, 30:] = False
+    kept = planner._traversal_path(narrow, start, far)
+    assert kept is not None and np.array_equal(kept[-1], far)

@@ -795,6 +795,48 @@ class CrossFloorPlanner:
         out[win] |= grown & hidden
         return out
 
+    def _footprint_steps(self, extra: BoolArray) -> BoolArray:
+        """Cells near ``extra`` (a flight's cells) where the robot cannot stand: a traversable
+        cell under its footprint (within ``radius + resolution / 2`` of the centre, the cells
+        it touches) lies more than ``max_step_m`` above or below the centre cell's ground.
+
+        The flight's cells join the plannable space without the planning mask's erosion, and
+        per-cell traversability only compares neighbouring cells: where two arms of a
+        half-landing stair run side by side, 0.4 m apart in height, a path turned from the
+        top of the lower arm straight onto the upper one, and the robot's body, resting on
+        both, pushed against the step (traced: static-0-33, stuck 10 times at the landing's
+        corner until the stairs were given up). (R, C) bool, within the bounding box of
+        ``extra`` grown by the footprint; False elsewhere."""
+        grid = _grid(self.active_map)
+        out = np.zeros(grid.shape, dtype=bool)
+        cells = np.argwhere(extra)
+        trav = self.active_map.traversable
+        ground = getattr(trav, "ground_height", None)
+        if cells.shape[0] == 0 or ground is None:
+            return out
+        from zonda.maps import disk_offsets
+
+        res = grid.resolution_m
+        offsets = disk_offsets(self.robot_radius_m + res / 2.0, res)
+        k = int(np.abs(offsets).max())
+        r0, c0 = np.maximum(cells.min(axis=0) - k, 0)
+        r1, c1 = np.minimum(cells.max(axis=0) + k + 1, grid.shape)
+        # Heights padded by k cells of NaN, so every offset is a plain slice of one array.
+        height = np.full((int(r1 - r0) + 2 * k, int(c1 - c0) + 2 * k), np.nan)
+        win = (slice(int(r0), int(r1)), slice(int(c0), int(c1)))
+        free = np.asarray(trav.traversable, dtype=bool)[win]
+        height[k:-k, k:-k] = np.where(free, np.asarray(ground)[win], np.nan)
+        centre = np.asarray(ground, dtype=np.float64)[win]
+        rows, cols = centre.shape
+        bad = np.zeros(centre.shape, dtype=bool)
+        limit = float(self.config.robot.max_step_m)
+        with np.errstate(invalid="ignore"):
+            for dr, dc in offsets:  # ~21 footprint offsets, each a whole-window operation
+                near = height[k + dr : k + dr + rows, k + dc : k + dc + cols]
+                bad |= np.abs(near - centre) > limit
+        out[win] = bad
+        return out
+
     def _unseen_around(self, pos: FloatArray) -> BoolArray:
         """Unobserved cells within ``_UNSEEN_FREE_M`` of the robot: it stands there, and a camera
         does not see the floor right under and beside it, so they count as free."""
@@ -1093,15 +1135,8 @@ class CrossFloorPlanner:
             self._probe_went_down = False
         if self._visited is not None and self._visited.shape == shape:
             self._visited |= mask
-        try:
-            cells = stair_traversal_path(
-                mask,
-                cell,
-                far,
-                resolution_m=_grid(self.active_map).resolution_m,
-                planning_mask=self._planning_mask(),
-            )
-        except NoPathError:
+        cells = self._traversal_path(mask, cell, far)
+        if cells is None:
             return False
         self._exit_z = None
         if exit_rc is not None:
@@ -1111,6 +1146,26 @@ class CrossFloorPlanner:
             cells = np.vstack([cells, probe])
         self._set_path(cells, float(pos[2]))
         return True
+
+    def _traversal_path(self, mask: BoolArray, cell: IntArray, far: IntArray) -> IntArray | None:
+        """:func:`stair_traversal_path` over the flight ``mask`` without the cells where the
+        robot's footprint would span more than a step (:meth:`_footprint_steps`); over the
+        whole flight when that leaves no path (the map's heights of a flight seen once may be
+        wrong, and the old path at least lets the watchdog find out). None: no path."""
+        res = _grid(self.active_map).resolution_m
+        planning = self._planning_mask()
+        steps = mask & self._footprint_steps(mask)
+        if steps.any() and (mask & ~steps).any():
+            try:
+                return stair_traversal_path(
+                    mask & ~steps, cell, far, resolution_m=res, planning_mask=planning
+                )
+            except NoPathError:
+                pass
+        try:
+            return stair_traversal_path(mask, cell, far, resolution_m=res, planning_mask=planning)
+        except NoPathError:
+            return None
 
     def _slope_direction(self, region: StairRegion) -> FloatArray | None:
         """World (x, y) unit direction of travel over ``region``: up or down its least-squares
