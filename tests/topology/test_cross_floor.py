@@ -1048,3 +1048,16 @@ def test_a_path_over_a_flight_keeps_the_robots_footprint_within_a_step(topo):
     narrow[:, 30:] = False
     kept = planner._traversal_path(narrow, start, far)
     assert kept is not None and np.array_equal(kept[-1], far)
+
+
+@pytest.mark.parametrize("landing", [False, True])
+def test_regular_steps_leave_every_stair_cell_standable(topo, landing):
+    """Risers of 0.15 m every 0.2 m keep every footprint within a step: the rule above closes
+    no cell of a straight flight or of one with a landing, seen whole from its floor."""
+    world = topo.make_world(2, landing=landing)
+    fmap = topo.floor_map(world, 0.0)
+    planner = CrossFloorPlanner(reasoner=RecordingReasoner())
+    planner.active_map = fmap
+    seen = world.stairs & np.asarray(fmap.traversable.traversable)
+    assert seen.sum() > 100
+    assert not (planner._footprint_steps(world.stairs) & seen).any()
