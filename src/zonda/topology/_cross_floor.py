@@ -819,21 +819,24 @@ class CrossFloorPlanner:
         res = grid.resolution_m
         offsets = disk_offsets(self.robot_radius_m + res / 2.0, res)
         k = int(np.abs(offsets).max())
+        footprint = np.zeros((2 * k + 1, 2 * k + 1), dtype=bool)
+        footprint[offsets[:, 0] + k, offsets[:, 1] + k] = True
         r0, c0 = np.maximum(cells.min(axis=0) - k, 0)
         r1, c1 = np.minimum(cells.max(axis=0) + k + 1, grid.shape)
-        # Heights padded by k cells of NaN, so every offset is a plain slice of one array.
-        height = np.full((int(r1 - r0) + 2 * k, int(c1 - c0) + 2 * k), np.nan)
         win = (slice(int(r0), int(r1)), slice(int(c0), int(c1)))
-        free = np.asarray(trav.traversable, dtype=bool)[win]
-        height[k:-k, k:-k] = np.where(free, np.asarray(ground)[win], np.nan)
         centre = np.asarray(ground, dtype=np.float64)[win]
-        rows, cols = centre.shape
-        bad = np.zeros(centre.shape, dtype=bool)
+        known = np.asarray(trav.traversable, dtype=bool)[win] & np.isfinite(centre)
+        # Highest and lowest traversable ground under the footprint (cells off the window or
+        # not traversable never count).
+        high = ndimage.maximum_filter(
+            np.where(known, centre, -np.inf), footprint=footprint, mode="constant", cval=-np.inf
+        )
+        low = ndimage.minimum_filter(
+            np.where(known, centre, np.inf), footprint=footprint, mode="constant", cval=np.inf
+        )
         limit = float(self.config.robot.max_step_m)
         with np.errstate(invalid="ignore"):
-            for dr, dc in offsets:  # ~21 footprint offsets, each a whole-window operation
-                near = height[k + dr : k + dr + rows, k + dc : k + dc + cols]
-                bad |= np.abs(near - centre) > limit
+            bad = (high - centre > limit) | (centre - low > limit)
         out[win] = bad
         return out
 
@@ -1155,10 +1158,11 @@ class CrossFloorPlanner:
         res = _grid(self.active_map).resolution_m
         planning = self._planning_mask()
         steps = mask & self._footprint_steps(mask)
-        if steps.any() and (mask & ~steps).any():
+        standable = mask & ~steps
+        if steps.any() and standable.any():
             try:
                 return stair_traversal_path(
-                    mask & ~steps, cell, far, resolution_m=res, planning_mask=planning
+                    standable, cell, far, resolution_m=res, planning_mask=planning
                 )
             except NoPathError:
                 pass
