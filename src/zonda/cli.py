@@ -235,6 +235,85 @@ def _run_demo(args: argparse.Namespace) -> int:
     return run_demo(seed=args.seed, out_dir=args.out, verbose=not args.quiet)
 
 
+def _configure_report(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("bench", metavar="BENCH.json", help="a zonda bench --json report")
+    parser.add_argument(
+        "other",
+        metavar="OTHER.json",
+        nargs="?",
+        default=None,
+        help="a second report of the same suite and seed: paired with BENCH.json episode by "
+        "episode (B = OTHER.json against A = BENCH.json)",
+    )
+    parser.add_argument("-o", "--out", default="report.html", help="the HTML page to write")
+    parser.add_argument(
+        "--max-failures",
+        type=int,
+        default=12,
+        metavar="N",
+        help="failed episodes of each report re-simulated and pictured (default: 12)",
+    )
+    parser.add_argument(
+        "--preset",
+        choices=("default", "paper"),
+        default="default",
+        help="base configuration BENCH.json was run with (zonda bench --preset)",
+    )
+    parser.add_argument(
+        "--other-preset",
+        choices=("default", "paper"),
+        default=None,
+        help="base configuration OTHER.json was run with (default: --preset)",
+    )
+    parser.add_argument(
+        "--map",
+        dest="map_yaml",
+        default=None,
+        help="the ROS map YAML the benchmark was run with (zonda bench --map)",
+    )
+    parser.add_argument(
+        "--maps-dir",
+        dest="maps_dirs",
+        nargs="+",
+        default=None,
+        metavar="DIR",
+        help="--suite real: the folders of ROS map YAMLs the benchmark was run with",
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress line")
+
+
+def _run_report(args: argparse.Namespace) -> int:
+    from zonda.errors import InvalidInputError
+    from zonda.report import write_report
+    from zonda.sim import check_output_path, find_map_yamls
+
+    if args.max_failures < 0:
+        raise InvalidInputError(f"--max-failures must be an integer >= 0, got {args.max_failures}")
+    out = check_output_path(args.out, "--out")
+    kwargs: dict[str, object] = {}
+    if args.map_yaml is not None:
+        kwargs["map_path"] = str(args.map_yaml)
+    if args.maps_dirs:
+        kwargs["maps"] = find_map_yamls(args.maps_dirs)
+
+    def progress(done: int, total: int, episode_id: str) -> None:
+        if not args.no_progress:
+            print(f"re-simulating failed episode {done}/{total}: {episode_id}", file=sys.stderr)
+
+    write_report(
+        out,
+        args.bench,
+        args.other,
+        max_failures=args.max_failures,
+        preset=args.preset,
+        other_preset=args.other_preset,
+        episode_kwargs=kwargs or None,
+        progress=progress,
+    )
+    print(f"report written to {out}")
+    return 0
+
+
 def _configure_replay(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("bag", help="a ROS 1 .bag file or a ROS 2 bag folder (sqlite3 or MCAP)")
     parser.add_argument("--target", required=True, help="the object to look for, e.g. chair")
@@ -307,6 +386,11 @@ COMMANDS: dict[str, Command] = {
         "run a benchmark suite with ablations and print the paper-style table",
         _configure_bench,
         _run_bench,
+    ),
+    "report": Command(
+        "write one self-contained HTML page from benchmark reports (tables, charts, failures)",
+        _configure_report,
+        _run_report,
     ),
     "replay": Command(
         "replay a ROS 1 or ROS 2 bag through zonda's mapping and write the maps",

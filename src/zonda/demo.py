@@ -126,7 +126,8 @@ def _render(env: Any, agent: Any, path: Path) -> str | None:
 
     building = env.building
     n = int(building.num_floors)
-    fig, axes = plt.subplots(1, n, figsize=(6.5 * n, 6.5), squeeze=False)
+    fig, axes = plt.subplots(1, n, figsize=(7.0 * n, 5.6), squeeze=False)
+    handles: dict[str, Any] = {}
     for f, ax in enumerate(axes[0]):
         render_top_down(
             building,
@@ -134,12 +135,24 @@ def _render(env: Any, agent: Any, path: Path) -> str | None:
             trajectory=env.trajectory,
             pedestrian_tracks=env.pedestrian_tracks,
             target=env.episode.target,
+            label_size=8.0,
+            legend=False,
             ax=ax,
         )
         ax.set_title(f"floor {f}")
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            handles.setdefault(label, handle)
     state = agent.state()
     fig.suptitle(f"find {env.episode.target!r}: {state.stop_reason or 'step budget used up'}")
-    fig.tight_layout()
-    fig.savefig(path, dpi=80)
+    fig.legend(
+        list(handles.values()),
+        list(handles),
+        loc="lower center",
+        ncol=len(handles),
+        fontsize=10,
+        frameon=False,
+    )
+    fig.tight_layout(rect=(0.0, 0.06, 1.0, 1.0))
+    fig.savefig(path, dpi=110)
     plt.close(fig)
     return str(path)

@@ -65,7 +65,12 @@ if TYPE_CHECKING:  # pragma: no cover
         read_journal,
         write_json_atomic,
     )
-    from zonda.sim._render import render_top_down, save_top_down_png, top_down_image
+    from zonda.sim._render import (
+        floor_of_points,
+        render_top_down,
+        save_top_down_png,
+        top_down_image,
+    )
     from zonda.sim._scene import BuildingSpec, Scene, load_scene
     from zonda.sim._stats import (
         BOOTSTRAP_RESAMPLES,
@@ -145,6 +150,7 @@ __all__ = [
     "decode_colours",
     "episode_at",
     "find_map_yamls",
+    "floor_of_points",
     "generate_building",
     "journal_path_for",
     "load_report",
@@ -234,6 +240,7 @@ _WHERE: dict[str, str] = {
     "decode_colours": "zonda.sim._palette",
     "episode_at": "zonda.sim._episodes",
     "find_map_yamls": "zonda.sim._real_suite",
+    "floor_of_points": "zonda.sim._render",
     "generate_building": "zonda.sim._generator",
     "journal_path_for": "zonda.sim._records",
     "load_report": "zonda.sim._compare",
