@@ -261,7 +261,7 @@ def episode_figure(replay: Any, *, label_size: float = 7.0) -> Any:
     return fig
 
 
-def episode_png(replay: Any, *, dpi: int = 80) -> bytes:
+def episode_png(replay: Any, *, dpi: int = 100) -> bytes:
     """[`episode_figure`][zonda.report.episode_figure] as PNG bytes."""
     import matplotlib.pyplot as plt
 
