@@ -29,6 +29,7 @@ def test_report_prints_progress_while_it_re_simulates(
     monkeypatch: pytest.MonkeyPatch,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
+    pytest.importorskip("matplotlib")
     import zonda.sim
 
     real, small = zonda.sim.SimEnv, reports["sim"]

@@ -10,8 +10,10 @@ from zonda.errors import InvalidInputError
 from zonda.sim import (
     CLASSES,
     SimEnv,
+    floor_of_points,
     generate_building,
     make_episodes,
+    render_top_down,
     save_top_down_png,
     top_down_image,
 )
@@ -46,3 +48,34 @@ def test_png_with_trajectory_and_pedestrian(tmp_path):
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
     with pytest.raises(InvalidInputError, match="trajectory must have shape"):
         save_top_down_png(tmp_path / "bad.png", env.building, trajectory=np.zeros((3, 2)))
+
+
+def test_floor_of_points_splits_a_climb_half_way_up():
+    b = generate_building(4, floors=2)
+    z0, z1 = (float(z) for z in b.floor_z_m)
+    z = np.linspace(z0, z1, 11)
+    points = np.column_stack([np.ones(11), np.ones(11), z])
+    floors = floor_of_points(b, points)
+    assert floors.tolist() == [0] * 6 + [1] * 5 or floors.tolist() == [0] * 5 + [1] * 6
+    with pytest.raises(InvalidInputError, match="points must have shape"):
+        floor_of_points(b, np.zeros((3, 2)))
+
+
+def test_each_floor_draws_only_its_own_part_of_the_path():
+    pytest.importorskip("matplotlib")
+    import matplotlib.pyplot as plt
+
+    b = generate_building(4, floors=2)
+    z0, z1 = (float(z) for z in b.floor_z_m)
+    path = np.array([[1.0, 1.0, z0], [2.0, 1.0, z0], [3.0, 1.0, z1], [4.0, 1.0, z1]])
+    drawn = {}
+    for floor in (0, 1):
+        fig = render_top_down(b, floor=floor, trajectory=path, target="bed")
+        ax = fig.axes[0]
+        line = next(li for li in ax.get_lines() if li.get_label() == "robot path")
+        drawn[floor] = np.isfinite(np.asarray(line.get_xdata(), dtype=float))
+        labels = {t.get_text() for t in ax.get_legend().get_texts()}
+        assert ("start" in labels) == (floor == 0) and ("end" in labels) == (floor == 1)
+        plt.close(fig)
+    assert drawn[0].tolist() == [True, True, False, False]
+    assert drawn[1].tolist() == [False, False, True, True]

@@ -56,8 +56,8 @@ def belief_image(floor_map: Any) -> UInt8Array:
     --------
     >>> from zonda.maps import FloorMap
     >>> img = belief_image(FloorMap.create((0.0, 0.0), 0.0))
-    >>> img.shape[2], img.dtype, tuple(img[0, 0])
-    (3, dtype('uint8'), (190, 190, 190))
+    >>> img.shape[2], img.dtype, img[0, 0].tolist()
+    (3, dtype('uint8'), [190, 190, 190])
     """
     from zonda.maps import FloorMap
 
