@@ -67,6 +67,7 @@ nav:
       - Habitat ObjectNav: guide/habitat.md
       - Buildings from real ROS maps: guide/real-maps.md
       - Run benchmarks on a cluster: guide/cluster.md
+      - The benchmark report page: guide/report.md
   - The method:
       - Maps: method/maps.md
       - Frontiers: method/frontiers.md
@@ -85,6 +86,7 @@ nav:
       - Core: reference/api/core.md
       - zonda.frontiers: reference/api/frontiers.md
       - zonda.maps: reference/api/maps.md
+      - zonda.report: reference/api/report.md
       - zonda.ros: reference/api/ros.md
       - zonda.sim: reference/api/sim.md
       - zonda.testing: reference/api/testing.md
