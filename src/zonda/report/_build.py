@@ -31,6 +31,7 @@ from zonda.report._page import (
     page,
     results_table_html,
 )
+from zonda.report._pictures import episode_png
 from zonda.report._replay import PRESETS, replay_episode
 
 __all__ = [
@@ -190,97 +191,98 @@ def select_failures(
     return chosen, sorted(left, key=lambda p: (list(data["variants"]).index(p[0]), p[1]))
 
 
-def _png_base64(replay: Any) -> str | None:
+def _has_matplotlib() -> bool:
     try:
         import matplotlib  # noqa: F401
     except ImportError:
-        return None
-    from zonda.report._pictures import episode_png
+        return False
+    return True
 
-    return base64.b64encode(episode_png(replay)).decode("ascii")
+
+def _episode_section(
+    item: ReportInput, variant: str, index: int, settings: Mapping[str, Any]
+) -> str:
+    """A failed episode's article: re-simulated, with its picture, or a note why not."""
+    data = item.data
+    eps = data["variants"][variant]["episodes"]
+    stored = eps[index]
+    try:
+        replay = replay_episode(
+            stored,
+            suite=str(data["suite"]),
+            seed=int(data["seed"]),
+            n=len(eps),
+            index=index,
+            variant=variant,
+            preset=item.preset,
+            **settings,
+        )
+    except InvalidInputError as exc:
+        return episode_html(
+            report=item.label,
+            variant=variant,
+            stored=stored,
+            png_base64=None,
+            reproduced=True,
+            differences=(),
+            stop_reason=None,
+            last_events=(),
+            note=f"Not re-simulated: {exc}",
+        )
+    png = episode_png(replay) if _has_matplotlib() else None
+    return episode_html(
+        report=item.label,
+        variant=variant,
+        stored=stored,
+        png_base64=None if png is None else base64.b64encode(png).decode("ascii"),
+        reproduced=replay.reproduced,
+        differences=replay.differences,
+        stop_reason=replay.stop_reason,
+        last_events=[(e.step, str(e.kind), e.message) for e in replay.events[-_LAST_EVENTS:]],
+    )
+
+
+def _left_out_note(item: ReportInput, left: list[tuple[str, int]], max_failures: int) -> str:
+    episodes = item.data["variants"]
+    names = ", ".join(
+        escape(f"{episodes[v]['episodes'][i].get('episode_id')} ({v}, ")
+        + escape(f"{_outcome(episodes[v]['episodes'][i])})")
+        for v, i in left
+    )
+    return (
+        f"<p class='note'>{len(left)} failed episode(s) of <code>{escape(item.label)}</code> "
+        f"are not pictured (at most {max_failures} of each report are re-simulated; raise "
+        "<code>--max-failures</code> for more; runner failures are never re-simulated): "
+        f"{names}.</p>"
+    )
 
 
 def _failures_html(
-    item: ReportInput,
+    items: list[ReportInput],
     max_failures: int,
     settings: Mapping[str, Any],
     progress: Progress | None,
-    counter: list[int],
-    total: int,
 ) -> str:
-    data = item.data
-    chosen, left = select_failures(data, max_failures)
-    suite, seed = str(data["suite"]), int(data["seed"])
     parts = []
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError:
+    if not _has_matplotlib():
         parts.append(
             "<p class='note'>No pictures: install the <code>viz</code> extra (matplotlib) to "
             "draw the agent's maps.</p>"
         )
-    for vname, index in chosen:
-        eps = data["variants"][vname]["episodes"]
-        stored = eps[index]
-        counter[0] += 1
-        if progress is not None:
-            progress(counter[0], total, str(stored.get("episode_id")))
-        try:
-            replay = replay_episode(
-                stored,
-                suite=suite,
-                seed=seed,
-                n=len(eps),
-                index=index,
-                variant=vname,
-                preset=item.preset,
-                **settings,
-            )
-        except InvalidInputError as exc:
-            parts.append(
-                episode_html(
-                    report=item.label,
-                    variant=vname,
-                    stored=stored,
-                    png_base64=None,
-                    reproduced=True,
-                    differences=(),
-                    stop_reason=None,
-                    last_events=(),
-                    note=f"Not re-simulated: {exc}",
-                )
-            )
-            continue
-        events = [(e.step, str(e.kind), e.message) for e in replay.events[-_LAST_EVENTS:]]
-        parts.append(
-            episode_html(
-                report=item.label,
-                variant=vname,
-                stored=stored,
-                png_base64=_png_base64(replay),
-                reproduced=replay.reproduced,
-                differences=replay.differences,
-                stop_reason=replay.stop_reason,
-                last_events=events,
-            )
-        )
-    if left:
-        names = ", ".join(
-            escape(
-                f"{data['variants'][v]['episodes'][i].get('episode_id')} ({v}, "
-                f"{_outcome(data['variants'][v]['episodes'][i])})"
-            )
-            for v, i in left
-        )
-        parts.insert(
-            0,
-            f"<p class='note' id='{escape(item.label)}-left-out'>{len(left)} failed "
-            f"episode(s) of <code>{escape(item.label)}</code> are not pictured (at most "
-            f"{max_failures} are re-simulated; raise <code>--max-failures</code> for more; "
-            f"runner failures are never re-simulated): {names}.</p>",
-        )
-    if not chosen and not left:
-        parts.append(f"<p>No failed episodes in <code>{escape(item.label)}</code>.</p>")
+    selections = [select_failures(item.data, max_failures) for item in items]
+    total = sum(len(chosen) for chosen, _ in selections)
+    done = 0
+    for item, (chosen, left) in zip(items, selections, strict=True):
+        if not chosen and not left:
+            parts.append(f"<p>No failed episodes in <code>{escape(item.label)}</code>.</p>")
+        if left:
+            parts.append(_left_out_note(item, left, max_failures))
+        for variant, index in chosen:
+            done += 1
+            if progress is not None:
+                episode_id = item.data["variants"][variant]["episodes"][index].get("episode_id")
+                progress(done, total, str(episode_id))
+            parts.append(_episode_section(item, variant, index, settings))
     return "".join(parts)
 
 
@@ -378,11 +380,7 @@ def build_report(
         "perception": perception,
         "episode_kwargs": episode_kwargs,
     }
-    total = sum(len(select_failures(item.data, max_failures)[0]) for item in items)
-    counter = [0]
-    failures = "".join(
-        _failures_html(item, max_failures, settings, progress, counter, total) for item in items
-    )
+    failures = _failures_html(items, max_failures, settings, progress)
     sections.append(("failed-episodes", "Failed episodes", failures))
     return page("zonda benchmark report", sections)
 
