@@ -151,6 +151,13 @@ def test_a_report_without_suite_or_seed_is_named(
         build_report(helpers.copy_report(tmp_path / "x.json", data))
 
 
+def test_a_dictionary_with_bad_records_is_refused(reports: dict[str, Any]) -> None:
+    data = copy.deepcopy(reports["a"])
+    data["variants"]["full"]["episodes"][0]["spl"] = "high"
+    with pytest.raises(InvalidInputError, match="variant 'full' of report 'report' must list"):
+        build_report(data)
+
+
 def test_mismatched_pairs_are_named(reports: dict[str, Any], tmp_path: Path, helpers: Any) -> None:
     other = copy.deepcopy(reports["b"])
     other["suite"] = "dyna"

@@ -100,11 +100,15 @@ def _load(
     for vname, v in variants.items():
         eps = v.get("episodes") if isinstance(v, Mapping) else None
         if not isinstance(eps, list) or not all(
-            isinstance(e, Mapping) and isinstance(e.get("success"), bool) for e in eps
+            isinstance(e, Mapping)
+            and isinstance(e.get("episode_id"), str)
+            and isinstance(e.get("success"), bool)
+            and isinstance(e.get("spl"), int | float)
+            for e in eps
         ):
             raise InvalidInputError(
-                f"variant {vname!r} of {name} {label!r} must list episode records with a "
-                "bool 'success'"
+                f"variant {vname!r} of {name} {label!r} must list episode records with "
+                "episode_id, success and spl"
             )
     return ReportInput(label, data, preset)
 
