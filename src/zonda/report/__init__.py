@@ -26,7 +26,13 @@ if TYPE_CHECKING:  # pragma: no cover
     )
     from zonda.report._page import FAILURE_TEXT, OUTCOME_COLOURS, VariantRow
     from zonda.report._pictures import BELIEF_COLOURS, belief_image, episode_figure, episode_png
-    from zonda.report._replay import PRESETS, EpisodeReplay, replay_episode, variant_config
+    from zonda.report._replay import (
+        PRESETS,
+        EpisodeReplay,
+        MapView,
+        replay_episode,
+        variant_config,
+    )
 
 __all__ = [
     "BELIEF_COLOURS",
@@ -35,6 +41,7 @@ __all__ = [
     "OUTCOME_COLOURS",
     "PRESETS",
     "EpisodeReplay",
+    "MapView",
     "ReportInput",
     "VariantRow",
     "belief_image",
@@ -55,6 +62,7 @@ _WHERE: dict[str, str] = {
     "OUTCOME_COLOURS": "zonda.report._page",
     "PRESETS": "zonda.report._replay",
     "EpisodeReplay": "zonda.report._replay",
+    "MapView": "zonda.report._replay",
     "ReportInput": "zonda.report._build",
     "VariantRow": "zonda.report._page",
     "belief_image": "zonda.report._pictures",
