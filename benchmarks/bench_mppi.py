@@ -43,7 +43,7 @@ def build_problem(k: int, t: int) -> dict[str, Any]:
     import numpy as np
 
     from zonda.config import MPPIConfig
-    from zonda.control._mppi import ObstacleField
+    from zonda.control import ObstacleField
     from zonda.geometry import GridSpec
 
     grid = GridSpec((-2.0, -4.0), 0.05, (160, 240))
@@ -68,7 +68,7 @@ def build_problem(k: int, t: int) -> dict[str, Any]:
 
 
 def make_zonda(problem: dict[str, Any]) -> Any:
-    from zonda.control._mppi import MPPIController
+    from zonda.control import MPPIController
 
     ctrl = MPPIController(problem["cfg"], rng=0)
 
@@ -89,7 +89,7 @@ def make_torch(problem: dict[str, Any]) -> Any:
     import torch
     from pytorch_mppi import MPPI
 
-    from zonda.control._mppi import _local_path, _path_distance
+    from zonda.control._mppi_path import local_path, path_distance
 
     cfg = problem["cfg"]
     k, t = cfg.num_samples, cfg.horizon_steps
@@ -102,10 +102,10 @@ def make_torch(problem: dict[str, Any]) -> Any:
     # the same squared path distance grid as zonda's (here on the map grid, built once)
     v_max = cfg.v_limits_mps[1]
     reach = v_max * dt * t + cfg.lookahead_m
-    lp = _local_path(problem["path"], np.zeros(2), spacing=0.1, reach=1e9, lookahead=1.0)
+    lp = local_path(problem["path"], np.zeros(2), spacing=0.1, reach=1e9, lookahead=1.0)
     rows, cols = np.meshgrid(np.arange(grid.shape[0]), np.arange(grid.shape[1]), indexing="ij")
     cells = grid.cell_to_world(np.stack([rows.ravel(), cols.ravel()], axis=1)).astype(np.float32)
-    dist, _ = _path_distance(cells[:, 0].copy(), cells[:, 1].copy(), lp)
+    dist, _ = path_distance(cells[:, 0].copy(), cells[:, 1].copy(), lp)
     path_d2 = torch.from_numpy(np.square(dist))
     path_pts = torch.from_numpy(lp.points)
     path_arc = torch.from_numpy(lp.arc_m)

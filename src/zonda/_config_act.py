@@ -152,6 +152,13 @@ class MPPIConfig(_Section):
         description="The heading cost is active while the robot faces farther than this away.",
     )
 
+    backend: Literal["numpy", "numba", "auto"] = Field(
+        "numpy",
+        description="Rollout and cost backend: 'numpy', or 'numba' (optional extra 'fast'), one "
+        "compiled pass per sample with the same cost terms, equal to the NumPy costs up to float32 "
+        "rounding but not bit for bit, so commands can differ; 'auto' takes numba when installed.",
+    )
+
     max_rollout_states: int = Field(
         4_000_000,
         ge=1,

@@ -25,7 +25,8 @@ from zonda.control import (
     sample_grid_bilinear,
     signed_distance_field,
 )
-from zonda.control._mppi import _local_path, _path_grid_field, _Workspace
+from zonda.control._mppi_path import local_path, path_grid_field
+from zonda.control._mppi_workspace import Workspace
 from zonda.errors import InvalidInputError
 from zonda.geometry import GridSpec
 from zonda.testing.strategies import grid_specs, occupancy_grids, world_points
@@ -465,9 +466,9 @@ def test_mppi_weights():
 def test_path_field_is_the_squared_distance_to_the_polyline():
     path = np.array([[0.0, 0.0], [1.0, 0.5], [1.5, -1.0], [3.0, -1.0]])
     origin = np.array([0.3, 0.1])  # robot-centred: the window keeps 0.5 m behind the robot
-    lp = _local_path(path, origin, spacing=0.1, reach=10.0, lookahead=1.0)
+    lp = local_path(path, origin, spacing=0.1, reach=10.0, lookahead=1.0)
     centres = np.linspace(-1.0, 1.0, 21, dtype=np.float32)
-    got = _path_grid_field(centres, lp, _Workspace(1, 1))
+    got = path_grid_field(centres, lp, Workspace(1, 1))
     px, py = np.meshgrid(centres + origin[0], centres + origin[1])  # rows along y, cols along x
     pts = np.stack([px.ravel(), py.ravel()], axis=1)
     a, b = path[:-1], path[1:]

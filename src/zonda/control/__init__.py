@@ -33,17 +33,15 @@ if TYPE_CHECKING:  # pragma: no cover
         path_from_predecessors,
     )
     from zonda.control._gridpath import GridPath, octile_distance, path_length_m
-    from zonda.control._mppi import (
-        COST_TERMS,
-        MPPIController,
-        MPPIResult,
+    from zonda.control._mppi import MPPIController, MPPIResult
+    from zonda.control._mppi_costs import COST_TERMS
+    from zonda.control._mppi_fields import (
         ObstacleField,
-        interpolate_predictions,
-        mppi_weights,
-        rollout_unicycle,
         sample_grid_bilinear,
         signed_distance_field,
     )
+    from zonda.control._mppi_people import interpolate_predictions
+    from zonda.control._mppi_rollout import mppi_weights, rollout_unicycle
     from zonda.control._navigator import (
         MotionCheck,
         NavEvent,
@@ -94,7 +92,7 @@ __all__ = [
 
 # Where each name lives: the module is imported on first access (see zonda._lazy).
 _WHERE: dict[str, str] = {
-    "COST_TERMS": "zonda.control._mppi",
+    "COST_TERMS": "zonda.control._mppi_costs",
     "GeodesicField": "zonda.control._grid",
     "GridPath": "zonda.control._gridpath",
     "MPPIConfig": "zonda.config",
@@ -103,7 +101,7 @@ _WHERE: dict[str, str] = {
     "MotionCheck": "zonda.control._navigator",
     "NavEvent": "zonda.control._navigator",
     "Navigator": "zonda.control._navigator",
-    "ObstacleField": "zonda.control._mppi",
+    "ObstacleField": "zonda.control._mppi_fields",
     "PeopleLayers": "zonda.control._navigator",
     "StuckDetector": "zonda.control._discrete",
     "StuckStep": "zonda.control._discrete",
@@ -114,22 +112,22 @@ _WHERE: dict[str, str] = {
     "geodesic_field": "zonda.control._grid",
     "geodesic_neighbour_graph": "zonda.control._grid",
     "geodesic_pairwise": "zonda.control._grid",
-    "interpolate_predictions": "zonda.control._mppi",
+    "interpolate_predictions": "zonda.control._mppi_people",
     "is_stuck": "zonda.control._discrete",
     "load_movingai_map": "zonda.io",
     "load_movingai_scenarios": "zonda.io",
     "load_ros_occupancy_map": "zonda.io",
     "lookahead_point": "zonda.control._discrete",
-    "mppi_weights": "zonda.control._mppi",
+    "mppi_weights": "zonda.control._mppi_rollout",
     "next_discrete_action": "zonda.control._discrete",
     "octile_distance": "zonda.control._gridpath",
     "path_from_predecessors": "zonda.control._grid",
     "path_length_m": "zonda.control._gridpath",
     "path_to_discrete_actions": "zonda.control._discrete",
     "project_on_path": "zonda.control._discrete",
-    "rollout_unicycle": "zonda.control._mppi",
-    "sample_grid_bilinear": "zonda.control._mppi",
-    "signed_distance_field": "zonda.control._mppi",
+    "rollout_unicycle": "zonda.control._mppi_rollout",
+    "sample_grid_bilinear": "zonda.control._mppi_fields",
+    "signed_distance_field": "zonda.control._mppi_fields",
     "step_is_free": "zonda.control._discrete",
 }
 
