@@ -283,7 +283,9 @@ class MPPIController:
             self.reset()
             result = self._stop_result(state, lp.lookahead)
             return self._with_rollouts(result, return_rollouts, states, total, origin)
-        best_v, best_w, traj, best_terms = self._update(v, w, states, terms, total, free, scene)
+        best_v, best_w, traj, best_terms = self._update(
+            v, w, states, terms, total, free, scene, yaw0
+        )
         self._nom_v[:-1] = best_v[1:]
         self._nom_v[-1] = best_v[-1]
         self._nom_w[:-1] = best_w[1:]
@@ -390,6 +392,7 @@ class MPPIController:
         total: Float32Array,
         free: BoolArray,
         scene: Scene,
+        yaw0: Any,
     ) -> tuple[Float32Array, Float32Array, Float32Array, dict[str, Float32Array]]:
         """The MPPI update: controls (T,) each, robot-centred trajectory (T + 1, 3), its terms.
 
@@ -401,7 +404,7 @@ class MPPIController:
         best_v = np.einsum("tk,k->t", v, weights)
         best_w = np.einsum("tk,k->t", w, weights)
         bv, bw = best_v[:, None], best_w[:, None]
-        best = rollout_into(bv, bw, F32(0.0), F32(0.0), states[2][0, 0], self._dt, self._ws1)
+        best = rollout_into(bv, bw, F32(0.0), F32(0.0), yaw0, self._dt, self._ws1)
         best_terms, best_collided = self._costs.evaluate(best, bv, bw, scene, self._ws1)
         if not best_collided[0]:
             return best_v, best_w, np.stack([s[:, 0] for s in best], axis=1), best_terms

@@ -15,11 +15,22 @@ import numpy as np
 
 from zonda._typing import BoolArray, Float32Array
 from zonda.control._mppi_costs import CostModel, Scene
-from zonda.control._mppi_kernels import TERM_ROWS, build_kernel
 from zonda.control._mppi_path import path_distance
 from zonda.control._mppi_workspace import F32, Workspace
 
-__all__ = ["FusedEvaluator", "numba_available"]
+__all__ = ["TERM_ROWS", "FusedEvaluator", "numba_available"]
+
+#: Rows of the kernel's ``sums`` output, by cost term.
+TERM_ROWS = {
+    "path": 0,
+    "heading": 1,
+    "goal": 2,
+    "obstacle": 3,
+    "pedestrian": 4,
+    "effort": 5,
+    "smoothness": 6,
+    "control": 7,
+}
 
 _lock = threading.Lock()
 _kernel: list[Callable[..., None]] = []  # the compiled kernel, once built
@@ -34,9 +45,10 @@ def numba_available() -> bool:
 def _compiled() -> Callable[..., None]:
     with _lock:
         if not _kernel:
-            import numba  # lazily: an optional, heavy package
+            # lazily: the kernels module imports numba, an optional and heavy package
+            from zonda.control._mppi_kernels import rollout_costs_kernel
 
-            _kernel.append(build_kernel(numba.njit))
+            _kernel.append(rollout_costs_kernel)
         return _kernel[0]
 
 
@@ -62,6 +74,9 @@ class FusedEvaluator:
         self.kernel = _compiled()
         origin, res, shape = model.path_grid
         self._path_grid = _grid_params(shape, origin, res)
+        cfg = model.config
+        w_max = max(abs(cfg.w_limits_radps[0]), abs(cfg.w_limits_radps[1]))
+        self._small_turns = w_max * cfg.dt_s <= 0.5  # the samples are clipped to the limits
 
     def __call__(
         self, v: Float32Array, w: Float32Array, yaw0: Any, dt: Any, scene: Scene, ws: Workspace
@@ -98,6 +113,7 @@ class FusedEvaluator:
                 m.safe,
                 scene.last_u[0],
                 scene.last_u[1],
+                self._small_turns,
             ],
             dtype=F32,
         )
