@@ -1,4 +1,4 @@
-"""Benchmark of zonda's NumPy MPPI against pytorch_mppi on the same diff-drive problem.
+"""Benchmark of zonda's MPPI (NumPy and numba backends) against pytorch_mppi on one problem.
 
 The problem (DESIGN.md 4.5, issue 8): a unicycle at the origin follows a straight 8 m path past
 4 circular obstacles (a 0.05 m signed distance grid) and 5 pedestrians whose constant-velocity
@@ -13,7 +13,9 @@ pedestrians, progress, smoothness) is vectorised over K x T in its terminal cost
 fastest way to write this problem for it. Its path field is precomputed once (zonda rebuilds its
 robot-centred path field on every call), so the comparison does not favour zonda.
 
-Each number is the median over the iterations, wall clock and CPU time
+zonda runs with its default NumPy backend and, when numba is installed, with
+``MPPIConfig(backend="numba")``; every time is printed with its ratio to pytorch_mppi's in the
+same run. Each number is the median over the iterations, wall clock and CPU time
 (``time.process_time``, all threads of the process). Runs single-thread (``OMP_NUM_THREADS=1``,
 ``torch.set_num_threads(1)``; iterations of the two interleaved so both see the same machine
 load) and with the default thread count (in blocks, so that torch's spinning OpenMP workers are
@@ -67,10 +69,10 @@ def build_problem(k: int, t: int) -> dict[str, Any]:
     }
 
 
-def make_zonda(problem: dict[str, Any]) -> Any:
+def make_zonda(problem: dict[str, Any], backend: str = "numpy") -> Any:
     from zonda.control import MPPIController
 
-    ctrl = MPPIController(problem["cfg"], rng=0)
+    ctrl = MPPIController(problem["cfg"].model_copy(update={"backend": backend}), rng=0)
 
     def step() -> tuple[float, float]:
         res = ctrl.command(
@@ -202,23 +204,27 @@ def make_torch(problem: dict[str, Any]) -> Any:
 
 
 def child(threads: str, iters: int) -> None:
+    import importlib.util
+
     import torch
 
     if threads == "1":
         torch.set_num_threads(1)
+    have_numba = importlib.util.find_spec("numba") is not None
     out: dict[str, Any] = {"torch_threads": torch.get_num_threads(), "shapes": []}
     for k, t in SHAPES:
         problem = build_problem(k, t)
-        z_step = make_zonda(problem)
-        t_step = make_torch(problem)
-        for _ in range(3):  # warm up both
-            z_step()
-            t_step()
-        wall: dict[str, list[float]] = {"zonda": [], "pytorch_mppi": []}
-        cpu: dict[str, list[float]] = {"zonda": [], "pytorch_mppi": []}
+        runs = [("zonda", make_zonda(problem))]
+        if have_numba:
+            runs.append(("zonda numba", make_zonda(problem, "numba")))
+        runs.append(("pytorch_mppi", make_torch(problem)))
+        for _ in range(3):  # warm up all (the numba kernel compiles or loads its cache)
+            for _, fn in runs:
+                fn()
+        wall: dict[str, list[float]] = {name: [] for name, _ in runs}
+        cpu: dict[str, list[float]] = {name: [] for name, _ in runs}
         cmds: dict[str, tuple[float, float]] = {}
-        runs = (("zonda", z_step), ("pytorch_mppi", t_step))
-        # single thread: interleave iterations (both see the same load). With several threads
+        # single thread: interleave iterations (all see the same load). With several threads
         # torch's OpenMP workers keep spinning after each call and would be charged to zonda's
         # next iteration (CPU time counts every thread of the process): run in blocks instead.
         order = (
@@ -285,24 +291,36 @@ def main() -> None:
         label = "1 thread" if threads == "1" else f"default threads (torch {data['torch_threads']})"
         how = "interleaved" if threads == "1" else "in blocks"
         print(f"\n== {label}; median of {iters} iterations, {how} ==")
-        print(
-            f"{'K':>5} {'T':>3} {'clock':>5} {'zonda ms':>9} {'pytorch_mppi ms':>16} {'ratio':>6}"
-        )
+        print("   each zonda time is followed by pytorch_mppi's time divided by it")
+        names = list(data["shapes"][0]["wall_ms"])
+        print(f"{'K':>5} {'T':>3} {'clock':>5} " + " ".join(f"{n:>20}" for n in names))
         for row in data["shapes"]:
             for clock in ("wall_ms", "cpu_ms"):
-                z = row[clock]["zonda"]
-                p = row[clock]["pytorch_mppi"]
+                base = row[clock]["pytorch_mppi"]
+                cells = [
+                    f"{row[clock][n]:>9.2f} ms"
+                    + (f" {base / row[clock][n]:>5.1f}x" if n != "pytorch_mppi" else " " * 7)
+                    for n in names
+                ]
                 print(
-                    f"{row['K']:>5} {row['T']:>3} {clock[:-3]:>5} {z:>9.2f} {p:>16.2f} "
-                    f"{p / z:>5.1f}x"
+                    f"{row['K']:>5} {row['T']:>3} {clock[:-3]:>5} "
+                    + " ".join(f"{c:>20}" for c in cells)
                 )
             print(f"      last commands (v, w): {row['last_command']}")
         nav2 = data["shapes"][-1]
-        verdict = "under" if nav2["wall_ms"]["zonda"] < 33.0 else "OVER"
-        print(
-            f"zonda at Nav2's shape K={nav2['K']} T={nav2['T']}: "
-            f"{nav2['wall_ms']['zonda']:.1f} ms wall, {verdict} the 33 ms (30 Hz) budget"
-        )
+        for n in names[:-1]:
+            ms = nav2["wall_ms"][n]
+            ratio = nav2["wall_ms"]["pytorch_mppi"] / ms
+            cpu_ms = nav2["cpu_ms"][n]
+            cpu_ratio = nav2["cpu_ms"]["pytorch_mppi"] / cpu_ms
+            print(
+                f"{n} at K={nav2['K']} T={nav2['T']}: {ms:.1f} ms wall ({cpu_ms:.1f} ms CPU), "
+                f"{ratio:.1f}x ({cpu_ratio:.1f}x CPU) pytorch_mppi; targets <= 12 ms "
+                f"({'met' if ms <= 12.0 else 'NOT met'} by wall, "
+                f"{'met' if cpu_ms <= 12.0 else 'NOT met'} by CPU) and >= 5x "
+                f"({'met' if ratio >= 5.0 else 'NOT met'} by wall, "
+                f"{'met' if cpu_ratio >= 5.0 else 'NOT met'} by CPU)"
+            )
 
 
 if __name__ == "__main__":

@@ -72,7 +72,7 @@ def test_numba_backend_matches_the_numpy_costs():
 @pytest.mark.parametrize("w_limit", [1.5, 8.0])  # |w dt| <= 0.5 (series) and beyond (cos, sin)
 def test_kernel_as_plain_python_matches_the_numpy_costs(monkeypatch, w_limit):
     from zonda.control import _mppi_fused
-    from zonda.control._mppi_kernels import advance, bilinear, rollout_costs_kernel
+    from zonda.control._mppi_kernels import advance, bilinear, progress_arcs, rollout_costs_kernel
 
     # the kernel's own code, uncompiled: its helpers are looked up as module globals
     plain = getattr(rollout_costs_kernel, "py_func", rollout_costs_kernel)
@@ -81,7 +81,8 @@ def test_kernel_as_plain_python_matches_the_numpy_costs(monkeypatch, w_limit):
     monkeypatch.setitem(kernels, "advance", getattr(advance, "py_func", advance))
     monkeypatch.setattr(_mppi_fused, "numba_available", lambda: True)
     monkeypatch.setattr(mppi_module, "numba_available", lambda: True)
-    monkeypatch.setattr(_mppi_fused, "_compiled", lambda: plain)
+    plain_progress = getattr(progress_arcs, "py_func", progress_arcs)
+    monkeypatch.setattr(_mppi_fused, "_compiled", lambda: (plain, plain_progress))
     cfg = MPPIConfig(num_samples=24, horizon_steps=8, w_limits_radps=(-w_limit, w_limit))
     assert_same_plans(run(cfg), run(cfg.model_copy(update={"backend": "numba"})))
 

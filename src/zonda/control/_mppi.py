@@ -271,11 +271,7 @@ class MPPIController:
             return self._stop_result(state, None)
         scene = self._scene(lp, obstacle_field, origin, peds, yaw0)
         v, w = self._sample()
-        if self._fused is not None:
-            states, terms, collided = self._fused(v, w, yaw0, self._dt, scene, self._ws)
-        else:
-            states = rollout_into(v, w, F32(0.0), F32(0.0), yaw0, self._dt, self._ws)
-            terms, collided = self._costs.evaluate(states, v, w, scene, self._ws)
+        states, terms, collided = self._evaluate(v, w, yaw0, scene, self._ws)
         total = np.sum(np.stack(list(terms.values())), axis=0)
         free = ~collided
         n_free = int(np.count_nonzero(free))
@@ -383,6 +379,17 @@ class MPPIController:
         np.clip(w, *self._w_lim, out=w)
         return v, w
 
+    def _evaluate(
+        self, v: Float32Array, w: Float32Array, yaw0: Any, scene: Scene, ws: Workspace
+    ) -> tuple[tuple[Float32Array, Float32Array, Float32Array], dict[str, Float32Array], BoolArray]:
+        """Rollouts of controls (T, K) from the robot (states (T + 1, K) each, in ``ws``),
+        their weighted cost terms (K,) each and collision flags (K,), with this backend."""
+        if self._fused is not None:
+            return self._fused(v, w, yaw0, self._dt, scene, ws)
+        states = rollout_into(v, w, F32(0.0), F32(0.0), yaw0, self._dt, ws)
+        terms, collided = self._costs.evaluate(states, v, w, scene, ws)
+        return states, terms, collided
+
     def _update(
         self,
         v: Float32Array,
@@ -403,9 +410,9 @@ class MPPIController:
         # einsum, not BLAS: a threaded BLAS on these small products costs more than it saves
         best_v = np.einsum("tk,k->t", v, weights)
         best_w = np.einsum("tk,k->t", w, weights)
-        bv, bw = best_v[:, None], best_w[:, None]
-        best = rollout_into(bv, bw, F32(0.0), F32(0.0), yaw0, self._dt, self._ws1)
-        best_terms, best_collided = self._costs.evaluate(best, bv, bw, scene, self._ws1)
+        bv = np.ascontiguousarray(best_v[:, None])
+        bw = np.ascontiguousarray(best_w[:, None])
+        best, best_terms, best_collided = self._evaluate(bv, bw, yaw0, scene, self._ws1)
         if not best_collided[0]:
             return best_v, best_w, np.stack([s[:, 0] for s in best], axis=1), best_terms
         k = int(np.flatnonzero(free)[np.argmin(total[free])])

@@ -33,7 +33,7 @@ TERM_ROWS = {
 }
 
 _lock = threading.Lock()
-_kernel: list[Callable[..., None]] = []  # the compiled kernel, once built
+_kernel: list[Callable[..., None]] = []  # the compiled kernels, once built
 _NO_CORNERS = np.zeros((0, 4), dtype=F32)
 
 
@@ -42,14 +42,15 @@ def numba_available() -> bool:
     return importlib.util.find_spec("numba") is not None
 
 
-def _compiled() -> Callable[..., None]:
+def _compiled() -> tuple[Callable[..., None], Callable[..., None]]:
+    """The rollout-and-cost kernel and the progress kernel (numba compiles them lazily)."""
     with _lock:
         if not _kernel:
             # lazily: the kernels module imports numba, an optional and heavy package
-            from zonda.control._mppi_kernels import rollout_costs_kernel
+            from zonda.control._mppi_kernels import progress_arcs, rollout_costs_kernel
 
-            _kernel.append(rollout_costs_kernel)
-        return _kernel[0]
+            _kernel.extend([rollout_costs_kernel, progress_arcs])
+        return _kernel[0], _kernel[1]
 
 
 def _grid_params(shape: tuple[int, int], origin_xy: tuple[float, float], res: float) -> Any:
@@ -71,7 +72,7 @@ class FusedEvaluator:
 
     def __init__(self, model: CostModel) -> None:
         self.model = model
-        self.kernel = _compiled()
+        self.kernel, self.progress = _compiled()
         origin, res, shape = model.path_grid
         self._path_grid = _grid_params(shape, origin, res)
         cfg = model.config
@@ -139,7 +140,13 @@ class FusedEvaluator:
             sums,
             collided,
         )
-        _, arc_end = path_distance(ws.x[-1], ws.y[-1], lp)
+        if lp.points.shape[0] == 1:
+            _, arc_end = path_distance(ws.x[-1], ws.y[-1], lp)
+        else:
+            arc_end = np.empty(k, dtype=F32)
+            self.progress(
+                ws.x[-1], ws.y[-1], lp.points, lp.sq_norm, lp.seg_dir, lp.seg_len, lp.arc_m, arc_end
+            )
         terms = m.terms_from_sums({n: sums[r] for n, r in TERM_ROWS.items()}, arc_end, scene)
         terms["collision"] = np.where(collided, F32(m.config.w_collision), F32(0.0))
         return (ws.x, ws.y, ws.yaw), terms, collided

@@ -29,7 +29,7 @@ except ImportError:  # pragma: no cover - numba is optional
         return lambda f: f
 
 
-__all__ = ["BLOCK", "rollout_costs_kernel"]
+__all__ = ["BLOCK", "progress_arcs", "rollout_costs_kernel"]
 
 #: Samples the kernel advances together, step by step (their state stays in the L1 cache).
 BLOCK = 256
@@ -251,3 +251,42 @@ def rollout_costs_kernel(
             for r in range(8):
                 sums[r, k0 + b] = acc[r, b]
             collided[k0 + b] = least_clear[b] < floor or least_gap[b] < contact
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def progress_arcs(
+    px: Float32Array,
+    py: Float32Array,
+    points: Float32Array,
+    sq_norm: Float32Array,
+    seg_dir: Float32Array,
+    seg_len: Float32Array,
+    arc_m: Float32Array,
+    out: Float32Array,
+) -> None:
+    """Arc length of the projection of points (K,) on a polyline of M >= 2 points.
+
+    As [`path_distance`][zonda.control._mppi_path.path_distance]: the nearest vertex (by
+    ``|q|^2 - 2 p.q``), then the segment behind or ahead of it, whichever vertex is closer.
+    """
+    m = points.shape[0]
+    two = np.float32(-2.0)
+    for k in range(px.size):
+        x, y = px[k], py[k]
+        idx = 0
+        best = np.float32(np.inf)
+        for i in range(m):
+            val = x * (two * points[i, 0]) + y * (two * points[i, 1]) + sq_norm[i]
+            if val < best:
+                best = val
+                idx = i
+        prev_i = max(idx - 1, 0)
+        next_i = min(idx + 1, m - 1)
+        val_prev = x * (two * points[prev_i, 0]) + y * (two * points[prev_i, 1]) + sq_norm[prev_i]
+        val_next = x * (two * points[next_i, 0]) + y * (two * points[next_i, 1]) + sq_norm[next_i]
+        start = prev_i if val_prev < val_next else idx
+        along = (x - points[start, 0]) * seg_dir[start, 0] + (y - points[start, 1]) * seg_dir[
+            start, 1
+        ]
+        along = min(max(along, np.float32(0.0)), seg_len[start])
+        out[k] = arc_m[start] + along
