@@ -2,7 +2,7 @@
 
 The problem (DESIGN.md 4.5, issue 8): a unicycle at the origin follows a straight 8 m path past
 4 circular obstacles (a 0.05 m signed distance grid) and 5 pedestrians whose constant-velocity
-predictions are given at every rollout step (5 x T positions). Both controllers sample the same
+predictions are given at every rollout step (5 x T positions). All controllers sample the same
 number of control sequences (K) over the same horizon (T) with the same noise, limits,
 temperature and cost terms (path distance from the same squared-distance grid, progress, goal,
 obstacle clearance and collision, pedestrian proximity and contact at the matching time step,
@@ -17,9 +17,9 @@ zonda runs with its default NumPy backend and, when numba is installed, with
 ``MPPIConfig(backend="numba")``; every time is printed with its ratio to pytorch_mppi's in the
 same run. Each number is the median over the iterations, wall clock and CPU time
 (``time.process_time``, all threads of the process). Runs single-thread (``OMP_NUM_THREADS=1``,
-``torch.set_num_threads(1)``; iterations of the two interleaved so both see the same machine
-load) and with the default thread count (in blocks, so that torch's spinning OpenMP workers are
-not charged to zonda), each in a fresh interpreter.
+``torch.set_num_threads(1)``; iterations of the contestants interleaved so all see the same
+machine load) and with the default thread count (in blocks, so that torch's spinning OpenMP
+workers are not charged to zonda), each in a fresh interpreter.
 
 Run: ``python benchmarks/bench_mppi.py`` (``--quick`` for fewer iterations).
 """

@@ -19,8 +19,9 @@ Everything is vectorised over the ``K`` samples and computed in float32 on step-
 ``(T, K)`` arrays. This module holds the controller; the rollout and the sample weights live in
 `zonda.control._mppi_rollout`, the cost terms in `zonda.control._mppi_costs`, the obstacle
 field in `zonda.control._mppi_fields`, the path geometry in `zonda.control._mppi_path` and the
-pedestrian predictions in `zonda.control._mppi_people`. Dimension names: ``K`` samples, ``T``
-steps, ``N`` pedestrians, ``M`` path points.
+pedestrian predictions in `zonda.control._mppi_people`; the optional numba backend
+(``MPPIConfig.backend``) in `zonda.control._mppi_fused` and `zonda.control._mppi_kernels`.
+Dimension names: ``K`` samples, ``T`` steps, ``N`` pedestrians, ``M`` path points.
 """
 
 from __future__ import annotations

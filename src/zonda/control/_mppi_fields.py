@@ -1,8 +1,9 @@
 """Static obstacles for MPPI: a signed distance field of the map, sampled bilinearly in float32.
 
 The hot path samples a field at ``(T, K)`` rollout states through a *corner table*: for every
-cell the four values a bilinear lookup whose lower-left corner is that cell needs, side by
-side, so one gather fetches all four instead of four gathers (see `bilinear_into`).
+cell the four bilinear coefficients of the square between its centre and its neighbours',
+side by side, so one gather fetches all four instead of four gathers (see `corner_table` and
+`bilinear_into`).
 """
 
 from __future__ import annotations

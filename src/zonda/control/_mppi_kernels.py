@@ -2,7 +2,7 @@
 
 One pass over blocks of samples integrates the unicycle and accumulates every step-wise cost
 term, so no ``(T, K)`` temporary is written except the states themselves. It computes the terms
-of [`CostModel.evaluate`][zonda.control._mppi_costs.CostModel.evaluate] (unscaled sums over the
+of `zonda.control._mppi_costs.CostModel.evaluate` (unscaled sums over the
 steps) in float32 but in a different order, so its costs agree with the NumPy path to float32
 rounding, not bit for bit. Only `zonda.control._mppi_fused` imports this module, when the
 numba backend is first used; without numba the functions stay plain Python (slow, but the
@@ -266,7 +266,7 @@ def progress_arcs(
 ) -> None:
     """Arc length of the projection of points (K,) on a polyline of M >= 2 points.
 
-    As [`path_distance`][zonda.control._mppi_path.path_distance]: the nearest vertex (by
+    As `zonda.control._mppi_path.path_distance`: the nearest vertex (by
     ``|q|^2 - 2 p.q``), then the segment behind or ahead of it, whichever vertex is closer.
     """
     m = points.shape[0]
