@@ -36,8 +36,8 @@ HAS_NUMBA = importlib.util.find_spec("numba") is not None
 NEEDS_NUMBA = pytest.mark.skipif(not HAS_NUMBA, reason="numba (optional backend) not installed")
 # "python-kernel" runs the numba backend's kernel as plain Python, so its logic is tested on
 # small grids even where numba is not installed.
-BACKENDS = ["scipy", pytest.param("numba", marks=NEEDS_NUMBA), "python-kernel"]
-FAST_BACKENDS = ["scipy", pytest.param("numba", marks=NEEDS_NUMBA)]
+BACKENDS = ["scipy", pytest.param("numba", marks=NEEDS_NUMBA), "python-kernel", "numpy"]
+FAST_BACKENDS = ["scipy", pytest.param("numba", marks=NEEDS_NUMBA), "numpy"]
 
 
 @contextlib.contextmanager

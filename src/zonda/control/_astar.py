@@ -1,4 +1,4 @@
-"""Exact A* on 8-connected occupancy grids (octile costs, no corner cutting), two backends.
+"""Exact A* on 8-connected occupancy grids (octile costs, no corner cutting), three backends.
 
 - ``"scipy"`` (always available): A* expressed as SciPy's compiled Dijkstra
   (`scipy.sparse.csgraph.dijkstra`) on the reduced costs ``w'(u, v) = w(u, v) - h(u) +
@@ -8,8 +8,11 @@
 - ``"numba"`` (optional ``pip install numba``): a compiled search on the grid itself, no graph:
   A* with the heuristic scaled by ``0.99`` and a bucket queue (Dial's) in place of a heap
   (`bucket_kernel`), exact as well, 21 bytes per cell.
+- ``"numpy"`` (always available): a vectorised wavefront on the grid itself, no graph
+  (`wavefront_search`): Dijkstra's order served a whole one-step bucket per round, pruned by
+  an A* upper bound, exact; about 12 bytes per cell.
 
-Both return optimal paths; where several are equally short they may pick different ones.
+All return optimal paths; where several are equally short they may pick different ones.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from scipy.sparse.csgraph import dijkstra
 from zonda._typing import ArrayLike, BoolArray, FloatArray, IntArray
 from zonda._validation import check_choice, check_positive
 from zonda.control._astar_kernels import BUCKET_ALPHA, bucket_kernel, bucket_slots
+from zonda.control._astar_wavefront import wavefront_search
 from zonda.control._grid import (
     _cached_graph,
     _graph,
@@ -126,12 +130,14 @@ def astar(
 ) -> GridPath:
     """Exact shortest 8-connected path (octile costs, no corner cutting).
 
-    Two backends compute the same optimal length (the path may differ among equally short
+    Three backends compute the same optimal length (the path may differ among equally short
     ones): ``"scipy"`` (always available) runs SciPy's compiled Dijkstra on the reduced costs
     of the cached CSR graph; ``"numba"`` (optional, ``pip install numba``) runs a bucket-queue A*
-    on the grid
-    itself with a numba-compiled kernel, several times faster and without building the graph.
-    ``"auto"`` takes numba when it is installed.
+    on the grid itself with a numba-compiled kernel, several times faster and without building
+    the graph; ``"numpy"`` (always available) runs a vectorised wavefront on the grid itself
+    (a whole one-step bucket of Dijkstra's order per round, pruned by an A* bound), faster
+    than ``"scipy"`` on large grids and with about 12 bytes per cell instead of about 360.
+    ``"auto"`` takes numba when it is installed, else scipy.
 
     Parameters
     ----------
@@ -141,12 +147,13 @@ def astar(
         ``(row, col)`` cells; both must be inside the grid and traversable.
     resolution_m : float
         Cell side (m); only scales ``length_m``.
-    backend : {"auto", "scipy", "numba"}
+    backend : {"auto", "scipy", "numba", "numpy"}
         Search implementation (see above); the first numba call in a fresh environment
         compiles the kernel (seconds), later processes load it from numba's cache.
     max_cells : int
         Size limit, rows * columns (default ``MAX_SEARCH_CELLS``, 4,000,000): a larger grid is an
-        ``InvalidInputError`` that names the limit, instead of gigabytes of work arrays.
+        ``InvalidInputError`` that names the limit, instead of gigabytes of work arrays (raise it
+        to search larger grids, e.g. with ``backend="numpy"``).
 
     Returns
     -------
@@ -172,7 +179,7 @@ def astar(
     (7, 3.2071)
     """
     res = check_positive(resolution_m, "resolution_m")
-    check_choice(backend, "backend", ("auto", "scipy", "numba"))
+    check_choice(backend, "backend", ("auto", "scipy", "numba", "numpy"))
     use_numba = backend == "numba" or (backend == "auto" and _numba_available())
     if backend == "numba" and not _numba_available():
         raise InvalidInputError(
@@ -186,6 +193,9 @@ def astar(
     goal = check_cell(goal_rc, "goal_rc", grid)
     if start == goal:
         return GridPath(np.array([start], dtype=np.int64), 0.0)
+    if backend == "numpy":
+        _reject_if_known_disconnected(grid, start, goal)
+        return _cells_to_path(wavefront_search(grid, start, goal).cells, start, goal, res)
     if use_numba:
         try:
             kernel = _compiled_kernel()
@@ -297,15 +307,31 @@ def _astar_with_numba(
     res: float,
     kernel: Callable[..., IntArray],
 ) -> GridPath:
-    cols = grid.shape[1]
-    cached = _cached_graph(grid)
-    if cached is not None:  # a graph built for this grid already: reject unreachable goals fast
-        labels = cached.labels
-        s = cached.node_of_flat[start[0] * cols + start[1]]
-        g = cached.node_of_flat[goal[0] * cols + goal[1]]
-        if labels[s] != labels[g]:
-            raise NoPathError(f"no path from {start} to {goal}: they are not connected")
+    _reject_if_known_disconnected(grid, start, goal)
     cells = _astar_numba(grid, start, goal, kernel=kernel)
+    return _cells_to_path(cells, start, goal, res)
+
+
+def _reject_if_known_disconnected(
+    grid: BoolArray, start: tuple[int, int], goal: tuple[int, int]
+) -> None:
+    """Raise `NoPathError` when a graph cached for this grid says start and goal are apart."""
+    cached = _cached_graph(grid)
+    if cached is None:  # nothing is built to find out
+        return
+    cols = grid.shape[1]
+    labels = cached.labels
+    s = cached.node_of_flat[start[0] * cols + start[1]]
+    g = cached.node_of_flat[goal[0] * cols + goal[1]]
+    if labels[s] != labels[g]:
+        raise NoPathError(f"no path from {start} to {goal}: they are not connected")
+
+
+def _cells_to_path(
+    cells: IntArray, start: tuple[int, int], goal: tuple[int, int], res: float
+) -> GridPath:
+    """A `GridPath` of an (N, 2) cell path, its length counted step by step; empty cells are a
+    goal that is not connected."""
     if cells.shape[0] == 0:
         raise NoPathError(f"no path from {start} to {goal}: they are not connected")
     diag = int(np.count_nonzero(np.all(np.diff(cells, axis=0) != 0, axis=1)))
