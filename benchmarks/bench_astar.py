@@ -11,12 +11,19 @@ one, so its paths are not octile-optimal; its octile length is printed next to o
 ``astar_path`` on the same octile graph is the like-for-like (pure Python) baseline; it runs on the
 Moving AI maps only (the random grids would take minutes).
 
-Two zonda backends, the same exact result: ``scipy`` (default without numba; SciPy's Dijkstra on
-the reduced costs of a cached CSR graph; "cold" includes building the graph, "warm" reuses the
-graph cached for the same grid content, as the agent does when it runs geodesics and A* on one
-map in one step) and ``numba`` (optional ``pip install numba``; A* compiled on the grid itself,
-no graph; ``backend="auto"`` takes it when numba is installed). The timed calls of the compared
-implementations are interleaved repeat by repeat, so load from other jobs hits them alike.
+Three zonda backends, the same exact result: ``scipy`` (default without numba; SciPy's
+Dijkstra on the reduced costs of a cached CSR graph; "cold" includes building the graph, "warm"
+reuses the graph cached for the same grid content, as the agent does when it runs geodesics and
+A* on one map in one step), ``numba`` (optional ``pip install numba``; A* compiled on the grid
+itself, no graph; ``backend="auto"`` takes it when numba is installed) and ``numpy`` (always
+available; a vectorised wavefront on the grid itself, no graph, so cold and warm are the same).
+The timed calls of the compared implementations are interleaved repeat by repeat, so load from
+other jobs hits them alike.
+
+Memory: the peak of ``tracemalloc`` (NumPy reports its array allocations to it) during one call,
+per grid cell, on the 1000 x 1000 and 4000 x 4000 random grids (SciPy's arrays are traced too;
+pyastar2d's C++ heap is not, so it has no memory column). The SciPy backend is skipped on the
+4000 x 4000 grid: it would need over 5 GiB.
 
 Run: ``python benchmarks/bench_astar.py [repeats]`` (needs the ``bench`` extra for pyastar2d and
 ``numba`` for the second backend).
@@ -30,6 +37,7 @@ import statistics
 import subprocess
 import sys
 import time
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
@@ -69,6 +77,18 @@ def median_times(fns: dict, repeats: int) -> tuple[dict[str, float], dict[str, f
     return medians, ratios
 
 
+def peak_bytes(fn) -> int:
+    """Peak traced allocation (bytes) while ``fn`` runs, above what was allocated before."""
+    tracemalloc.start()
+    try:
+        tracemalloc.reset_peak()
+        before = tracemalloc.get_traced_memory()[0]
+        fn()
+        return tracemalloc.get_traced_memory()[1] - before
+    finally:
+        tracemalloc.stop()
+
+
 def import_time() -> float:
     code = (
         "import time; t = time.perf_counter(); import zonda.control; print(time.perf_counter() - t)"
@@ -96,7 +116,6 @@ def main() -> None:
     repeats = int(sys.argv[1]) if len(sys.argv) > 1 else 5
     from zonda.control import (
         _astar,
-        _grid,
         astar,
         load_movingai_map,
         load_movingai_scenarios,
@@ -144,15 +163,18 @@ def main() -> None:
     shared = (Path(env) if env else found[0] if found else here) / "movingai_grids"
     print("Moving AI maps: every scenario, total time over all of them (median of repeats)")
     print(
-        f"{'map':10s} {'n':>5s} {'scipy ms':>9s} {'numba ms':>9s} {'pyastar ms':>10s} "
-        f"{'scipy/pya':>9s} {'numba/pya':>9s} {'nx ms':>8s} {'max rel err':>11s} "
-        f"{'pya longer':>10s}"
+        f"{'map':10s} {'n':>5s} {'scipy ms':>9s} {'numba ms':>9s} {'numpy ms':>9s} "
+        f"{'pyastar ms':>10s} {'scipy/pya':>9s} {'numba/pya':>9s} {'numpy/pya':>9s} "
+        f"{'nx ms':>8s} {'max rel err':>11s} {'pya longer':>10s}"
     )
     for map_path in sorted(shared.glob("*.map")):
         grid = load_movingai_map(map_path)
         scen = [s for s in load_movingai_scenarios(map_path.with_suffix(".map.scen"))]
         solvable = [s for s in scen if s.optimal_length > 0 or s.start_rc == s.goal_rc]
-        fns = {"scipy": lambda g=grid, s=solvable: solve_all(g, s, "scipy")}
+        fns = {
+            "scipy": lambda g=grid, s=solvable: solve_all(g, s, "scipy"),
+            "numpy": lambda g=grid, s=solvable: solve_all(g, s, "numpy"),
+        }
         if has_numba:
             fns["numba"] = lambda g=grid, s=solvable: solve_all(g, s, "numba")
         rel = 0.0
@@ -189,6 +211,7 @@ def main() -> None:
             )
         t, ratio = median_times(fns, repeats)
         t_s, t_n, t_p = t["scipy"], t.get("numba", math.nan), t.get("pya", math.nan)
+        t_w = t["numpy"]
         g = octile_graph(grid)
         sample = solvable[:: max(1, len(solvable) // 40)]
 
@@ -209,44 +232,60 @@ def main() -> None:
         t_nx = median_time(run_nx, 1) * len(solvable) / len(sample)
         print(
             f"{map_path.stem:10s} {len(solvable):5d} {t_s * 1e3:9.1f} {t_n * 1e3:9.1f} "
-            f"{t_p * 1e3:10.1f} {ratio['scipy']:9.1f} {ratio.get('numba', math.nan):9.1f} "
+            f"{t_w * 1e3:9.1f} {t_p * 1e3:10.1f} {ratio['scipy']:9.1f} "
+            f"{ratio.get('numba', math.nan):9.1f} {ratio['numpy']:9.1f} "
             f"{t_nx * 1e3:8.0f} {rel:11.1e} "
             f"{longer * 100:9.2f}%"
         )
     print("  (ratios: medians of per-repeat ratios. pyastar2d: corner-cutting, unit-cost")
     print("   diagonals; 'pya longer' = mean octile length excess of its paths over the exact")
     print("   ones. nx = networkx astar, same metric as zonda, timed on a sample of scenarios and")
-    print("   scaled to all; max rel err = largest relative difference of either zonda backend")
+    print("   scaled to all; max rel err = largest relative difference of any zonda backend")
     print("   from the published optimal lengths.)")
     print()
 
-    print("Random 20 % obstacle grids, corner to corner (median of repeats)")
+    random_grids(repeats, has_numba, pyastar2d)
+
+
+def random_grids(repeats: int, has_numba: bool, pyastar2d) -> None:
+    """Time, ratio to pyastar2d and traced peak memory per cell on random 20 % obstacle grids."""
+    from zonda.control import _grid, astar, path_length_m
+
+    print("Random 20 % obstacle grids, corner to corner (ms, median of repeats)")
     print(
-        f"{'size':>9s} {'scipy cold':>10s} {'scipy warm':>10s} {'numba':>7s} {'pyastar':>7s} "
-        f"{'cold/pya':>8s} {'warm/pya':>8s} {'numba/pya':>9s} {'zonda len':>10s} {'pya len':>8s}"
+        f"{'size':>9s} {'scipy cold':>10s} {'scipy warm':>10s} {'numba':>7s} {'numpy':>7s} "
+        f"{'pyastar':>7s} {'cold/pya':>8s} {'warm/pya':>8s} {'numba/pya':>9s} {'numpy/pya':>9s} "
+        f"{'zonda len':>10s} {'pya len':>8s}"
     )
-    for n in (500, 1000):
+    memory: dict[int, dict[str, float]] = {}
+    for n in (500, 1000, 4000):
         rng = np.random.default_rng(7)
         free = rng.random((n, n)) >= 0.2
         free[0, 0] = free[-1, -1] = True
         start, goal = (0, 0), (n - 1, n - 1)
+        big = n * n  # max_cells: the 4000 x 4000 grid is over the default limit
+        with_scipy = n <= 1000
+        reps = repeats if n <= 1000 else max(1, repeats // 2)
+
+        def run(backend: str, free: np.ndarray = free, big: int = big):
+            return astar(
+                free, (0, 0), (free.shape[0] - 1, free.shape[1] - 1), backend=backend, max_cells=big
+            )
 
         def cold(free: np.ndarray = free) -> None:
             _grid._graph_cache.clear()
-            astar(free, (0, 0), (free.shape[0] - 1, free.shape[1] - 1), backend="scipy")
+            run("scipy", free)
 
-        def warm(free: np.ndarray = free) -> None:
-            astar(free, (0, 0), (free.shape[0] - 1, free.shape[1] - 1), backend="scipy")
-
-        def compiled(free: np.ndarray = free) -> None:
-            astar(free, (0, 0), (free.shape[0] - 1, free.shape[1] - 1), backend="numba")
-
-        t_cold = median_time(cold, repeats)
-        ours = astar(free, start, goal, backend="scipy").length_m
-        fns = {"warm": warm}
+        ours = run("numpy").length_m
+        fns = {"numpy": lambda: run("numpy")}
+        t_cold = math.nan
+        if with_scipy:
+            t_cold = median_time(cold, reps)
+            assert math.isclose(run("scipy").length_m, ours, rel_tol=1e-9)
+            fns["warm"] = lambda: run("scipy")
         if has_numba:
-            assert astar(free, start, goal, backend="numba").length_m == ours
-            fns["numba"] = compiled
+            assert math.isclose(run("numba").length_m, ours, rel_tol=1e-9)
+            fns["numba"] = lambda: run("numba")
         theirs = math.nan
         if pyastar2d is not None:
             weights = np.where(free, 1.0, np.inf).astype(np.float32)
@@ -255,22 +294,38 @@ def main() -> None:
             fns["pya"] = lambda w=weights, a=start, b=goal: pyastar2d.astar_path(
                 w, a, b, allow_diagonal=True
             )
-        t, ratio = median_times(fns, repeats)
-        t_warm, t_n, t_p = t["warm"], t.get("numba", math.nan), t.get("pya", math.nan)
+        t, ratio = median_times(fns, reps)
+        t_p = t.get("pya", math.nan)
         print(
-            f"{n:4d}x{n:<4d} {t_cold * 1e3:10.1f} {t_warm * 1e3:10.1f} {t_n * 1e3:7.1f} "
-            f"{t_p * 1e3:7.1f} {t_cold / t_p:8.1f} {ratio['warm']:8.1f} "
-            f"{ratio.get('numba', math.nan):9.1f} "
+            f"{n:4d}x{n:<4d} {t_cold * 1e3:10.1f} {t.get('warm', math.nan) * 1e3:10.1f} "
+            f"{t.get('numba', math.nan) * 1e3:7.1f} {t['numpy'] * 1e3:7.1f} {t_p * 1e3:7.1f} "
+            f"{t_cold / t_p:8.1f} {ratio.get('warm', math.nan):8.1f} "
+            f"{ratio.get('numba', math.nan):9.1f} {ratio['numpy']:9.1f} "
             f"{ours:10.2f} {theirs:8.2f}"
         )
-    print("  (ms; warm/pya and numba/pya are medians of per-repeat ratios, cold/pya a ratio of")
-    print(
-        "   medians. zonda len is the exact octile optimum, the same for both backends; pya len is"
-    )
-    print("   the octile length of pyastar2d's path, which may cut corners: it is not a valid path")
-    print("   under zonda's metric, and its search is easier: with unit-cost diagonals many paths")
-    print("   tie at the Chebyshev heuristic, while the exact search must expand every cell with")
-    print("   g + h below the optimum, about 285 000 cells on the 1000 x 1000 grid.)")
+        if n >= 1000:
+            row = {"numpy": peak_bytes(lambda: run("numpy")) / free.size}
+            if with_scipy:
+                row["scipy cold"] = peak_bytes(cold) / free.size
+            if has_numba:
+                row["numba"] = peak_bytes(lambda: run("numba")) / free.size
+            memory[n] = row
+        del fns
+    print("  (warm/pya, numba/pya and numpy/pya are medians of per-repeat ratios, cold/pya a ratio")
+    print("   of medians. zonda len is the exact octile optimum, the same for every backend; pya")
+    print("   len is the octile length of pyastar2d's path, which may cut corners: it is not a")
+    print("   valid path under zonda's metric, and its search is easier: with unit-cost diagonals")
+    print("   many paths tie at the Chebyshev heuristic, while the exact search must expand every")
+    print("   cell with g + h below the optimum, about 285 000 cells on the 1000 x 1000 grid.)")
+    print()
+    print("Peak traced memory per grid cell during one call (bytes; tracemalloc)")
+    print(f"{'size':>9s} {'scipy cold':>10s} {'numba':>7s} {'numpy':>7s}")
+    for n, row in memory.items():
+        print(
+            f"{n:4d}x{n:<4d} {row.get('scipy cold', math.nan):10.1f} "
+            f"{row.get('numba', math.nan):7.1f} {row['numpy']:7.1f}"
+        )
+    print("  (scipy is not run on 4000 x 4000: at about 360 bytes per cell it needs over 5 GiB)")
 
 
 if __name__ == "__main__":

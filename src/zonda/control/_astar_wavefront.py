@@ -14,8 +14,10 @@ The A* bound prunes the band: a settled cell whose cost plus the octile heuristi
 upper bound ``U`` is not expanded. With ``U`` at least the optimal cost ``C``, no cell of an
 optimal path is pruned (along an optimal path ``g + h <= C``, as the heuristic is
 consistent), so the result stays exact. ``U`` starts at a guess (the heuristic plus a margin)
-and is accepted only when the goal is reached at a cost within it; otherwise the guess grows
-(or becomes the cost just found, which is an upper bound) and the search runs again.
+and is accepted only when the goal is reached at a cost within it; otherwise the margin over
+the heuristic doubles (or the bound becomes the cost just found, the cost of a real path) and
+the search runs again. When a bounded search runs out of cells, a connected-component
+labelling first checks that the goal can be reached at all.
 
 Memory: the padded cost grid (8 bytes per cell; blocked cells hold ``-1``) and a
 de-duplication stamp (4 bytes), plus arrays the size of the wavefront: about 12 bytes per cell.
@@ -36,7 +38,8 @@ _K = SQRT2 - 1.0
 _INF = math.inf
 #: Rounds between two pruning passes: cells beyond the bound leak at most this many steps.
 PRUNE_EVERY = 4
-#: Initial upper bound: the heuristic times ``1 + _MARGIN_REL`` plus ``_MARGIN_CELLS``.
+#: Initial upper bound: the heuristic times ``1 + _MARGIN_REL`` plus ``_MARGIN_CELLS`` (the
+#: margin doubles, plus one cell, each time a bounded search runs out of cells).
 _MARGIN_REL = 0.15
 _MARGIN_CELLS = 8.0
 #: Orthogonal steps first (up, down, left, right), then the diagonals (up-left, up-right,
@@ -44,6 +47,8 @@ _MARGIN_CELLS = 8.0
 _ROW = (-1, 1, 0, 0, -1, -1, 1, 1)
 _COL = (0, 0, -1, 1, -1, 1, -1, 1)
 _WEIGHTS = np.array([1.0] * 4 + [SQRT2] * 4)
+_VERT = np.array([0, 0, 1, 1])  # the vertical and horizontal step each diagonal passes
+_HORIZ = np.array([2, 3, 2, 3])
 
 
 class WavefrontResult:
@@ -90,7 +95,10 @@ def _search(
     set ran empty with nothing pruned (the goal is unreachable), -1 when it ran empty after
     pruning (the bound was too low).
     """
+    # Direction-major (8, N) work arrays: every operation runs along the band, not along 8.
     offs = np.array([r * width + c for r, c in zip(_ROW, _COL, strict=True)], dtype=np.int64)
+    offs = offs[:, None]
+    weights = _WEIGHTS[:, None]
     gr, gc = divmod(goal, width)
     limit = bound * (1.0 + 1e-12) + 1e-9  # keep cells exactly on the bound
     g[start] = 0.0
@@ -118,18 +126,18 @@ def _search(
                 s = s[keep]
                 gs = gs[keep]
         settled += s.size
-        nb = s[:, None] + offs
+        nb = offs + s
         gn = g[nb]
-        cand = gs[:, None] + _WEIGHTS
+        cand = weights + gs
         better = cand < gn  # blocked cells (-1) and settled ones never improve
-        free = gn[:, :4] >= 0.0
-        better[:, 4:] &= (free[:, :2, None] & free[:, None, 2:]).reshape(-1, 4)
+        free = gn[:4] >= 0.0
+        better[4:] &= free[_VERT] & free[_HORIZ]
         pos = np.flatnonzero(better)
         if pos.size == 0:
             continue
         idx = nb.ravel()[pos]
         vals = cand.ravel()[pos]
-        new = idx[gn.ravel()[pos] == _INF]
+        new = idx[g[idx] == _INF]
         np.minimum.at(g, idx, vals)
         if new.size:
             # A cell reached from several settled cells is listed once (any one copy is kept).
@@ -211,7 +219,8 @@ def wavefront_search(
     s = (start[0] + 1) * width + start[1] + 1
     t = (goal[0] + 1) * width + goal[1] + 1
     h = float(_octile(np.array(start[0] - goal[0]), np.array(start[1] - goal[1])))
-    bound = h * (1.0 + _MARGIN_REL) + _MARGIN_CELLS
+    margin = h * _MARGIN_REL + _MARGIN_CELLS
+    bound = h + margin
     total_rounds = total_settled = 0
     labels_checked = False
     g = base  # reset in place before a repeated search (one cost grid in memory)
@@ -235,7 +244,8 @@ def wavefront_search(
             labels_checked = True
             if not _connected(grid, start, goal):
                 break
-        bound = bound * 2.0 if bound * 2.0 < 2.0 * n else _INF
+        margin = 2.0 * margin + 1.0
+        bound = h + margin if h + margin < 2.0 * n else _INF  # no path is longer than 2 n
         g[g >= 0.0] = _INF
     return WavefrontResult(np.empty((0, 2), dtype=np.int64), total_rounds, total_settled)
 
