@@ -3,13 +3,22 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from zonda.control import GridPath, _astar_wavefront, astar, geodesic_distances, path_length_m
+from zonda.control import (
+    GridPath,
+    _astar_wavefront,
+    astar,
+    geodesic_distances,
+    load_movingai_map,
+    load_movingai_scenarios,
+    path_length_m,
+)
 from zonda.errors import NoPathError
 from zonda.testing.strategies import occupancy_grids
 
@@ -43,6 +52,25 @@ def _check_all_goals(free: np.ndarray, start: tuple[int, int], goals: np.ndarray
         assert path.length_m == pytest.approx(expected, rel=1e-12, abs=1e-12)
         assert path.start_rc == tuple(start) and path.goal_rc == tuple(goal)
         _assert_valid_path(path, free)
+
+
+def test_numpy_backend_equals_scipy_on_every_movingai_scenario(shared_data: Path) -> None:
+    """Tighter than the published optima (rounded to about 1e-6): the same length as SciPy's
+    search to 1e-12 on every problem, and the same verdict on the unreachable ones."""
+    maps = sorted((shared_data / "movingai_grids").glob("*.map"))
+    assert len(maps) >= 3
+    for map_path in maps:
+        grid = load_movingai_map(map_path)
+        for sc in load_movingai_scenarios(map_path.with_suffix(".map.scen")):
+            try:
+                ref = astar(grid, sc.start_rc, sc.goal_rc, backend="scipy").length_m
+            except NoPathError:
+                with pytest.raises(NoPathError, match="not connected"):
+                    astar(grid, sc.start_rc, sc.goal_rc, backend="numpy")
+                continue
+            path = astar(grid, sc.start_rc, sc.goal_rc, backend="numpy")
+            assert path.length_m == pytest.approx(ref, rel=1e-12, abs=1e-12)
+            assert path.length_m == pytest.approx(sc.optimal_length, rel=1e-5, abs=1e-9)
 
 
 @settings(derandomize=True, deadline=None, max_examples=60)

@@ -10,13 +10,13 @@ over that band: gather the 8 neighbours, keep the moves that are allowed (no cor
 and improve a cost, and scatter the minima (`numpy.minimum.at`). The search stops once the
 goal is settled; the path is then walked back from the goal over the settled costs.
 
-The A* bound prunes the band: a settled cell whose cost plus the octile heuristic exceeds an
-upper bound ``U`` is not expanded. With ``U`` at least the optimal cost ``C``, no cell of an
-optimal path is pruned (along an optimal path ``g + h <= C``, as the heuristic is
-consistent), so the result stays exact. ``U`` starts at a guess (the heuristic plus a margin)
-and is accepted only when the goal is reached at a cost within it; otherwise the margin over
-the heuristic doubles (or the bound becomes the cost just found, the cost of a real path) and
-the search runs again. When a bounded search runs out of cells, a connected-component
+The A* bound prunes the band: every `PRUNE_EVERY` rounds, a settled cell whose cost plus the
+octile heuristic exceeds an upper bound ``U`` is not expanded. With ``U`` at least the optimal
+cost ``C``, no cell of an optimal path is pruned (along an optimal path ``g + h <= C``, as the
+heuristic is consistent), so the result stays exact. ``U`` starts at a guess (the heuristic
+plus a margin) and is accepted only when the goal is reached at a cost within it; otherwise
+the margin doubles (or the bound becomes the cost just found, the cost of a real path) and the
+search runs again. When a bounded search runs out of cells, a connected-component
 labelling first checks that the goal can be reached at all.
 
 Memory: the padded cost grid (8 bytes per cell; blocked cells hold ``-1``) and a
@@ -26,6 +26,7 @@ de-duplication stamp (4 bytes), plus arrays the size of the wavefront: about 12 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -51,8 +52,9 @@ _VERT = np.array([0, 0, 1, 1])  # the vertical and horizontal step each diagonal
 _HORIZ = np.array([2, 3, 2, 3])
 
 
+@dataclass(frozen=True, eq=False)
 class WavefrontResult:
-    """The outcome of one `wavefront_search`: the padded cost grid and what was reached.
+    """The outcome of one `wavefront_search`: the path and the work done.
 
     Attributes
     ----------
@@ -64,12 +66,9 @@ class WavefrontResult:
         Cells expanded over all searches run.
     """
 
-    __slots__ = ("cells", "rounds", "settled")
-
-    def __init__(self, cells: IntArray, rounds: int, settled: int) -> None:
-        self.cells = cells
-        self.rounds = rounds
-        self.settled = settled
+    cells: IntArray
+    rounds: int
+    settled: int
 
 
 def _octile(dr: IntArray, dc: IntArray) -> FloatArray:
@@ -178,7 +177,13 @@ def _walk_back(g: FloatArray, start: int, goal: int, width: int) -> IntArray:
             e = u_cost + weights[d] - gv
             errs.append(e)
             best = min(best, e)
-        tol = 1e-9 * max(1.0, gv)
+        if best == _INF:  # cannot happen for a settled goal: every settled cost has a source
+            raise RuntimeError(f"no predecessor of a settled cell (flat index {v})")
+        # Costs are n_straight + sqrt(2) n_diagonal: two distinct ones below g differ by at
+        # least about 1 / (2 g) (|a + b sqrt(2)| >= 1 / |a - b sqrt(2)| for integers), far above
+        # `tol`, and the rounding of a sum of steps stays below it, so `tol` merges true ties
+        # only; the best match is taken in any case.
+        tol = 1e-12 * max(1.0, gv)
         d = next(d for d in range(8) if errs[d] <= best + tol)
         v -= offs[d]
         chain.append(v)
