@@ -23,7 +23,7 @@ other jobs hits them alike.
 Memory: the peak of ``tracemalloc`` (NumPy reports its array allocations to it) during one call,
 per grid cell, on the 1000 x 1000 and 4000 x 4000 random grids (SciPy's arrays are traced too;
 pyastar2d's C++ heap is not, so it has no memory column). The SciPy backend is skipped on the
-4000 x 4000 grid: it would need over 5 GiB.
+4000 x 4000 grid: it would need over 4 GB.
 
 Run: ``python benchmarks/bench_astar.py [repeats]`` (needs the ``bench`` extra for pyastar2d and
 ``numba`` for the second backend).
@@ -325,7 +325,8 @@ def random_grids(repeats: int, has_numba: bool, pyastar2d) -> None:
             f"{n:4d}x{n:<4d} {row.get('scipy cold', math.nan):10.1f} "
             f"{row.get('numba', math.nan):7.1f} {row['numpy']:7.1f}"
         )
-    print("  (scipy is not run on 4000 x 4000: at about 360 bytes per cell it needs over 5 GiB)")
+    print("  (scipy is not run on 4000 x 4000: at 230 traced bytes per cell, more resident, it")
+    print("   would need over 4 GB)")
 
 
 if __name__ == "__main__":
