@@ -135,8 +135,9 @@ def astar(
     of the cached CSR graph; ``"numba"`` (optional, ``pip install numba``) runs a bucket-queue A*
     on the grid itself with a numba-compiled kernel, several times faster and without building
     the graph; ``"numpy"`` (always available) runs a vectorised wavefront on the grid itself
-    (a whole one-step bucket of Dijkstra's order per round, pruned by an A* bound), faster
-    than ``"scipy"`` on large grids and with about 12 bytes per cell instead of about 360.
+    (a whole one-step bucket of Dijkstra's order per round, pruned by an A* bound), with
+    about 12 bytes per cell instead of several hundred: faster than ``"scipy"`` on large grids,
+    slower on small maps with short paths (each round has a fixed cost of NumPy calls).
     ``"auto"`` takes numba when it is installed, else scipy.
 
     Parameters

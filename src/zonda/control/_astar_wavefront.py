@@ -213,7 +213,7 @@ def wavefront_search(
     >>> grid = np.ones((3, 4), dtype=bool)
     >>> grid[0:2, 1] = False
     >>> wavefront_search(grid, (0, 0), (0, 3)).cells.tolist()
-    [[0, 0], [1, 0], [2, 1], [1, 2], [0, 3]]
+    [[0, 0], [1, 0], [2, 0], [2, 1], [2, 2], [1, 3], [0, 3]]
     """
     rows, cols = grid.shape
     width = cols + 2
