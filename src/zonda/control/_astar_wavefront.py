@@ -48,8 +48,6 @@ _MARGIN_CELLS = 8.0
 _ROW = (-1, 1, 0, 0, -1, -1, 1, 1)
 _COL = (0, 0, -1, 1, -1, 1, -1, 1)
 _WEIGHTS = np.array([1.0] * 4 + [SQRT2] * 4)
-_VERT = np.array([0, 0, 1, 1])  # the vertical and horizontal step each diagonal passes
-_HORIZ = np.array([2, 3, 2, 3])
 
 
 @dataclass(frozen=True, eq=False)
@@ -129,8 +127,8 @@ def _search(
         gn = g[nb]
         cand = weights + gs
         better = cand < gn  # blocked cells (-1) and settled ones never improve
-        free = gn[:4] >= 0.0
-        better[4:] &= free[_VERT] & free[_HORIZ]
+        free = gn[:4] >= 0.0  # (up, down) x (left, right) = the diagonals' two cells
+        better[4:] &= (free[:2, None] & free[None, 2:]).reshape(4, -1)
         pos = np.flatnonzero(better)
         if pos.size == 0:
             continue
