@@ -123,6 +123,19 @@ def _configure_bench(parser: argparse.ArgumentParser) -> None:
         help="with --backend ray: the cluster's head, HOST:PORT (default: RAY_ADDRESS, else a "
         "Ray started for this run)",
     )
+    parser.add_argument(
+        "--record",
+        dest="record_dir",
+        default=None,
+        metavar="DIR",
+        help="write a rerun recording of each episode to DIR/VARIANT-EPISODE.rrd "
+        "(needs the viz extra)",
+    )
+    parser.add_argument(
+        "--record-failures",
+        action="store_true",
+        help="with --record: keep the recordings of failed episodes only",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress line")
     parser.add_argument(
         "--compare",
@@ -191,6 +204,8 @@ def _run_bench(args: argparse.Namespace) -> int:
         raise InvalidInputError("--resume needs --jsonl PATH or --json PATH, got neither")
     if args.maps_dirs and args.suite != "real":
         raise InvalidInputError(f"--maps-dir is for --suite real, got --suite {args.suite}")
+    if args.record_failures and args.record_dir is None:
+        raise InvalidInputError("--record-failures needs --record DIR, got no --record")
     maps = {"maps": find_map_yamls(args.maps_dirs or [])} if args.suite == "real" else None
     try:
         report = run_benchmark(
@@ -207,6 +222,8 @@ def _run_bench(args: argparse.Namespace) -> int:
             ray_address=args.ray_address,
             episode_kwargs=maps,
             preset=args.preset,
+            record_dir=args.record_dir,
+            record_failures=args.record_failures,
         )
     except KeyboardInterrupt:
         kept = f"; finished episodes are kept in {journal}, rerun with --resume" if journal else ""
@@ -227,12 +244,18 @@ def _configure_demo(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the buildings and episodes")
     parser.add_argument("--out", default="zonda-demo", help="folder for the PNGs and summary")
     parser.add_argument("--quiet", action="store_true", help="print the summary only")
+    parser.add_argument(
+        "--rerun",
+        default=None,
+        metavar="FILE.rrd",
+        help="also write a rerun recording of each episode (FILE-static.rrd, FILE-dyna.rrd)",
+    )
 
 
 def _run_demo(args: argparse.Namespace) -> int:
     from zonda.demo import run_demo
 
-    return run_demo(seed=args.seed, out_dir=args.out, verbose=not args.quiet)
+    return run_demo(seed=args.seed, out_dir=args.out, verbose=not args.quiet, rerun_path=args.rerun)
 
 
 def _configure_replay(parser: argparse.ArgumentParser) -> None:
@@ -338,7 +361,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         return COMMANDS[args.command].run(args)
-    except (ZondaError, FileNotFoundError) as exc:
+    except (ZondaError, FileNotFoundError, ImportError) as exc:
         print(f"zonda {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

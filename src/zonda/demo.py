@@ -2,7 +2,8 @@
 
 One static and one dyna episode (one pedestrian). Prints mode changes, floor changes and
 verification verdicts as they happen, then a summary; writes a top-down PNG of each episode
-(with the ``viz`` extra, matplotlib) and ``summary.json`` to the output folder.
+(with the ``viz`` extra, matplotlib) and ``summary.json`` to the output folder, and with
+``--rerun FILE.rrd`` a rerun recording of each episode.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from __future__ import annotations
 import json
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any, TextIO
@@ -37,6 +39,7 @@ def run_demo(
     out_dir: str | Path = "zonda-demo",
     verbose: bool = True,
     stream: TextIO | None = None,
+    rerun_path: str | Path | None = None,
 ) -> int:
     """Run the demo; returns the exit code (0 when both episodes ran, whatever their outcome).
 
@@ -50,9 +53,20 @@ def run_demo(
         Print events as they happen.
     stream : text stream, optional
         Where to print (standard output by default).
+    rerun_path : str or Path, optional
+        Also write a rerun recording of each episode (needs the ``viz`` extra): ``FILE.rrd``
+        gives ``FILE-static.rrd`` and ``FILE-dyna.rrd``.
+
+    Raises
+    ------
+    InvalidInputError
+        When ``rerun_path`` does not end in ``.rrd``.
+    ImportError
+        With ``rerun_path``, when rerun-sdk is not installed.
     """
     from zonda.sim import SimEnv, make_agent, run_episode
 
+    recordings = _recording_paths(rerun_path)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     w = stream or sys.stdout
@@ -79,7 +93,16 @@ def run_demo(
             seen = len(events)
 
         t0 = time.perf_counter()
-        record = run_episode(env, agent, ep, on_step=on_step)
+        recorder = None
+        if recordings is not None:
+            from zonda.viz import Recorder
+
+            recorder = Recorder(recordings(ep.suite))
+        try:
+            record = run_episode(env, agent, ep, on_step=on_step, recorder=recorder)
+        finally:
+            if recorder is not None:
+                recorder.close()
         wall = time.perf_counter() - t0
         state = agent.state()
         for e in state.events[seen:]:
@@ -95,6 +118,8 @@ def run_demo(
         picture = _render(env, agent, out / f"{ep.suite}.png")
         if picture is not None:
             print(f"  picture: {picture}", file=w)
+        if recorder is not None:
+            print(f"  recording: {recorder.path} (open it with: rerun {recorder.path})", file=w)
         entry = asdict(record)
         entry.update(
             {"suite": ep.suite, "target": ep.target, "picture": picture, "wall_time_s": wall}
@@ -109,6 +134,20 @@ def run_demo(
         file=w,
     )
     return 0
+
+
+def _recording_paths(rerun_path: str | Path | None) -> Callable[[str], Path] | None:
+    """``suite -> FILE-suite.rrd`` for ``FILE.rrd``, checked before any episode runs."""
+    if rerun_path is None:
+        return None
+    from zonda.errors import InvalidInputError
+    from zonda.viz import require_rerun
+
+    path = Path(rerun_path)
+    if path.suffix != ".rrd":
+        raise InvalidInputError(f"--rerun must name a .rrd file, got {str(path)!r}")
+    require_rerun("--rerun")
+    return lambda suite: path.with_name(f"{path.stem}-{suite}.rrd")
 
 
 def _render(env: Any, agent: Any, path: Path) -> str | None:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -315,6 +315,24 @@ class ZondaAgent:
     def state(self) -> AgentState:
         """A snapshot of maps, plans, tracks, events and timing (see
         [`AgentState`][zonda.agent.AgentState])."""
+        fmap = self._map
+        candidates: list[tuple[float, int]] = []  # as _best_candidate, without refreshing
+        for inst in fmap.objects.last_instances() if fmap is not None else ():
+            if inst.label != self._target:
+                continue
+            key = self._instance_key(fmap, inst.id)  # type: ignore[arg-type]
+            if key in self._given_up_candidates:
+                continue
+            ok = (
+                inst.confidence >= self.config.verify.delta_target
+                if self._mv is None
+                else self._mv.is_candidate(key, inst.confidence)
+            )
+            if ok:
+                candidates.append((-inst.confidence, inst.id))
+        last = self._mv.last_verification if self._mv is not None else None
+        if last is not None:
+            last = replace(last, instance_id=last.instance_id % _KEY_STRIDE)
         return AgentState(
             mode=self._mode,
             step=self._step,
@@ -334,6 +352,10 @@ class ZondaAgent:
             stop_reason=self._stop_reason,
             model_failures=dict(self._guard.failures),
             stop_kind=self._stop_kind,
+            dynamic=self._dynamic,
+            candidates=tuple(iid for _, iid in sorted(candidates)),
+            mppi=self._nav.last_mppi,
+            verification=last,
         )
 
     # ================================================================== the step

@@ -7,13 +7,15 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-from zonda._typing import FloatArray, IntArray
+from zonda._typing import BoolArray, FloatArray, IntArray
 
 if TYPE_CHECKING:
+    from zonda.control import MPPIResult
     from zonda.frontiers import ExplorationPlan
     from zonda.maps import FloorMap
     from zonda.topology import FloorGraph
     from zonda.tracking import Track
+    from zonda.verify import Verification
 
 __all__ = ["AgentEvent", "AgentState", "EventKind", "Mode", "StopReason"]
 
@@ -138,6 +140,18 @@ class AgentState:
         Failed model calls per model.
     stop_kind : StopReason or None
         Why the agent stopped, as an enum (``None`` while it runs).
+    dynamic : numpy.ndarray of shape (R, C), bool, or None
+        The inflated dynamic layer: cells the confirmed tracks' predictions cover (None
+        without confirmed tracks).
+    candidates : tuple of int
+        Object instances of the active map that are candidates now (the target's label,
+        confident enough, not rejected or given up), most confident first.
+    mppi : MPPIResult or None
+        This step's MPPI step (continuous control), with the sampled rollouts when
+        ``navigator.keep_rollouts`` is set; None when no MPPI step ran.
+    verification : Verification or None
+        The last verification of the episode: the instance (an id of the map it was made
+        on), the views sent and the verdict.
     """
 
     mode: Mode
@@ -158,3 +172,7 @@ class AgentState:
     stop_reason: str | None
     model_failures: Mapping[str, int]
     stop_kind: StopReason | None = None
+    dynamic: BoolArray | None = None
+    candidates: tuple[int, ...] = ()
+    mppi: MPPIResult | None = None
+    verification: Verification | None = None

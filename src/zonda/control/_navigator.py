@@ -32,7 +32,12 @@ from zonda.control._discrete import (
     next_discrete_action,
     project_on_path,
 )
-from zonda.control._mppi import MPPIController, ObstacleField, interpolate_predictions
+from zonda.control._mppi import (
+    MPPIController,
+    MPPIResult,
+    ObstacleField,
+    interpolate_predictions,
+)
 from zonda.errors import InvalidInputError, NoPathError
 from zonda.geometry import wrap_angle, yaw_of
 from zonda.maps import FloorMap, FloorOverlays, disc_cells, disk_offsets, robot_cell
@@ -163,12 +168,18 @@ class Navigator:
         """The goal cell of `path`."""
         self.path_age = 0
         """Steps the current path has been followed."""
+        self.keep_rollouts = False
+        """Whether `last_mppi` holds the sampled rollouts and their costs too (for a viewer;
+        they cost a copy of the (K, T + 1, 3) states per call)."""
+        self.last_mppi: MPPIResult | None = None
+        """The MPPI step of this step's last `follow` (continuous control), None before it."""
 
     # ------------------------------------------------------------------ per step
 
     def begin_step(self, step: int) -> None:
         """Start step ``step``: the tight-planning countdown advances, the mask cache expires."""
         self._step = step
+        self.last_mppi = None
         self._tight = self._tight_left > 0
         self._tight_left = max(0, self._tight_left - 1)
 
@@ -463,8 +474,13 @@ class Navigator:
                     current_xy=predictions[:, 0],
                 )
             result = self._mppi.command(
-                state, path_xy, obstacle_field=obstacle_field, pedestrians_xy=peds
+                state,
+                path_xy,
+                obstacle_field=obstacle_field,
+                pedestrians_xy=peds,
+                return_rollouts=self.keep_rollouts,
             )
+            self.last_mppi = result
             return result.command
         cfg = self.config.control
         action = next_discrete_action(

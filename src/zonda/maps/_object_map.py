@@ -726,6 +726,12 @@ class ObjectMap:
         """Current instances, sorted by id."""
         if self._inst_dirty:
             self._refresh_instances()
+        return self.last_instances()
+
+    def last_instances(self) -> list[ObjectInstance]:
+        """The instances as last computed, sorted by id, without recomputing them from newer
+        evidence: for a viewer, as when instances are recomputed decides how new components
+        are matched to old ids."""
         return [self._instances[k] for k in sorted(self._instances)]
 
     def instance(self, instance_id: int) -> ObjectInstance:

@@ -15,9 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from zonda._typing import FloatArray
 from zonda.geometry import GridSpec
 from zonda.types import Observation
+from zonda.viz import log_camera, log_pose, require_rerun
 
 __all__ = ["RerunRecorder"]
 
@@ -37,10 +37,7 @@ class RerunRecorder:
     """
 
     def __init__(self, path: str | Path) -> None:
-        try:
-            import rerun as rr
-        except ImportError:
-            raise ImportError("--rerun needs rerun-sdk: pip install 'zonda[rerun]'") from None
+        rr = require_rerun("--rerun", "rerun")
         self._rr: Any = rr
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -49,28 +46,14 @@ class RerunRecorder:
         self._rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         self.frames = 0
 
-    def _pose(self, entity: str, pose: FloatArray) -> None:
-        self._rec.log(entity, self._rr.Transform3D(translation=pose[:3, 3], mat3x3=pose[:3, :3]))
-
     def log_frame(self, obs: Observation) -> None:
         """Log one frame: the base and camera poses, the pinhole, depth and colour."""
         rr = self._rr
         self._rec.set_time("stamp", timestamp=obs.timestamp_s)
         self._rec.set_time("frame", sequence=self.frames)
-        self._pose("world/base", obs.base2world)
-        self._pose("world/camera", obs.cam2world)
-        k = obs.intrinsics
-        self._rec.log(
-            "world/camera/image",
-            rr.Pinhole(
-                image_from_camera=k.matrix(),
-                resolution=[k.width, k.height],
-                camera_xyz=rr.ViewCoordinates.RDF,
-            ),
-        )
-        self._rec.log("world/camera/image/depth", rr.DepthImage(obs.depth, meter=1.0))
-        if obs.rgb is not None:
-            self._rec.log("world/camera/image/rgb", rr.Image(obs.rgb))
+        log_pose(self._rec, rr, "world/base", obs.base2world)
+        log_pose(self._rec, rr, "world/camera", obs.cam2world)
+        log_camera(self._rec, rr, "world/camera/image", obs)
         self.frames += 1
 
     def log_map(self, values: Any, grid: GridSpec) -> None:

@@ -13,6 +13,7 @@ import time
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -154,6 +155,7 @@ def run_episode(
     episode: Episode,
     *,
     on_step: Callable[[int, Any, Any], None] | None = None,
+    recorder: Any | None = None,
 ) -> EpisodeRecord:
     """Run ``agent`` on ``episode`` in ``env`` until STOP, a collision or the step budget.
 
@@ -168,6 +170,9 @@ def run_episode(
     episode : Episode
     on_step : callable, optional
         ``on_step(step, action, info)`` after every simulator step (for printing).
+    recorder : zonda.viz.Recorder, optional
+        ``recorder.record(agent, observation, action)`` after every agent step (outside the
+        step's timing); the caller closes it.
 
     Returns
     -------
@@ -184,6 +189,8 @@ def run_episode(
         t0 = time.perf_counter()
         action = agent.step(obs)
         step_ms.append((time.perf_counter() - t0) * 1e3)
+        if recorder is not None:
+            recorder.record(agent, obs, action)
         if action is DiscreteAction.STOP and agent.state().stop_kind is StopReason.GAVE_UP:
             gave_up = True
             break
@@ -344,6 +351,11 @@ class RunSpec:
         Each variant's full configuration (the base configuration with its changes).
     sim_config, perception : dict or None
         Simulator and simulated-perception settings.
+    record_dir : str or None
+        Folder for a rerun recording of each episode (``VARIANT-EPISODE.rrd``); not part of
+        `describe`, as recording changes no result.
+    record_failures_only : bool
+        Keep only the recordings of failed episodes.
     """
 
     suite: str
@@ -353,6 +365,8 @@ class RunSpec:
     configs: dict[str, dict[str, Any]]
     sim_config: dict[str, Any] | None
     perception: dict[str, Any] | None
+    record_dir: str | None = None
+    record_failures_only: bool = False
 
     def describe(self) -> dict[str, Any]:
         """The run as a JSON-able dictionary: a journal's header, compared on resume."""
@@ -389,7 +403,15 @@ def run_task(spec: RunSpec, variant: str, index: int) -> EpisodeRecord:
     env = SimEnv(SimConfig.from_dict(spec.sim_config) if spec.sim_config else None)
     perception = PerceptionConfig.from_dict(spec.perception) if spec.perception else None
     agent = make_agent(env, episode, config, perception)
-    return run_episode(env, agent, episode)
+    if spec.record_dir is None:
+        return run_episode(env, agent, episode)
+    from zonda.viz import Recorder
+
+    with Recorder(Path(spec.record_dir) / f"{variant}-{episode.episode_id}.rrd") as recorder:
+        record = run_episode(env, agent, episode, recorder=recorder)
+    if spec.record_failures_only and record.success:
+        recorder.path.unlink(missing_ok=True)
+    return record
 
 
 def worker_lost_record(spec: RunSpec, index: int) -> EpisodeRecord:
@@ -473,6 +495,8 @@ def run_benchmark(
     worker_retries: int = 2,
     on_record: Callable[[str, EpisodeRecord], None] | None = None,
     preset: str = "default",
+    record_dir: str | os.PathLike[str] | None = None,
+    record_failures: bool = False,
 ) -> BenchmarkReport:
     """Run every variant on the same ``episodes`` episodes of ``suite``.
 
@@ -526,6 +550,12 @@ def run_benchmark(
         a ``worker_lost`` failure.
     on_record : callable, optional
         ``on_record(variant, record)`` after each finished episode is journaled.
+    record_dir : path, optional
+        Write a rerun recording of each episode there, ``VARIANT-EPISODE.rrd`` (needs the
+        ``viz`` extra; on Ray, on the machine that ran the episode). Records are the same with
+        and without recordings.
+    record_failures : bool
+        With ``record_dir``: keep the recordings of failed episodes only.
 
     Returns
     -------
@@ -535,8 +565,10 @@ def run_benchmark(
     ------
     InvalidInputError
         An unknown suite, ablation, preset or backend, ``episodes``/``workers`` < 1, both
-        ``config`` and ``preset="paper"``, ``resume`` without a journal, or a journal that is
-        unwritable or from a different run.
+        ``config`` and ``preset="paper"``, ``resume`` without a journal, a journal that is
+        unwritable or from a different run, or ``record_failures`` without ``record_dir``.
+    ImportError
+        ``record_dir`` without rerun-sdk.
     """
     check_choice(suite, "suite", SUITES)
     check_choice(preset, "preset", ("default", "paper"))
@@ -551,6 +583,12 @@ def run_benchmark(
     check_choice(backend, "backend", BACKENDS)
     if resume and journal is None:
         raise InvalidInputError("resume needs a journal to resume from, got journal=None")
+    if record_failures and record_dir is None:
+        raise InvalidInputError("record_failures needs a record_dir to write to, got None")
+    if record_dir is not None:
+        from zonda.viz import require_rerun
+
+        require_rerun("record_dir")  # fail here, not in every worker
     names = _resolve_variants(ablations)
     if config is None:
         config = ZondaConfig.paper() if preset == "paper" else ZondaConfig()
@@ -568,6 +606,8 @@ def run_benchmark(
         },
         sim_config=sim_config.to_dict() if sim_config is not None else None,
         perception=perception.to_dict() if perception is not None else None,
+        record_dir=None if record_dir is None else str(record_dir),
+        record_failures_only=bool(record_failures),
     )
     episode_at(suite, 0, episodes, spec.seed, **kwargs)  # bad episode arguments fail here
     results: dict[tuple[str, int], EpisodeRecord] = {}

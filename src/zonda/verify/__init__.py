@@ -48,6 +48,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from zonda.verify._verifier import (
         FailureKind,
         MultiViewVerifier,
+        Verification,
         VerifierFailure,
         call_with_timeout,
     )
@@ -59,6 +60,7 @@ __all__ = [
     "FailureKind",
     "MultiViewVerifier",
     "ObservationBuffer",
+    "Verification",
     "VerificationMemory",
     "VerifierFailure",
     "approach_cell",
@@ -82,6 +84,7 @@ _WHERE: dict[str, str] = {
     "FailureKind": "zonda.verify._verifier",
     "MultiViewVerifier": "zonda.verify._verifier",
     "ObservationBuffer": "zonda.verify._buffer",
+    "Verification": "zonda.verify._verifier",
     "VerificationMemory": "zonda.verify._buffer",
     "VerifierFailure": "zonda.verify._verifier",
     "approach_cell": "zonda.verify._approach",

@@ -31,7 +31,13 @@ from zonda.protocols import TargetVerifier
 from zonda.types import Verdict, View
 from zonda.verify._buffer import ObservationBuffer, VerificationMemory, select_views
 
-__all__ = ["FailureKind", "MultiViewVerifier", "VerifierFailure", "call_with_timeout"]
+__all__ = [
+    "FailureKind",
+    "MultiViewVerifier",
+    "Verification",
+    "VerifierFailure",
+    "call_with_timeout",
+]
 
 FailureKind: TypeAlias = Literal["error", "timeout", "invalid"]
 """Why a verifier call failed: it raised, it exceeded the budget, or it returned garbage."""
@@ -46,6 +52,25 @@ class VerifierFailure:
     instance_id: int
     kind: FailureKind
     error: ModelCallError
+
+
+@dataclass(frozen=True)
+class Verification:
+    """One verification: the instance, the views sent to the verifier and the verdict.
+
+    Attributes
+    ----------
+    instance_id : int
+    views : tuple of View
+        The views sent (empty when no view was held, or in mode ``"none"``, where nothing is
+        sent).
+    verdict : Verdict
+        The model's verdict, or the fallback's when the call failed.
+    """
+
+    instance_id: int
+    views: tuple[View, ...]
+    verdict: Verdict
 
 
 def call_with_timeout(fn: Callable[[], Any], timeout_s: float) -> Any:
@@ -165,6 +190,7 @@ class MultiViewVerifier:
         self._n_calls = 0
         self._n_failures = 0
         self._failures: deque[VerifierFailure] = deque(maxlen=_MAX_FAILURE_LOG)
+        self._last: Verification | None = None
 
     # -- state ----------------------------------------------------------------------------
 
@@ -192,6 +218,11 @@ class MultiViewVerifier:
     def failures(self) -> tuple[VerifierFailure, ...]:
         """The last (up to 100) failures, oldest first."""
         return tuple(self._failures)
+
+    @property
+    def last_verification(self) -> Verification | None:
+        """The last `verify` that decided (not a remembered rejection), None before one."""
+        return self._last
 
     @property
     def rejected(self) -> frozenset[int]:
@@ -303,14 +334,22 @@ class MultiViewVerifier:
             return remembered
         buffer = self._memory.buffer(key)
         if self._mode == "none":
-            return Verdict(True, buffer.max_score(), "mode 'none': detection accepted unverified")
-        views = select_views(buffer, mode=self._mode)
-        if not views:
-            return Verdict(False, 0.0, f"no view of instance {key} is held")
-        answer = self._call(target, key, views)
-        verdict = self._fallback(buffer, str(answer)) if isinstance(answer, Exception) else answer
-        if not verdict.accepted:
-            self._remember_rejection(key, verdict)
+            verdict = Verdict(
+                True, buffer.max_score(), "mode 'none': detection accepted unverified"
+            )
+            views: tuple[View, ...] = ()
+        else:
+            views = select_views(buffer, mode=self._mode)
+            if not views:
+                verdict = Verdict(False, 0.0, f"no view of instance {key} is held")
+            else:
+                answer = self._call(target, key, views)
+                verdict = (
+                    self._fallback(buffer, str(answer)) if isinstance(answer, Exception) else answer
+                )
+                if not verdict.accepted:
+                    self._remember_rejection(key, verdict)
+        self._last = Verification(key, tuple(views), verdict)
         return verdict
 
     def _call(
