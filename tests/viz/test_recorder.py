@@ -4,6 +4,7 @@ entity at every step it applies to (and none where it does not); its error paths
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import subprocess
 import sys
 import types
@@ -76,7 +77,7 @@ def _run(seed: int, max_steps: int, recorder: Any | None) -> Any:
 def recorded(name: str, folder: str) -> tuple[Path, list[Step], Any]:
     seed, max_steps = EPISODES[name]
     path = Path(folder) / f"{name}.rrd"
-    capture = Capturing(Recorder(path))
+    capture = Capturing(Recorder(path, map_every=1, camera_every=1))
     record = _run(seed, max_steps, capture)
     capture.recorder.close()
     return path, capture.steps, record
@@ -143,17 +144,17 @@ def test_every_entity_is_there_at_every_step_it_applies_to(name, folder, read_rr
         check(f"{base}/trail", n, n > first_on_floor[f])
         plan = s.exploration
         has_frontiers = plan is not None and len(plan.frontiers) > 0
-        check(f"{base}/frontiers", n, has_frontiers)
-        check(f"{base}/frontiers/goals", n, has_frontiers)
-        check(f"{base}/blocks", n, has_frontiers and len(plan.block_scores) > 0)
-        check(f"{base}/goal", n, s.goal_rc is not None)
-        check(f"{base}/path", n, s.path_rc is not None and len(s.path_rc) > 1)
+        check(f"{base}/frontiers", n, has_frontiers, exact=False)
+        check(f"{base}/frontiers/goals", n, has_frontiers, exact=False)
+        check(f"{base}/blocks", n, has_frontiers and len(plan.block_scores) > 0, exact=False)
+        check(f"{base}/goal", n, s.goal_rc is not None, exact=False)
+        check(f"{base}/path", n, s.path_rc is not None and len(s.path_rc) > 1, exact=False)
         check(f"{base}/mppi/chosen", n, s.mppi is not None)
         check(f"{base}/mppi/rollouts", n, s.mppi is not None and s.mppi.rollouts is not None)
         check(f"{base}/people/tracks", n, bool(s.tracks))
         check(f"{base}/people/predictions", n, s.predictions is not None)
-        check(f"{base}/objects", n, item.instances > 0)
-        check(f"{base}/candidates", n, bool(s.candidates))
+        check(f"{base}/objects", n, item.instances > 0, exact=False)
+        check(f"{base}/candidates", n, bool(s.candidates), exact=False)
         if item.verification_new:
             check("verification/verdict", n, True)
             for i, view in enumerate(s.verification.views):
@@ -172,17 +173,16 @@ def test_every_entity_is_there_at_every_step_it_applies_to(name, folder, read_rr
 def test_timelines_are_the_step_and_the_sim_time(folder):
     chunk = pytest.importorskip("rerun.chunk")
     path, steps, _ = recorded("people", folder)
+    pairs = []
     for c in chunk.RrdReader(path).stream():
-        if c.entity_path == "/floor/0/robot":
+        if c.entity_path == "/floor/0/robot" and not c.is_static:
             batch = c.to_record_batch()
-            assert {"step", "sim_time"} <= set(batch.schema.names)
-            step = batch.column("step").to_pylist()[0]
-            t = batch.column("sim_time").to_pylist()[0]
-            obs_t = [x for x in steps if x.state.step == step]
-            assert obs_t and t.total_seconds() >= 0.0
-            break
-    else:
-        pytest.fail("no floor/0/robot chunk")
+            step, time = batch.column("step"), batch.column("sim_time")
+            pairs += zip(step.to_pylist(), time.to_pylist(), strict=True)
+    pairs.sort()
+    assert [p[0] for p in pairs] == [x.state.step for x in steps]
+    times = [p[1].total_seconds() for p in pairs]
+    assert all(b > a for a, b in itertools.pairwise(times))  # the simulator's clock runs
 
 
 def test_recording_changes_no_record(folder):
@@ -224,7 +224,7 @@ def test_floor_graph_and_stairs(tmp_path, read_rrd):
             obs, _ = env.step(action)
     rows = read_rrd(path)
     assert {"GraphNodes", "GraphEdges"} <= rows["floors"][1]
-    assert all("LineStrips2D" in rows["floor/0/stairs"][s] for s in (1, 2, 3))
+    assert "LineStrips2D" in rows["floor/0/stairs"][1]  # then unchanged: not logged again
 
 
 def test_map_every_thins_the_images_only(tmp_path, read_rrd):
@@ -235,8 +235,9 @@ def test_map_every_thins_the_images_only(tmp_path, read_rrd):
     with Recorder(path, map_every=3, camera_every=2, max_rollouts=0) as recorder:
         run_episode(env, agent, ep, recorder=recorder)
     rows = read_rrd(path)
-    assert set(rows["floor/0/robot"]) == {1, 2, 3, 4, 5, 6}
+    assert set(rows["floor/0/robot"]) - {None} == {1, 2, 3, 4, 5, 6}
     assert set(rows["floor/0/maps/traversable"]) - {None} <= {1, 3, 6}
+    assert set(rows["floor/0/trail"]) <= {3, 6}
     assert set(rows["camera/rgb"]) == {2, 4, 6}
 
 

@@ -74,6 +74,33 @@ _TRAV_COLOURS = ((0, 0, 0, 0), (235, 235, 235, 255), (60, 60, 60, 255))
 _LEVELS = {"model_failure": "WARN", "stuck": "WARN", "pose_jump": "WARN"}
 
 
+_FLUSH_STEPS = 10
+"""Steps of buffered overlays sent together (`Recorder._buffer`)."""
+
+
+class _Rows:
+    """The buffered rows of one entity: their steps, times and fields."""
+
+    def __init__(self, archetype: str) -> None:
+        self.archetype = archetype
+        self.clear()
+
+    def clear(self) -> None:
+        self.steps: list[int] = []
+        self.times: list[float] = []
+        self.lengths: list[int] = []
+        self.fields: dict[str, list[Any]] = {}
+
+    def add(self, time: tuple[int, float], fields: dict[str, Any]) -> None:
+        lengths = {len(v) for v in fields.values()}
+        assert len(lengths) == 1, fields
+        self.steps.append(time[0])
+        self.times.append(time[1])
+        self.lengths.append(lengths.pop())
+        for name, value in fields.items():
+            self.fields.setdefault(name, []).append(value)
+
+
 def _colours(index: Any) -> Any:
     return _PALETTE[np.asarray(index, dtype=np.int64) % len(_PALETTE)]
 
@@ -90,7 +117,8 @@ class Recorder:
     path : str or Path
         The ``.rrd`` file to write (its folder is created; an existing file is replaced).
     map_every : int, keyword-only
-        Log the map images every this many steps (the overlays every step); 1 logs every step.
+        Log the map images and the trail every this many steps (and on a floor's first step);
+        the other overlays are logged every step they change. 1 logs every step.
     camera_every : int, keyword-only
         Log the camera frame every this many steps; 0 never.
     max_rollouts : int, keyword-only
@@ -120,8 +148,8 @@ class Recorder:
         self,
         path: str | os.PathLike[str],
         *,
-        map_every: int = 1,
-        camera_every: int = 1,
+        map_every: int = 5,
+        camera_every: int = 5,
         max_rollouts: int = 48,
         name: str | None = None,
     ) -> None:
@@ -166,6 +194,10 @@ class Recorder:
         self._verification: Any = None
         self._present: set[str] = set()
         self._images: dict[str, Any] = {}
+        self._keys: dict[str, Any] = {}
+        self._styled: set[str] = set()
+        self._columns: dict[str, _Rows] = {}
+        self._time = (0, 0.0)
         self._status = ""
         self._intrinsics: Any = None
         self._closed = False
@@ -216,7 +248,8 @@ class Recorder:
         rec = self._rec
         rec.set_time("step", sequence=int(state.step))
         rec.set_time("sim_time", duration=float(observation.timestamp_s))
-        self._log_status(state, action)
+        self._time = (int(state.step), float(observation.timestamp_s))
+        self._log_status(state)
         self._log_events(state)
         if self.camera_every and state.step % self.camera_every == 0:
             fresh = observation.intrinsics != self._intrinsics
@@ -228,10 +261,11 @@ class Recorder:
                 self._floors_logged.add(floor)
                 self._send_blueprint()
             base = f"floor/{floor}"
-            if state.step % self.map_every == 0 or floor not in self._windows:
+            full = state.step % self.map_every == 0 or floor not in self._windows
+            if full:
                 self._log_maps(base, floor, fmap, state)
             self._log_plan(base, fmap.grid, state)
-            self._log_robot(base, floor, fmap.grid, observation.base2world)
+            self._log_robot(base, floor, fmap.grid, observation.base2world, trail=full)
             self._log_mppi(base, fmap.grid, state)
             self._log_people(base, fmap.grid, state)
             self._log_objects(base, fmap, state)
@@ -239,12 +273,15 @@ class Recorder:
         self._log_graph(state)
         self._log_verification(state)
         self.steps += 1
+        if self.steps % _FLUSH_STEPS == 0:
+            self._flush()
 
     def close(self) -> None:
         """Write out what is buffered and close the file (later `record` calls raise)."""
         if self._closed:
             return
         self._closed = True
+        self._flush()
         self._rec.flush()
         self._rec.disconnect()
 
@@ -276,6 +313,18 @@ class Recorder:
             self._rec.log(e, self._rr.Clear(recursive=False))
             self._present.discard(e)
             self._images.pop(e, None)
+            self._keys.pop(e, None)
+
+    def _fresh(self, entity: str, key: Any) -> bool:
+        """Whether ``entity`` needs logging for ``key`` (an object compared by identity, or a
+        tuple by value): it was cleared, or last logged for another key. The viewer shows the
+        last value logged, so an unchanged overlay costs no log call."""
+        last = self._keys.get(entity, self)
+        same = last is key or (isinstance(key, tuple) and isinstance(last, tuple) and last == key)
+        if same and entity in self._present:
+            return False
+        self._keys[entity] = key
+        return True
 
     def _log_image(self, entity: str, pixels: Any, make: Any, **options: Any) -> None:
         """Log ``make(pixels, **options)`` unless the last image logged at ``entity`` holds the
@@ -286,10 +335,48 @@ class Recorder:
         self._images[entity] = pixels
         self._log(entity, make(pixels, **options))
 
-    def _log_status(self, state: Any, action: Any) -> None:
+    def _style(self, entity: str, archetype: Any) -> None:
+        """Log ``entity``'s unchanging fields (colours, radii, draw order) once, as static."""
+        if entity not in self._styled:
+            self._styled.add(entity)
+            self._rec.log(entity, archetype, static=True)
+
+    def _buffer(self, entity: str, archetype: str, **fields: Any) -> None:
+        """Keep this step's ``fields`` of ``entity`` (each a sequence of the same length) for
+        one ``send_columns`` call every `_FLUSH_STEPS` steps: an overlay that changes every
+        step then costs a fraction of a log call per step."""
+        rows = self._columns.setdefault(entity, _Rows(archetype))
+        rows.add(self._time, fields)
+        self._present.add(entity)
+
+    def _flush(self) -> None:
+        rr = self._rr
+        for entity, rows in self._columns.items():
+            if not rows.steps:
+                continue
+            kind = getattr(rr, rows.archetype)
+            fields = {
+                name: (
+                    np.concatenate(values)
+                    if isinstance(values[0], np.ndarray)
+                    else [v for vs in values for v in vs]
+                )
+                for name, values in rows.fields.items()
+            }
+            self._rec.send_columns(
+                entity,
+                indexes=[
+                    rr.TimeColumn("step", sequence=rows.steps),
+                    rr.TimeColumn("sim_time", duration=rows.times),
+                ],
+                columns=kind.columns(**fields).partition(rows.lengths),
+            )
+            rows.clear()
+
+    def _log_status(self, state: Any) -> None:
         floor = "-" if state.floor_id is None else str(state.floor_id)
         lines = [
-            f"**{state.mode.value}**, action {action}",
+            f"**{state.mode.value}**",
             f"target {state.target!r} (room prior {state.room}), floor {floor}",
             f"candidate {state.candidate_id}, candidates {list(state.candidates)}",
         ]
@@ -392,109 +479,118 @@ class Recorder:
             self._clear(f"{base}/maps/dynamic")
 
     def _log_plan(self, base: str, grid: GridSpec, state: Any) -> None:
-        rr, rec = self._rr, self._rec
+        rr = self._rr
         plan = state.exploration
-        if plan is not None and len(plan.frontiers) > 0:
-            fr = plan.frontiers
-            block_of_cell = plan.block_labels[fr.labels]
-            self._log(
-                f"{base}/frontiers",
-                rr.Points2D(
-                    cells_to_pixels(grid, fr.cells),
-                    colors=_colours(block_of_cell),
-                    radii=0.5,
-                    class_ids=block_of_cell,
-                    draw_order=10.0,
-                ),
-            )
-            self._log(
-                f"{base}/frontiers/goals",
-                rr.Points2D(
-                    cells_to_pixels(grid, fr.representatives),
-                    colors=_colours(plan.block_labels),
-                    radii=1.0,
-                    labels=[f"{v:.2f}" for v in plan.frontier_values.tolist()],
-                    draw_order=11.0,
-                ),
-            )
-            scores = plan.block_scores
-            if len(scores) > 0:
-                reps = fr.representatives[scores.medoids]
-                rec.log(
-                    f"{base}/blocks",
-                    rr.Points2D(
-                        cells_to_pixels(grid, reps),
-                        colors=_colours(np.arange(len(scores))),
-                        radii=2.5,
-                        labels=[
-                            f"block {b}: V {v:.2f} (s {s:.2f}, d {d:.1f} m, r {r:.2f})"
-                            for b, (v, s, d, r) in enumerate(
-                                zip(
-                                    scores.scores.tolist(),
-                                    scores.s_max.tolist(),
-                                    scores.d_center_m.tolist(),
-                                    scores.r_sem.tolist(),
-                                    strict=True,
-                                )
-                            )
-                        ],
-                        draw_order=12.0,
-                    ),
-                )
-            else:
-                self._clear(f"{base}/blocks")
-        else:
+        if plan is None or len(plan.frontiers) == 0:
             self._clear(f"{base}/frontiers")
             self._clear(f"{base}/blocks")
+        elif self._fresh(f"{base}/frontiers", plan):
+            self._log_frontiers(base, grid, plan)
         if state.goal_rc is not None:
-            self._log(
-                f"{base}/goal",
-                rr.Points2D(
-                    cells_to_pixels(grid, [state.goal_rc]),
-                    colors=[(255, 30, 30)],
-                    radii=3.0,
-                    labels=["goal"],
-                    draw_order=20.0,
-                ),
-            )
+            if self._fresh(f"{base}/goal", tuple(state.goal_rc)):
+                self._log(
+                    f"{base}/goal",
+                    rr.Points2D(
+                        cells_to_pixels(grid, [state.goal_rc]),
+                        colors=[(255, 30, 30)],
+                        radii=3.0,
+                        labels=["goal"],
+                        draw_order=20.0,
+                    ),
+                )
         else:
             self._clear(f"{base}/goal")
         if state.path_rc is not None and len(state.path_rc) > 1:
-            self._log(
-                f"{base}/path",
-                rr.LineStrips2D(
-                    [cells_to_pixels(grid, state.path_rc)],
-                    colors=[(255, 60, 60)],
-                    radii=0.6,
-                    draw_order=19.0,
-                ),
-            )
+            if self._fresh(f"{base}/path", state.path_rc):
+                self._log(
+                    f"{base}/path",
+                    rr.LineStrips2D(
+                        [cells_to_pixels(grid, state.path_rc)],
+                        colors=[(255, 60, 60)],
+                        radii=0.6,
+                        draw_order=19.0,
+                    ),
+                )
         else:
             self._clear(f"{base}/path")
 
-    def _log_robot(self, base: str, floor: int, grid: GridSpec, pose: FloatArray) -> None:
+    def _log_frontiers(self, base: str, grid: GridSpec, plan: Any) -> None:
+        rr = self._rr
+        fr = plan.frontiers
+        block_of_cell = plan.block_labels[fr.labels]
+        self._log(
+            f"{base}/frontiers",
+            rr.Points2D(
+                cells_to_pixels(grid, fr.cells),
+                colors=_colours(block_of_cell),
+                radii=0.5,
+                class_ids=block_of_cell,
+                draw_order=10.0,
+            ),
+        )
+        self._log(
+            f"{base}/frontiers/goals",
+            rr.Points2D(
+                cells_to_pixels(grid, fr.representatives),
+                colors=_colours(plan.block_labels),
+                radii=1.0,
+                labels=[f"{v:.2f}" for v in plan.frontier_values.tolist()],
+                draw_order=11.0,
+            ),
+        )
+        scores = plan.block_scores
+        if len(scores) > 0:
+            reps = fr.representatives[scores.medoids]
+            self._log(
+                f"{base}/blocks",
+                rr.Points2D(
+                    cells_to_pixels(grid, reps),
+                    colors=_colours(np.arange(len(scores))),
+                    radii=2.5,
+                    labels=[
+                        f"block {b}: V {v:.2f} (s {s:.2f}, d {d:.1f} m, r {r:.2f})"
+                        for b, (v, s, d, r) in enumerate(
+                            zip(
+                                scores.scores.tolist(),
+                                scores.s_max.tolist(),
+                                scores.d_center_m.tolist(),
+                                scores.r_sem.tolist(),
+                                strict=True,
+                            )
+                        )
+                    ],
+                    draw_order=12.0,
+                ),
+            )
+        else:
+            self._clear(f"{base}/blocks")
+
+    def _log_robot(
+        self, base: str, floor: int, grid: GridSpec, pose: FloatArray, *, trail: bool
+    ) -> None:
         rr = self._rr
         here = world_to_pixels(grid, pose[None, :2, 3])[0]
         yaw = yaw_of(pose)
         length = 0.5 / grid.resolution_m
-        self._log(
+        self._style(
             f"{base}/robot",
-            rr.Arrows2D(
-                origins=[here],
-                vectors=[[length * np.cos(yaw), -length * np.sin(yaw)]],
-                colors=[(0, 90, 255)],
-                radii=1.0,
-                labels=["robot"],
-                draw_order=30.0,
+            rr.Arrows2D.from_fields(
+                colors=[(0, 90, 255)], radii=1.0, labels=["robot"], draw_order=30.0
             ),
         )
-        trail = self._trails.setdefault(floor, [])
-        trail.append(here)
-        if len(trail) > 1:
+        self._buffer(
+            f"{base}/robot",
+            "Arrows2D",
+            origins=here[None],
+            vectors=np.array([[length * np.cos(yaw), -length * np.sin(yaw)]]),
+        )
+        points = self._trails.setdefault(floor, [])
+        points.append(here)
+        if trail and len(points) > 1:
             self._log(
                 f"{base}/trail",
                 rr.LineStrips2D(
-                    [np.asarray(trail)], colors=[(0, 90, 255)], radii=0.4, draw_order=18.0
+                    [np.asarray(points)], colors=[(0, 90, 255)], radii=0.4, draw_order=18.0
                 ),
             )
 
@@ -504,14 +600,14 @@ class Recorder:
         if result is None:
             self._clear(f"{base}/mppi")
             return
-        self._log(
+        self._style(
             f"{base}/mppi/chosen",
-            rr.LineStrips2D(
-                [world_to_pixels(grid, result.trajectory[:, :2])],
-                colors=[(0, 200, 90)],
-                radii=0.6,
-                draw_order=22.0,
-            ),
+            rr.LineStrips2D.from_fields(colors=[(0, 200, 90)], radii=0.6, draw_order=22.0),
+        )
+        self._buffer(
+            f"{base}/mppi/chosen",
+            "LineStrips2D",
+            strips=[world_to_pixels(grid, result.trajectory[:, :2])],
         )
         rollouts, costs = result.rollouts, result.rollout_costs
         if rollouts is None or costs is None or self.max_rollouts == 0:
@@ -526,10 +622,10 @@ class Recorder:
         colours = np.stack(
             [255 * rank, 200 * (1.0 - rank), 60 + 0 * rank, np.where(finite, 110, 40)], axis=1
         ).astype(np.uint8)
-        self._log(
-            f"{base}/mppi/rollouts",
-            rr.LineStrips2D(list(px), colors=colours, radii=0.2, draw_order=21.0),
+        self._style(
+            f"{base}/mppi/rollouts", rr.LineStrips2D.from_fields(radii=0.2, draw_order=21.0)
         )
+        self._buffer(f"{base}/mppi/rollouts", "LineStrips2D", strips=list(px), colors=colours)
 
     def _log_people(self, base: str, grid: GridSpec, state: Any) -> None:
         rr = self._rr
@@ -539,24 +635,25 @@ class Recorder:
             return
         positions = np.array([np.asarray(t.position) for t in tracks])
         confirmed = np.array([t.confirmed for t in tracks])
-        self._log(
+        self._style(f"{base}/people/tracks", rr.Points2D.from_fields(radii=2.0, draw_order=25.0))
+        self._buffer(
             f"{base}/people/tracks",
-            rr.Points2D(
-                world_to_pixels(grid, positions),
-                colors=np.where(confirmed[:, None], [[220, 40, 200]], [[150, 150, 150]]),
-                radii=2.0,
-                labels=[f"#{t.track_id}{'' if t.confirmed else ' (tentative)'}" for t in tracks],
-                draw_order=25.0,
+            "Points2D",
+            positions=world_to_pixels(grid, positions),
+            colors=np.where(confirmed[:, None], [[220, 40, 200]], [[150, 150, 150]]).astype(
+                np.uint8
             ),
+            labels=[f"#{t.track_id}{'' if t.confirmed else ' (tentative)'}" for t in tracks],
         )
         pred = state.predictions
         if pred is not None and len(pred) > 0:
             n, p = pred.shape[:2]
             px = world_to_pixels(grid, pred.reshape(-1, 2)).reshape(n, p, 2)
-            self._log(
+            self._style(
                 f"{base}/people/predictions",
-                rr.LineStrips2D(list(px), colors=[(220, 40, 200)], radii=0.5, draw_order=24.0),
+                rr.LineStrips2D.from_fields(colors=[(220, 40, 200)], radii=0.5, draw_order=24.0),
             )
+            self._buffer(f"{base}/people/predictions", "LineStrips2D", strips=list(px))
         else:
             self._clear(f"{base}/people/predictions")
 
@@ -564,7 +661,8 @@ class Recorder:
         rr = self._rr
         grid = fmap.grid
         instances = fmap.objects.last_instances()
-        if instances:
+        key = tuple((i.id, i.label, round(i.confidence, 2), len(i.cells)) for i in instances)
+        if instances and self._fresh(f"{base}/objects", key):
             self._log(
                 f"{base}/objects",
                 rr.Points2D(
@@ -575,11 +673,12 @@ class Recorder:
                     draw_order=15.0,
                 ),
             )
-        else:
+        elif not instances:
             self._clear(f"{base}/objects")
         by_id = {i.id: i for i in instances}
         cands = [by_id[c] for c in state.candidates if c in by_id]
-        if cands:
+        shown = (state.candidate_id, *((c.id, round(c.confidence, 2)) for c in cands))
+        if cands and self._fresh(f"{base}/candidates", shown):
             self._log(
                 f"{base}/candidates",
                 rr.Points2D(
@@ -597,12 +696,12 @@ class Recorder:
                     draw_order=16.0,
                 ),
             )
-        else:
+        elif not cands:
             self._clear(f"{base}/candidates")
 
     def _log_stairs(self, base: str, floor: int, grid: GridSpec, state: Any) -> None:
         edges = [e for e in state.floor_graph.edges if floor in (e.from_floor, e.to_floor)]
-        if not edges:
+        if not edges or not self._fresh(f"{base}/stairs", (len(edges),)):
             return
         self._log(
             f"{base}/stairs",
