@@ -67,6 +67,7 @@ nav:
       - Habitat ObjectNav: guide/habitat.md
       - Buildings from real ROS maps: guide/real-maps.md
       - Run benchmarks on a cluster: guide/cluster.md
+      - See what the agent believes (rerun): guide/viewer.md
   - The method:
       - Maps: method/maps.md
       - Frontiers: method/frontiers.md
@@ -91,6 +92,7 @@ nav:
       - zonda.topology: reference/api/topology.md
       - zonda.tracking: reference/api/tracking.md
       - zonda.verify: reference/api/verify.md
+      - zonda.viz: reference/api/viz.md
   - Project:
       - Changelog: changelog.md
       - Decision records:
