@@ -4,7 +4,10 @@ recorder; the episodes are deterministic, so both runs take the same steps).
 
 Target (issue 31): recording costs under 20 % of the agent's step time.
 
-Run: OMP_NUM_THREADS=1 python benchmarks/bench_recorder.py [steps] [episodes] [repeats]
+Run: OMP_NUM_THREADS=1 python benchmarks/bench_recorder.py [steps] [episodes] [repeats] [every]
+
+With ``every`` as the fourth argument the recorder logs the maps and the camera at every step
+(``map_every=1, camera_every=1``) instead of its defaults (every 5 steps).
 """
 
 from __future__ import annotations
@@ -27,13 +30,16 @@ from zonda.viz import Recorder
 TARGET = 0.20
 
 
-def run(ep: object, config: ZondaConfig, steps: int, path: Path | None) -> tuple[list[float], ...]:
+def run(
+    ep: object, config: ZondaConfig, steps: int, path: Path | None, every: int | None
+) -> tuple[list[float], ...]:
     """Agent step times, record times (empty without ``path``), in ms."""
     env = SimEnv(SimConfig(max_steps=steps))
     agent = make_agent(env, ep, config)  # type: ignore[arg-type]
     obs = env.reset(ep)  # type: ignore[arg-type]
     agent.reset(ep.target)  # type: ignore[attr-defined]
-    recorder = Recorder(path) if path is not None else None
+    options = {} if every is None else {"map_every": every, "camera_every": every}
+    recorder = Recorder(path, **options) if path is not None else None
     step_ms: list[float] = []
     record_ms: list[float] = []
     done = False
@@ -58,9 +64,11 @@ def main() -> None:
     steps = int(sys.argv[1]) if len(sys.argv) > 1 else 150
     episodes = int(sys.argv[2]) if len(sys.argv) > 2 else 2
     repeats = int(sys.argv[3]) if len(sys.argv) > 3 else 2
+    every = 1 if len(sys.argv) > 4 and sys.argv[4] == "every" else None
     print(
         f"Recorder.record vs ZondaAgent.step: {episodes} dyna episodes x up to {steps} steps, "
-        f"320x240, best of {repeats}; load average {os.getloadavg()[0]:.1f}"
+        f"320x240, best of {repeats}, maps and camera "
+        f"{'every step' if every else 'at the defaults'}; load average {os.getloadavg()[0]:.1f}"
     )
     continuous = ZondaConfig().with_updates({"control": {"action_space": "continuous"}})
     for label, config in (("discrete", ZondaConfig()), ("continuous (MPPI)", continuous)):
@@ -72,9 +80,9 @@ def main() -> None:
             size = 0
             with tempfile.TemporaryDirectory() as folder:
                 for i, ep in enumerate(make_episodes("dyna", episodes, seed=7)):
-                    plain += run(ep, config, steps, None)[0]
+                    plain += run(ep, config, steps, None, every)[0]
                     path = Path(folder) / f"{i}.rrd"
-                    s, r = run(ep, config, steps, path)
+                    s, r = run(ep, config, steps, path, every)
                     stepped += s
                     recorded += r
                     size += path.stat().st_size

@@ -335,11 +335,12 @@ class Recorder:
         self._images[entity] = pixels
         self._log(entity, make(pixels, **options))
 
-    def _style(self, entity: str, archetype: Any) -> None:
-        """Log ``entity``'s unchanging fields (colours, radii, draw order) once, as static."""
+    def _style(self, entity: str, archetype: str, **fields: Any) -> None:
+        """Log ``entity``'s unchanging ``fields`` (colours, radii, draw order) once, as
+        static."""
         if entity not in self._styled:
             self._styled.add(entity)
-            self._rec.log(entity, archetype, static=True)
+            self._rec.log(entity, getattr(self._rr, archetype).from_fields(**fields), static=True)
 
     def _buffer(self, entity: str, archetype: str, **fields: Any) -> None:
         """Keep this step's ``fields`` of ``entity`` (each a sequence of the same length) for
@@ -574,9 +575,11 @@ class Recorder:
         length = 0.5 / grid.resolution_m
         self._style(
             f"{base}/robot",
-            rr.Arrows2D.from_fields(
-                colors=[(0, 90, 255)], radii=1.0, labels=["robot"], draw_order=30.0
-            ),
+            "Arrows2D",
+            colors=[(0, 90, 255)],
+            radii=1.0,
+            labels=["robot"],
+            draw_order=30.0,
         )
         self._buffer(
             f"{base}/robot",
@@ -595,14 +598,12 @@ class Recorder:
             )
 
     def _log_mppi(self, base: str, grid: GridSpec, state: Any) -> None:
-        rr = self._rr
         result = state.mppi
         if result is None:
             self._clear(f"{base}/mppi")
             return
         self._style(
-            f"{base}/mppi/chosen",
-            rr.LineStrips2D.from_fields(colors=[(0, 200, 90)], radii=0.6, draw_order=22.0),
+            f"{base}/mppi/chosen", "LineStrips2D", colors=[(0, 200, 90)], radii=0.6, draw_order=22.0
         )
         self._buffer(
             f"{base}/mppi/chosen",
@@ -622,20 +623,17 @@ class Recorder:
         colours = np.stack(
             [255 * rank, 200 * (1.0 - rank), 60 + 0 * rank, np.where(finite, 110, 40)], axis=1
         ).astype(np.uint8)
-        self._style(
-            f"{base}/mppi/rollouts", rr.LineStrips2D.from_fields(radii=0.2, draw_order=21.0)
-        )
+        self._style(f"{base}/mppi/rollouts", "LineStrips2D", radii=0.2, draw_order=21.0)
         self._buffer(f"{base}/mppi/rollouts", "LineStrips2D", strips=list(px), colors=colours)
 
     def _log_people(self, base: str, grid: GridSpec, state: Any) -> None:
-        rr = self._rr
         tracks = state.tracks
         if not tracks:
             self._clear(f"{base}/people")
             return
         positions = np.array([np.asarray(t.position) for t in tracks])
         confirmed = np.array([t.confirmed for t in tracks])
-        self._style(f"{base}/people/tracks", rr.Points2D.from_fields(radii=2.0, draw_order=25.0))
+        self._style(f"{base}/people/tracks", "Points2D", radii=2.0, draw_order=25.0)
         self._buffer(
             f"{base}/people/tracks",
             "Points2D",
@@ -651,7 +649,10 @@ class Recorder:
             px = world_to_pixels(grid, pred.reshape(-1, 2)).reshape(n, p, 2)
             self._style(
                 f"{base}/people/predictions",
-                rr.LineStrips2D.from_fields(colors=[(220, 40, 200)], radii=0.5, draw_order=24.0),
+                "LineStrips2D",
+                colors=[(220, 40, 200)],
+                radii=0.5,
+                draw_order=24.0,
             )
             self._buffer(f"{base}/people/predictions", "LineStrips2D", strips=list(px))
         else:
