@@ -52,6 +52,7 @@ from zonda.viz._layers import (
     world_to_pixels,
 )
 from zonda.viz._rerun import log_camera, require_rerun
+from zonda.viz._stream import FLUSH_STEPS, ChangeStream
 
 __all__ = ["Recorder"]
 
@@ -72,33 +73,6 @@ _PALETTE = np.array(
 )
 _TRAV_COLOURS = ((0, 0, 0, 0), (235, 235, 235, 255), (60, 60, 60, 255))
 _LEVELS = {"model_failure": "WARN", "stuck": "WARN", "pose_jump": "WARN"}
-
-
-_FLUSH_STEPS = 10
-"""Steps of buffered overlays sent together (`Recorder._buffer`)."""
-
-
-class _Rows:
-    """The buffered rows of one entity: their steps, times and fields."""
-
-    def __init__(self, archetype: str) -> None:
-        self.archetype = archetype
-        self.clear()
-
-    def clear(self) -> None:
-        self.steps: list[int] = []
-        self.times: list[float] = []
-        self.lengths: list[int] = []
-        self.fields: dict[str, list[Any]] = {}
-
-    def add(self, time: tuple[int, float], fields: dict[str, Any]) -> None:
-        lengths = {len(v) for v in fields.values()}
-        assert len(lengths) == 1, fields
-        self.steps.append(time[0])
-        self.times.append(time[1])
-        self.lengths.append(lengths.pop())
-        for name, value in fields.items():
-            self.fields.setdefault(name, []).append(value)
 
 
 def _colours(index: Any) -> Any:
@@ -184,6 +158,7 @@ class Recorder:
         self._rec: Any = rr.RecordingStream("zonda")
         self._rec.save(str(target))
         self._rec.send_recording_name(name if name is not None else target.stem)
+        self._out = ChangeStream(self._rec, rr)
         self._last_step = -1
         self._events_seen = 0
         self._floors_logged: set[int] = set()
@@ -192,12 +167,6 @@ class Recorder:
         self._class_names: dict[int, int] = {}
         self._graph_key: tuple[int, int] = (-1, -1)
         self._verification: Any = None
-        self._present: set[str] = set()
-        self._images: dict[str, Any] = {}
-        self._keys: dict[str, Any] = {}
-        self._styled: set[str] = set()
-        self._columns: dict[str, _Rows] = {}
-        self._time = (0, 0.0)
         self._status = ""
         self._intrinsics: Any = None
         self._closed = False
@@ -246,9 +215,7 @@ class Recorder:
             navigator.keep_rollouts = self.max_rollouts > 0
         self._last_step = state.step
         rec = self._rec
-        rec.set_time("step", sequence=int(state.step))
-        rec.set_time("sim_time", duration=float(observation.timestamp_s))
-        self._time = (int(state.step), float(observation.timestamp_s))
+        self._out.set_time(int(state.step), float(observation.timestamp_s))
         self._log_status(state)
         self._log_events(state)
         if self.camera_every and state.step % self.camera_every == 0:
@@ -273,15 +240,15 @@ class Recorder:
         self._log_graph(state)
         self._log_verification(state)
         self.steps += 1
-        if self.steps % _FLUSH_STEPS == 0:
-            self._flush()
+        if self.steps % FLUSH_STEPS == 0:
+            self._out.flush()
 
     def close(self) -> None:
         """Write out what is buffered and close the file (later `record` calls raise)."""
         if self._closed:
             return
         self._closed = True
-        self._flush()
+        self._out.flush()
         self._rec.flush()
         self._rec.disconnect()
 
@@ -300,79 +267,6 @@ class Recorder:
         return f"Recorder({str(self.path)!r}, steps={self.steps})"
 
     # ------------------------------------------------------------------ per step
-
-    def _log(self, entity: str, *archetypes: Any) -> None:
-        self._rec.log(entity, *archetypes)
-        self._present.add(entity)
-
-    def _clear(self, entity: str) -> None:
-        """Clear ``entity`` and its children that hold something (an absent overlay costs no
-        log call once it is cleared)."""
-        gone = {e for e in self._present if e == entity or e.startswith(entity + "/")}
-        for e in sorted(gone):
-            self._rec.log(e, self._rr.Clear(recursive=False))
-            self._present.discard(e)
-            self._images.pop(e, None)
-            self._keys.pop(e, None)
-
-    def _fresh(self, entity: str, key: Any) -> bool:
-        """Whether ``entity`` needs logging for ``key`` (an object compared by identity, or a
-        tuple by value): it was cleared, or last logged for another key. The viewer shows the
-        last value logged, so an unchanged overlay costs no log call."""
-        last = self._keys.get(entity, self)
-        same = last is key or (isinstance(key, tuple) and isinstance(last, tuple) and last == key)
-        if same and entity in self._present:
-            return False
-        self._keys[entity] = key
-        return True
-
-    def _log_image(self, entity: str, pixels: Any, make: Any, **options: Any) -> None:
-        """Log ``make(pixels, **options)`` unless the last image logged at ``entity`` holds the
-        same pixels (the viewer shows the last one until then)."""
-        last = self._images.get(entity)
-        if last is not None and last.shape == pixels.shape and np.array_equal(last, pixels):
-            return
-        self._images[entity] = pixels
-        self._log(entity, make(pixels, **options))
-
-    def _style(self, entity: str, archetype: str, **fields: Any) -> None:
-        """Log ``entity``'s unchanging ``fields`` (colours, radii, draw order) once, as
-        static."""
-        if entity not in self._styled:
-            self._styled.add(entity)
-            self._rec.log(entity, getattr(self._rr, archetype).from_fields(**fields), static=True)
-
-    def _buffer(self, entity: str, archetype: str, **fields: Any) -> None:
-        """Keep this step's ``fields`` of ``entity`` (each a sequence of the same length) for
-        one ``send_columns`` call every `_FLUSH_STEPS` steps: an overlay that changes every
-        step then costs a fraction of a log call per step."""
-        rows = self._columns.setdefault(entity, _Rows(archetype))
-        rows.add(self._time, fields)
-        self._present.add(entity)
-
-    def _flush(self) -> None:
-        rr = self._rr
-        for entity, rows in self._columns.items():
-            if not rows.steps:
-                continue
-            kind = getattr(rr, rows.archetype)
-            fields = {
-                name: (
-                    np.concatenate(values)
-                    if isinstance(values[0], np.ndarray)
-                    else [v for vs in values for v in vs]
-                )
-                for name, values in rows.fields.items()
-            }
-            self._rec.send_columns(
-                entity,
-                indexes=[
-                    rr.TimeColumn("step", sequence=rows.steps),
-                    rr.TimeColumn("sim_time", duration=rows.times),
-                ],
-                columns=kind.columns(**fields).partition(rows.lengths),
-            )
-            rows.clear()
 
     def _log_status(self, state: Any) -> None:
         floor = "-" if state.floor_id is None else str(state.floor_id)
@@ -430,14 +324,14 @@ class Recorder:
                     static=True,
                 )
         crop = window.crop  # crop first: every conversion below runs on the window only
-        self._log_image(
+        self._out.image(
             f"{base}/maps/traversable",
             traversable_classes(crop(trav.traversable), crop(trav.obstacle)),
             rr.SegmentationImage,
             draw_order=0.0,
         )
         observed = crop(fmap.semantic.observed)
-        self._log_image(
+        self._out.image(
             f"{base}/maps/semantic",
             heat_rgba(normalized(crop(fmap.semantic.score), observed), observed),
             rr.Image,
@@ -459,7 +353,7 @@ class Recorder:
                 static=True,
             )
         dtype = np.uint8 if len(names) < 255 else np.uint16
-        self._log_image(
+        self._out.image(
             f"{base}/maps/objects",
             (crop(objects.bev_labels()) + 1).astype(dtype),
             rr.SegmentationImage,
@@ -467,9 +361,9 @@ class Recorder:
             opacity=0.8,
         )
         conf = np.rint(np.clip(crop(objects.bev_confidence()), 0.0, 1.0) * 255.0)
-        self._log_image(f"{base}/maps/confidence", conf.astype(np.uint8), rr.Image, draw_order=1.5)
+        self._out.image(f"{base}/maps/confidence", conf.astype(np.uint8), rr.Image, draw_order=1.5)
         if state.dynamic is not None and state.dynamic.shape == grid.shape:
-            self._log_image(
+            self._out.image(
                 f"{base}/maps/dynamic",
                 crop(state.dynamic).astype(np.uint8),
                 rr.SegmentationImage,
@@ -477,19 +371,19 @@ class Recorder:
                 opacity=0.6,
             )
         else:
-            self._clear(f"{base}/maps/dynamic")
+            self._out.clear(f"{base}/maps/dynamic")
 
     def _log_plan(self, base: str, grid: GridSpec, state: Any) -> None:
         rr = self._rr
         plan = state.exploration
         if plan is None or len(plan.frontiers) == 0:
-            self._clear(f"{base}/frontiers")
-            self._clear(f"{base}/blocks")
-        elif self._fresh(f"{base}/frontiers", plan):
+            self._out.clear(f"{base}/frontiers")
+            self._out.clear(f"{base}/blocks")
+        elif self._out.fresh(f"{base}/frontiers", plan):
             self._log_frontiers(base, grid, plan)
         if state.goal_rc is not None:
-            if self._fresh(f"{base}/goal", tuple(state.goal_rc)):
-                self._log(
+            if self._out.fresh(f"{base}/goal", tuple(state.goal_rc)):
+                self._out.log(
                     f"{base}/goal",
                     rr.Points2D(
                         cells_to_pixels(grid, [state.goal_rc]),
@@ -500,10 +394,10 @@ class Recorder:
                     ),
                 )
         else:
-            self._clear(f"{base}/goal")
+            self._out.clear(f"{base}/goal")
         if state.path_rc is not None and len(state.path_rc) > 1:
-            if self._fresh(f"{base}/path", state.path_rc):
-                self._log(
+            if self._out.fresh(f"{base}/path", state.path_rc):
+                self._out.log(
                     f"{base}/path",
                     rr.LineStrips2D(
                         [cells_to_pixels(grid, state.path_rc)],
@@ -513,13 +407,13 @@ class Recorder:
                     ),
                 )
         else:
-            self._clear(f"{base}/path")
+            self._out.clear(f"{base}/path")
 
     def _log_frontiers(self, base: str, grid: GridSpec, plan: Any) -> None:
         rr = self._rr
         fr = plan.frontiers
         block_of_cell = plan.block_labels[fr.labels]
-        self._log(
+        self._out.log(
             f"{base}/frontiers",
             rr.Points2D(
                 cells_to_pixels(grid, fr.cells),
@@ -529,7 +423,7 @@ class Recorder:
                 draw_order=10.0,
             ),
         )
-        self._log(
+        self._out.log(
             f"{base}/frontiers/goals",
             rr.Points2D(
                 cells_to_pixels(grid, fr.representatives),
@@ -542,7 +436,7 @@ class Recorder:
         scores = plan.block_scores
         if len(scores) > 0:
             reps = fr.representatives[scores.medoids]
-            self._log(
+            self._out.log(
                 f"{base}/blocks",
                 rr.Points2D(
                     cells_to_pixels(grid, reps),
@@ -564,7 +458,7 @@ class Recorder:
                 ),
             )
         else:
-            self._clear(f"{base}/blocks")
+            self._out.clear(f"{base}/blocks")
 
     def _log_robot(
         self, base: str, floor: int, grid: GridSpec, pose: FloatArray, *, trail: bool
@@ -573,7 +467,7 @@ class Recorder:
         here = world_to_pixels(grid, pose[None, :2, 3])[0]
         yaw = yaw_of(pose)
         length = 0.5 / grid.resolution_m
-        self._style(
+        self._out.style(
             f"{base}/robot",
             "Arrows2D",
             colors=[(0, 90, 255)],
@@ -581,7 +475,7 @@ class Recorder:
             labels=["robot"],
             draw_order=30.0,
         )
-        self._buffer(
+        self._out.buffer(
             f"{base}/robot",
             "Arrows2D",
             origins=here[None],
@@ -590,7 +484,7 @@ class Recorder:
         points = self._trails.setdefault(floor, [])
         points.append(here)
         if trail and len(points) > 1:
-            self._log(
+            self._out.log(
                 f"{base}/trail",
                 rr.LineStrips2D(
                     [np.asarray(points)], colors=[(0, 90, 255)], radii=0.4, draw_order=18.0
@@ -600,19 +494,19 @@ class Recorder:
     def _log_mppi(self, base: str, grid: GridSpec, state: Any) -> None:
         result = state.mppi
         if result is None:
-            self._clear(f"{base}/mppi")
+            self._out.clear(f"{base}/mppi")
             return
-        self._style(
+        self._out.style(
             f"{base}/mppi/chosen", "LineStrips2D", colors=[(0, 200, 90)], radii=0.6, draw_order=22.0
         )
-        self._buffer(
+        self._out.buffer(
             f"{base}/mppi/chosen",
             "LineStrips2D",
             strips=[world_to_pixels(grid, result.trajectory[:, :2])],
         )
         rollouts, costs = result.rollouts, result.rollout_costs
         if rollouts is None or costs is None or self.max_rollouts == 0:
-            self._clear(f"{base}/mppi/rollouts")
+            self._out.clear(f"{base}/mppi/rollouts")
             return
         order = np.argsort(costs, kind="stable")
         pick = order[np.linspace(0, len(order) - 1, min(self.max_rollouts, len(order))).astype(int)]
@@ -623,18 +517,18 @@ class Recorder:
         colours = np.stack(
             [255 * rank, 200 * (1.0 - rank), 60 + 0 * rank, np.where(finite, 110, 40)], axis=1
         ).astype(np.uint8)
-        self._style(f"{base}/mppi/rollouts", "LineStrips2D", radii=0.2, draw_order=21.0)
-        self._buffer(f"{base}/mppi/rollouts", "LineStrips2D", strips=list(px), colors=colours)
+        self._out.style(f"{base}/mppi/rollouts", "LineStrips2D", radii=0.2, draw_order=21.0)
+        self._out.buffer(f"{base}/mppi/rollouts", "LineStrips2D", strips=list(px), colors=colours)
 
     def _log_people(self, base: str, grid: GridSpec, state: Any) -> None:
         tracks = state.tracks
         if not tracks:
-            self._clear(f"{base}/people")
+            self._out.clear(f"{base}/people")
             return
         positions = np.array([np.asarray(t.position) for t in tracks])
         confirmed = np.array([t.confirmed for t in tracks])
-        self._style(f"{base}/people/tracks", "Points2D", radii=2.0, draw_order=25.0)
-        self._buffer(
+        self._out.style(f"{base}/people/tracks", "Points2D", radii=2.0, draw_order=25.0)
+        self._out.buffer(
             f"{base}/people/tracks",
             "Points2D",
             positions=world_to_pixels(grid, positions),
@@ -647,24 +541,24 @@ class Recorder:
         if pred is not None and len(pred) > 0:
             n, p = pred.shape[:2]
             px = world_to_pixels(grid, pred.reshape(-1, 2)).reshape(n, p, 2)
-            self._style(
+            self._out.style(
                 f"{base}/people/predictions",
                 "LineStrips2D",
                 colors=[(220, 40, 200)],
                 radii=0.5,
                 draw_order=24.0,
             )
-            self._buffer(f"{base}/people/predictions", "LineStrips2D", strips=list(px))
+            self._out.buffer(f"{base}/people/predictions", "LineStrips2D", strips=list(px))
         else:
-            self._clear(f"{base}/people/predictions")
+            self._out.clear(f"{base}/people/predictions")
 
     def _log_objects(self, base: str, fmap: Any, state: Any) -> None:
         rr = self._rr
         grid = fmap.grid
         instances = fmap.objects.last_instances()
         key = tuple((i.id, i.label, round(i.confidence, 2), len(i.cells)) for i in instances)
-        if instances and self._fresh(f"{base}/objects", key):
-            self._log(
+        if instances and self._out.fresh(f"{base}/objects", key):
+            self._out.log(
                 f"{base}/objects",
                 rr.Points2D(
                     world_to_pixels(grid, np.array([i.centroid_world for i in instances])),
@@ -675,12 +569,12 @@ class Recorder:
                 ),
             )
         elif not instances:
-            self._clear(f"{base}/objects")
+            self._out.clear(f"{base}/objects")
         by_id = {i.id: i for i in instances}
         cands = [by_id[c] for c in state.candidates if c in by_id]
         shown = (state.candidate_id, *((c.id, round(c.confidence, 2)) for c in cands))
-        if cands and self._fresh(f"{base}/candidates", shown):
-            self._log(
+        if cands and self._out.fresh(f"{base}/candidates", shown):
+            self._out.log(
                 f"{base}/candidates",
                 rr.Points2D(
                     world_to_pixels(grid, np.array([c.centroid_world for c in cands])),
@@ -698,13 +592,13 @@ class Recorder:
                 ),
             )
         elif not cands:
-            self._clear(f"{base}/candidates")
+            self._out.clear(f"{base}/candidates")
 
     def _log_stairs(self, base: str, floor: int, grid: GridSpec, state: Any) -> None:
         edges = [e for e in state.floor_graph.edges if floor in (e.from_floor, e.to_floor)]
-        if not edges or not self._fresh(f"{base}/stairs", (len(edges),)):
+        if not edges or not self._out.fresh(f"{base}/stairs", (len(edges),)):
             return
-        self._log(
+        self._out.log(
             f"{base}/stairs",
             self._rr.LineStrips2D(
                 [world_to_pixels(grid, e.path[:, :2]) for e in edges],
@@ -753,13 +647,13 @@ class Recorder:
                 level="INFO" if verdict.accepted else "WARN",
             ),
         )
-        self._clear("verification/views")
+        self._out.clear("verification/views")
         for i, view in enumerate(v.views):
             entity = f"verification/views/{i}"
             if view.image is not None:
-                self._log(entity, rr.Image(view.image))
+                self._out.log(entity, rr.Image(view.image))
             x0, y0, x1, y1 = np.asarray(view.box_xyxy, dtype=np.float64).tolist()
-            self._log(
+            self._out.log(
                 f"{entity}/box",
                 rr.Boxes2D(
                     array=[[x0, y0, x1, y1]],
