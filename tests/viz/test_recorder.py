@@ -205,26 +205,34 @@ class _WithGraph:
         path = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 1.5], [2.0, 1.0, 3.0]])
         self.graph.add_edge(0, 1, path[0], path[-1], path)
 
+        self.floor = 0
+
     def state(self) -> Any:
-        return dataclasses.replace(self._agent.state(), floor_graph=self.graph)
+        state = self._agent.state()
+        return dataclasses.replace(state, floor_graph=self.graph, floor_id=self.floor)
 
 
 def test_floor_graph_and_stairs(tmp_path, read_rrd):
     ep = _episode(1)
-    env = SimEnv(_sim(3))
+    env = SimEnv(_sim(4))
     agent = make_agent(env, ep, CONFIG)
     obs = env.reset(ep)
     agent.reset(ep.target)
     path = tmp_path / "stairs.rrd"
     with Recorder(path) as recorder:
         view = _WithGraph(agent)
-        for _ in range(3):
+        for step in range(4):
+            view.floor = 0 if step < 3 else 1  # the last step "arrives" on floor 1
             action = agent.step(obs)
             recorder.record(view, obs, action)
             obs, _ = env.step(action)
     rows = read_rrd(path)
     assert {"GraphNodes", "GraphEdges"} <= rows["floors"][1]
     assert "LineStrips2D" in rows["floor/0/stairs"][1]  # then unchanged: not logged again
+    assert "LineStrips2D" in rows["floor/1/stairs"][4]
+    shown = Shown(rows)
+    assert shown.shown("floor/0/robot", 3) and not shown.shown("floor/0/robot", 4)
+    assert shown.shown("floor/1/robot", 4) and shown.shown("floor/0/maps/traversable", 4)
 
 
 def test_map_every_thins_the_images_only(tmp_path, read_rrd):

@@ -72,6 +72,8 @@ _PALETTE = np.array(
     dtype=np.uint8,
 )
 _TRAV_COLOURS = ((0, 0, 0, 0), (235, 235, 235, 255), (60, 60, 60, 255))
+_WHILE_THERE = ("robot", "goal", "path", "mppi", "people")
+"""A floor's overlays that show the robot's present, cleared when it leaves the floor."""
 _LEVELS = {"model_failure": "WARN", "stuck": "WARN", "pose_jump": "WARN"}
 
 
@@ -162,6 +164,7 @@ class Recorder:
         self._last_step = -1
         self._events_seen = 0
         self._floors_logged: set[int] = set()
+        self._floor: int | None = None
         self._windows: dict[int, MapWindow] = {}
         self._trails: dict[int, list[FloatArray]] = {}
         self._class_names: dict[int, int] = {}
@@ -227,6 +230,10 @@ class Recorder:
             if floor not in self._floors_logged:
                 self._floors_logged.add(floor)
                 self._send_blueprint()
+            if self._floor is not None and self._floor != floor:
+                for name in _WHILE_THERE:  # the robot left that floor
+                    self._out.clear(f"floor/{self._floor}/{name}")
+            self._floor = floor
             base = f"floor/{floor}"
             full = state.step % self.map_every == 0 or floor not in self._windows
             if full:
