@@ -63,11 +63,11 @@ nav:
       - Run on a robot's RGB-D stream: guide/robot-stream.md
       - Tune and save a configuration: guide/configuration.md
       - The simulator: guide/simulator.md
+      - See what the agent believes (rerun): guide/viewer.md
       - ROS 1 and ROS 2: guide/ros2.md
       - Habitat ObjectNav: guide/habitat.md
       - Buildings from real ROS maps: guide/real-maps.md
       - Run benchmarks on a cluster: guide/cluster.md
-      - See what the agent believes (rerun): guide/viewer.md
   - The method:
       - Maps: method/maps.md
       - Frontiers: method/frontiers.md
