@@ -63,6 +63,7 @@ nav:
       - Run on a robot's RGB-D stream: guide/robot-stream.md
       - Tune and save a configuration: guide/configuration.md
       - The simulator: guide/simulator.md
+      - See what the agent believes (rerun): guide/viewer.md
       - ROS 1 and ROS 2: guide/ros2.md
       - Habitat ObjectNav: guide/habitat.md
       - Buildings from real ROS maps: guide/real-maps.md
@@ -93,6 +94,7 @@ nav:
       - zonda.topology: reference/api/topology.md
       - zonda.tracking: reference/api/tracking.md
       - zonda.verify: reference/api/verify.md
+      - zonda.viz: reference/api/viz.md
   - Project:
       - Changelog: changelog.md
       - Decision records:
