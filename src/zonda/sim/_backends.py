@@ -3,31 +3,31 @@
 A backend takes a function ``fn(spec, variant, index)`` (one episode, self-contained: it builds
 its own episode, environment and agent from the picklable ``spec``) and a lazy iterable of
 ``(variant, index)`` tasks, and yields ``((variant, index), record)`` as episodes finish, in
-whatever order they finish. Tasks are drawn from the iterable only as fast as they run (the
-process pool keeps ``2 * workers`` queued, Ray ``workers`` in flight).
+whatever order they finish. Tasks are drawn from the iterable only as fast as they run (one per
+worker in flight), so a long run never holds its whole task list.
 
-The Ray backend (``zonda.sim._ray``, imported only when asked for) runs each episode as a Ray
-task; see there for how it handles a worker that dies.
+On both backends an episode whose worker process dies is run again a bounded number of times
+and then yielded with ``None`` for its record (the runner records a ``worker_lost`` failure).
+The process pool is `zonda.sim._pool`; the Ray backend (``zonda.sim._ray``, imported only when
+asked for) runs each episode as a Ray task.
 """
 
 from __future__ import annotations
 
 import os
-import signal
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any, Protocol
 
 from zonda._validation import check_choice, describe
 from zonda.errors import InvalidInputError
+from zonda.sim._pool import EpisodeFn as EpisodeFn
+from zonda.sim._pool import EpisodePool, Stream
+from zonda.sim._pool import Task as Task
 
 __all__ = ["BACKENDS", "EpisodeBackend", "LocalBackend", "make_backend"]
 
 BACKENDS: tuple[str, ...] = ("local", "ray")
 """Names accepted by `make_backend` (``--backend`` of ``zonda bench``)."""
-
-Task = tuple[str, int]
-EpisodeFn = Callable[[Any, str, int], Any]
 
 
 class EpisodeBackend(Protocol):
@@ -35,7 +35,7 @@ class EpisodeBackend(Protocol):
 
     workers: int
 
-    def imap(self, fn: EpisodeFn, spec: Any, tasks: Iterable[Task]) -> Iterator[tuple[Task, Any]]:
+    def imap(self, fn: EpisodeFn, spec: Any, tasks: Iterable[Task]) -> Stream:
         """Yield ``(task, record)`` as episodes finish; ``record`` is None for a lost worker."""
         ...
 
@@ -56,54 +56,42 @@ def single_thread() -> None:
         pass
 
 
-_WORKER_SPEC: Any = None
-
-
-def _init_pool_worker(spec: Any) -> None:
-    """Process-pool initializer: keep the run's spec, ignore Ctrl-C (the parent handles it)."""
-    global _WORKER_SPEC
-    _WORKER_SPEC = spec
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    single_thread()
-
-
-def _pool_call(fn: EpisodeFn, variant: str, index: int) -> Any:
-    return fn(_WORKER_SPEC, variant, index)
-
-
 def check_workers(workers: Any) -> int:
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise InvalidInputError(f"workers must be an integer >= 1, got {describe(workers)}")
     return workers
 
 
+def check_retries(worker_retries: Any) -> int:
+    if isinstance(worker_retries, bool) or not isinstance(worker_retries, int):
+        raise InvalidInputError(
+            f"worker_retries must be an integer >= 0, got {describe(worker_retries)}"
+        )
+    if worker_retries < 0:
+        raise InvalidInputError(f"worker_retries must be an integer >= 0, got {worker_retries}")
+    return worker_retries
+
+
 class LocalBackend:
-    """Episodes in this process (``workers=1``) or in a pool of ``workers`` processes."""
+    """Episodes in this process (``workers=1``) or in a pool of ``workers`` processes.
 
-    def __init__(self, workers: int = 1) -> None:
+    In a pool, an episode whose worker process dies is run again on a fresh process, up to
+    ``worker_retries`` times, and then given up (its record is None); the other episodes go on.
+    In this process there is nothing to retry: a killed process ends the run.
+    """
+
+    def __init__(self, workers: int = 1, *, worker_retries: int = 2) -> None:
         self.workers = check_workers(workers)
+        self.worker_retries = check_retries(worker_retries)
 
-    def imap(self, fn: EpisodeFn, spec: Any, tasks: Iterable[Task]) -> Iterator[tuple[Task, Any]]:
+    def imap(self, fn: EpisodeFn, spec: Any, tasks: Iterable[Task]) -> Stream:
         """Run ``fn(spec, *task)`` for each task; yield ``(task, record)`` as each finishes."""
         if self.workers == 1:
             for task in tasks:
                 yield task, fn(spec, *task)
             return
-        pool = ProcessPoolExecutor(
-            max_workers=self.workers, initializer=_init_pool_worker, initargs=(spec,)
-        )
-        pending: dict[Future[Any], Task] = {}
-        todo = iter(tasks)
-        try:
-            top_up(pending, todo, 2 * self.workers, lambda t: pool.submit(_pool_call, fn, *t))
-            while pending:
-                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for fut in finished:
-                    task = pending.pop(fut)
-                    yield task, fut.result()
-                top_up(pending, todo, 2 * self.workers, lambda t: pool.submit(_pool_call, fn, *t))
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+        pool = EpisodePool(self.workers, worker_retries=self.worker_retries, setup=single_thread)
+        yield from pool.imap(fn, spec, tasks)
 
     def close(self) -> None:
         """Nothing to release: the pool lives only while `imap` runs."""
@@ -140,7 +128,7 @@ def make_backend(
             raise InvalidInputError(
                 f"ray_address needs backend 'ray', got backend 'local' and {ray_address!r}"
             )
-        return LocalBackend(1 if workers is None else workers)
+        return LocalBackend(1 if workers is None else workers, worker_retries=worker_retries)
     from zonda.sim._ray import RayBackend
 
     return RayBackend(workers, ray_address, worker_retries=worker_retries)

@@ -8,7 +8,6 @@ the order episodes finish in. Only the timing fields differ between runs.
 from __future__ import annotations
 
 import os
-import sys
 import time
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
@@ -27,6 +26,7 @@ from zonda.sim._env import SimEnv
 from zonda.sim._episodes import SUITES, Episode, episode_at
 from zonda.sim._metrics import score_episode
 from zonda.sim._perception import sim_perception
+from zonda.sim._progress import ProgressLine
 from zonda.sim._records import Journal
 from zonda.sim._scene import load_scene
 from zonda.sim._stats import (
@@ -421,38 +421,6 @@ def _resolve_variants(ablations: str | Sequence[str]) -> list[str]:
     return names
 
 
-class _Progress:
-    """The progress line on stderr: episodes done, failures so far, elapsed time and ETA."""
-
-    def __init__(self, total: int, done: int, failed: int, *, enabled: bool) -> None:
-        self.total, self.done, self.failed = total, done, failed
-        self.enabled = enabled
-        self._start_done = done
-        self._t0 = time.perf_counter()
-        self._show()
-
-    def update(self, record: EpisodeRecord) -> None:
-        self.done += 1
-        self.failed += not record.success
-        self._show()
-
-    def _show(self) -> None:
-        if not self.enabled:
-            return
-        elapsed = time.perf_counter() - self._t0
-        ran = self.done - self._start_done
-        eta = f"~{elapsed / ran * (self.total - self.done):5.0f} s left" if ran else "ETA --"
-        sys.stderr.write(
-            f"\r[{self.done}/{self.total}] {self.failed} failed, {elapsed:6.0f} s elapsed, {eta}"
-        )
-        sys.stderr.flush()
-
-    def close(self) -> None:
-        if self.enabled:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
-
-
 def run_benchmark(
     suite: str,
     *,
@@ -522,8 +490,8 @@ def run_benchmark(
         With ``backend="ray"``: the cluster to use (default ``RAY_ADDRESS``, else a Ray started
         here).
     worker_retries : int
-        With ``backend="ray"``: runs of an episode whose worker died before it is recorded as
-        a ``worker_lost`` failure.
+        With a process pool or Ray: runs of an episode whose worker process died, after the
+        first, before it is recorded as a ``worker_lost`` failure.
     on_record : callable, optional
         ``on_record(variant, record)`` after each finished episode is journaled.
 
@@ -589,17 +557,20 @@ def run_benchmark(
         if out is not None:
             out.close()
         raise
-    bar = _Progress(len(names) * episodes, len(results), done_failed, enabled=progress)
+    lost = sum(r.failure == WORKER_LOST for r in results.values())
+    bar = ProgressLine(len(names) * episodes, len(results), done_failed, lost, enabled=progress)
+    stream = runner.imap(run_task, spec, tasks)
     try:
-        for (name, index), got in runner.imap(run_task, spec, tasks):
+        for (name, index), got in stream:
             rec = got if got is not None else worker_lost_record(spec, index)
             results[name, index] = rec
             if out is not None:
                 out.append(name, index, asdict(rec))
-            bar.update(rec)
+            bar.update(rec.success, lost=got is None)
             if on_record is not None:
                 on_record(name, rec)
     finally:
+        stream.close()  # stops the workers now, also when the run is interrupted
         runner.close()
         bar.close()
         if out is not None:

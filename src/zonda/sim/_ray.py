@@ -10,12 +10,19 @@ from __future__ import annotations
 
 import os
 import socket
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable
 from typing import Any
 
-from zonda._validation import describe
 from zonda.errors import InvalidInputError
-from zonda.sim._backends import EpisodeFn, Task, check_workers, single_thread, top_up
+from zonda.sim._backends import (
+    EpisodeFn,
+    Task,
+    check_retries,
+    check_workers,
+    single_thread,
+    top_up,
+)
+from zonda.sim._pool import Stream
 
 __all__ = ["RAY_MAX_CALLS_PER_WORKER", "RayBackend"]
 
@@ -77,12 +84,7 @@ class RayBackend:
     ) -> None:
         if workers is not None:
             check_workers(workers)
-        if isinstance(worker_retries, bool) or not isinstance(worker_retries, int):
-            raise InvalidInputError(
-                f"worker_retries must be an integer >= 0, got {describe(worker_retries)}"
-            )
-        if worker_retries < 0:
-            raise InvalidInputError(f"worker_retries must be an integer >= 0, got {worker_retries}")
+        check_retries(worker_retries)
         try:
             import ray
         except ImportError:
@@ -116,7 +118,7 @@ class RayBackend:
             max_calls=RAY_MAX_CALLS_PER_WORKER,
         )(_ray_call)
 
-    def imap(self, fn: EpisodeFn, spec: Any, tasks: Iterable[Task]) -> Iterator[tuple[Task, Any]]:
+    def imap(self, fn: EpisodeFn, spec: Any, tasks: Iterable[Task]) -> Stream:
         """Run ``fn(spec, *task)`` as Ray tasks; yield ``(task, record or None)`` as each
         finishes (``None``: its worker died on every try)."""
         ray = self._ray
