@@ -8,6 +8,7 @@ state (how often an episode ran) lives in files under a temporary folder named b
 
 from __future__ import annotations
 
+import gc
 import multiprocessing
 import os
 import signal
@@ -63,6 +64,10 @@ def raises_on_2(folder: str, variant: str, index: int) -> int:
 
 def pid_of(folder: str, variant: str, index: int) -> int:
     return os.getpid()
+
+
+def frozen_objects(folder: str, variant: str, index: int) -> int:
+    return gc.get_freeze_count()
 
 
 def no_setup() -> None:
@@ -122,6 +127,13 @@ def test_a_worker_is_replaced_after_its_episode_quota(tmp_path: Path) -> None:
     pool = EpisodePool(1, worker_retries=0, setup=no_setup, episodes_per_worker=2)
     pids = [pid for _, pid in pool.imap(pid_of, str(tmp_path), [("full", i) for i in range(5)])]
     assert pids[0] == pids[1] != pids[2] == pids[3] != pids[4]
+    assert _no_children_left()
+
+
+def test_a_worker_freezes_what_its_first_episode_leaves_alive(tmp_path: Path) -> None:
+    tasks = [("full", i) for i in range(3)]
+    counts = [n for _, n in LocalBackend(2).imap(frozen_objects, str(tmp_path), tasks)]
+    assert counts.count(0) == 2 and max(counts) > 0  # each worker's first episode saw none
     assert _no_children_left()
 
 

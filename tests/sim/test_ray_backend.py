@@ -73,6 +73,8 @@ def test_ray_on_a_local_ray_with_2_cpus_matches_local_and_resumes(tmp_path: Path
 
 
 def test_a_worker_that_always_dies_is_lost_and_an_episode_error_is_raised() -> None:
+    """Also: the workers of a Ray started here run at this process's priority."""
+
     def episode(spec: Any, variant: str, index: int) -> Any:
         import os
 
@@ -82,15 +84,16 @@ def test_a_worker_that_always_dies_is_lost_and_an_episode_error_is_raised() -> N
             from zonda.errors import InvalidInputError
 
             raise InvalidInputError("episode 9 is bad")
-        return (spec, variant, index)
+        return (spec, variant, index, os.nice(0))
 
     backend = RayBackend(workers=1, worker_retries=1)
     try:
         got = dict(backend.imap(episode, "s", [("full", 0), ("full", 1), ("full", 2)]))
+        here = os.nice(0)  # a Ray started by zonda runs its workers at the driver's priority
         assert got == {
-            ("full", 0): ("s", "full", 0),
+            ("full", 0): ("s", "full", 0, here),
             ("full", 1): None,
-            ("full", 2): ("s", "full", 2),
+            ("full", 2): ("s", "full", 2, here),
         }
         with pytest.raises(InvalidInputError, match="episode 9 is bad"):
             list(backend.imap(episode, "s", [("full", 9)]))

@@ -14,6 +14,7 @@ asked for) runs each episode as a Ray task.
 
 from __future__ import annotations
 
+import gc
 import os
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any, Protocol
@@ -56,6 +57,20 @@ def single_thread() -> None:
         pass
 
 
+_settled = False
+
+
+def settle_worker() -> None:
+    """In a worker, after an episode: the first time, move every object alive then (modules,
+    caches) out of the garbage collector's sight (``gc.freeze``), so the collection each
+    later episode starts with (see `run_task`) looks only at what episodes leave behind."""
+    global _settled
+    if not _settled:
+        gc.collect()
+        gc.freeze()
+        _settled = True
+
+
 def check_workers(workers: Any) -> int:
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise InvalidInputError(f"workers must be an integer >= 1, got {describe(workers)}")
@@ -90,7 +105,12 @@ class LocalBackend:
             for task in tasks:
                 yield task, fn(spec, *task)
             return
-        pool = EpisodePool(self.workers, worker_retries=self.worker_retries, setup=single_thread)
+        pool = EpisodePool(
+            self.workers,
+            worker_retries=self.worker_retries,
+            setup=single_thread,
+            after_episode=settle_worker,
+        )
         yield from pool.imap(fn, spec, tasks)
 
     def close(self) -> None:

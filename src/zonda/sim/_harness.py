@@ -7,6 +7,7 @@ the order episodes finish in. Only the timing fields differ between runs.
 
 from __future__ import annotations
 
+import gc
 import os
 import time
 from collections import Counter
@@ -376,13 +377,15 @@ def run_task(spec: RunSpec, variant: str, index: int) -> EpisodeRecord:
     environment and the agent from the spec alone, so any process can run any task.
 
     The variants of one episode run one after the other and share its building through the
-    scene cache; when a process moves on to another episode the cache is emptied, so a worker's
-    memory holds the buildings of one episode, not of every episode it ran.
+    scene cache; when a process moves on to another episode the cache is emptied and the
+    garbage of the last one collected, so a worker's memory holds the buildings of one episode,
+    not of every episode it ran.
     """
     global _last_task
     key = (spec.suite, spec.seed, spec.episodes, index)
     if key != _last_task:
         load_scene.cache_clear()
+        gc.collect()  # the agent and world of the last episode hold reference cycles
         _last_task = key
     episode = episode_at(spec.suite, index, spec.episodes, spec.seed, **spec.episode_kwargs)
     config = ZondaConfig().with_updates(spec.configs[variant])

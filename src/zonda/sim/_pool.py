@@ -40,9 +40,15 @@ Stream = Generator[tuple[Task, Any], None, None]
 """What a backend's ``imap`` returns: ``(task, record)`` pairs; closing it stops the workers."""
 
 
-def _worker_main(conn: Connection, fn: EpisodeFn, spec: Any, setup: Callable[[], None]) -> None:
+def _worker_main(
+    conn: Connection,
+    fn: EpisodeFn,
+    spec: Any,
+    setup: Callable[[], None],
+    after_episode: Callable[[], None],
+) -> None:
     """A worker's loop: receive a task, run it, send back ``("ok", record)`` or
-    ``("error", exception)``; ``None`` ends the loop."""
+    ``("error", exception)``, call ``after_episode``; ``None`` ends the loop."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     setup()
     while True:
@@ -60,6 +66,7 @@ def _worker_main(conn: Connection, fn: EpisodeFn, spec: Any, setup: Callable[[],
             conn.send(reply)
         except Exception as exc:  # the record or the exception does not pickle
             conn.send(("error", RuntimeError(f"{type(exc).__name__}: {exc}")))
+        after_episode()
 
 
 @dataclass
@@ -81,6 +88,8 @@ class EpisodePool:
         Runs of an episode whose worker died, after the first, before it is given up.
     setup : callable
         Called once in each new worker before its first episode.
+    after_episode : callable, optional
+        Called in a worker after each episode's result is sent.
     episodes_per_worker : int
         Episodes a worker runs before it is replaced.
     """
@@ -91,12 +100,14 @@ class EpisodePool:
         *,
         worker_retries: int,
         setup: Callable[[], None],
+        after_episode: Callable[[], None] | None = None,
         episodes_per_worker: int = EPISODES_PER_WORKER,
     ) -> None:
         self.workers = workers
         self.worker_retries = worker_retries
         self.episodes_per_worker = episodes_per_worker
         self._setup = setup
+        self._after_episode = after_episode or _nothing
         self._ctx = multiprocessing.get_context()
 
     def imap(self, fn: EpisodeFn, spec: Any, tasks: Iterable[Task]) -> Stream:
@@ -165,7 +176,9 @@ class EpisodePool:
     def _start(self, fn: EpisodeFn, spec: Any) -> _Worker:
         parent, child = self._ctx.Pipe(duplex=True)
         process = self._ctx.Process(
-            target=_worker_main, args=(child, fn, spec, self._setup), daemon=True
+            target=_worker_main,
+            args=(child, fn, spec, self._setup, self._after_episode),
+            daemon=True,
         )
         process.start()
         child.close()
@@ -185,6 +198,10 @@ class EpisodePool:
                 w.process.kill()
                 w.process.join()
             w.conn.close()
+
+
+def _nothing() -> None:
+    """The default ``after_episode``."""
 
 
 def _receive(conn: Connection) -> tuple[str, Any] | None:

@@ -19,6 +19,7 @@ from zonda.sim._backends import (
     Task,
     check_retries,
     check_workers,
+    settle_worker,
     single_thread,
     top_up,
 )
@@ -31,6 +32,12 @@ RAY_MAX_CALLS_PER_WORKER = 200
 
 _LOCAL_OBJECT_STORE_BYTES = 200 * 1024**2
 """Object store of a Ray instance started by zonda (episode results are a few hundred bytes)."""
+
+
+_LOCAL_WORKER_NICENESS = 0
+"""Niceness a Ray started by zonda adds to its worker processes: none, so episodes run at the
+priority of the command that started them, as on the local backend (Ray's own default, 15,
+leaves them only the CPU time nothing else on the machine wants)."""
 
 
 LOOPBACK_NODE_IP = "127.0.0.2"
@@ -55,7 +62,9 @@ def _check_reachable(address: str, timeout_s: float = 10.0) -> None:
 
 def _ray_call(fn: EpisodeFn, spec: Any, variant: str, index: int) -> Any:
     single_thread()
-    return fn(spec, variant, index)
+    record = fn(spec, variant, index)
+    settle_worker()
+    return record
 
 
 class RayBackend:
@@ -105,6 +114,7 @@ class RayBackend:
                     log_to_driver=False,
                     configure_logging=False,
                     _node_ip_address=LOOPBACK_NODE_IP,
+                    _system_config={"worker_niceness": _LOCAL_WORKER_NICENESS},
                 )
             else:
                 _check_reachable(address)
@@ -132,11 +142,11 @@ class RayBackend:
         try:
             top_up(pending, todo, self.workers, submit)
             while pending:
-                ready, _ = ray.wait(list(pending), num_returns=1)
-                for ref in ready:
-                    task = pending.pop(ref)
-                    yield task, self._result(ref)
-                top_up(pending, todo, self.workers, submit)
+                (ref,), _ = ray.wait(list(pending), num_returns=1)
+                task = pending.pop(ref)
+                record = self._result(ref)
+                top_up(pending, todo, self.workers, submit)  # the next runs while this is saved
+                yield task, record
         finally:
             for ref in pending:
                 ray.cancel(ref, force=True)
