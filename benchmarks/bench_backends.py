@@ -72,11 +72,12 @@ def timed_task(spec: RunSpec, variant: str, index: int) -> tuple[Any, int, float
 def dispatch_gap_s(results: Iterable[tuple[Any, int, float, float]]) -> tuple[float, float]:
     """(mean idle time of a worker between two of its episodes, mean episode time) in seconds:
     the time a backend takes to hand a result back and the next episode over, measured on
-    the workers themselves, so the machine's load on the episodes does not enter it."""
+    the workers themselves, so the machine's load on the episodes does not enter it. A
+    worker's first gap, which holds its one-time set-up after its first episode, is left out."""
     runs: dict[int, list[tuple[float, float]]] = {}
     for _, pid, t0, t1 in results:
         runs.setdefault(pid, []).append((t0, t1))
-    gaps = [b[0] - a[1] for r in runs.values() for a, b in pairwise(sorted(r))]
+    gaps = [b[0] - a[1] for r in runs.values() for a, b in list(pairwise(sorted(r)))[1:]]
     times = [t1 - t0 for r in runs.values() for t0, t1 in r]
     return (float(np.mean(gaps)) if gaps else 0.0), float(np.mean(times))
 

@@ -4,7 +4,7 @@ A backend takes a function ``fn(spec, variant, index)`` (one episode, self-conta
 its own episode, environment and agent from the picklable ``spec``) and a lazy iterable of
 ``(variant, index)`` tasks, and yields ``((variant, index), record)`` as episodes finish, in
 whatever order they finish. Tasks are drawn from the iterable only as fast as they run (one per
-worker in flight), so a long run never holds its whole task list.
+worker, on Ray two when they may wait in Ray's queue), so a long run never holds its task list.
 
 On both backends an episode whose worker process dies is run again a bounded number of times
 and then yielded with ``None`` for its record (the runner records a ``worker_lost`` failure).

@@ -121,6 +121,10 @@ class RayBackend:
                 ray.init(address=address, log_to_driver=False, configure_logging=False)
         cpus = int(ray.cluster_resources().get("CPU", 1))
         self.workers = workers if workers is not None else max(1, cpus)
+        # Ray runs at most ``workers`` episodes at once when they are all its CPUs; then one
+        # more episode per worker can wait in Ray's queue, to start the moment a worker is free.
+        own_cpus = workers is None or (self._started and address is None)
+        self._queued = 2 * self.workers if own_cpus else self.workers
         self._remote = ray.remote(
             num_cpus=1,
             max_retries=worker_retries,
@@ -140,12 +144,12 @@ class RayBackend:
             return self._remote.remote(fn, spec_ref, *task)
 
         try:
-            top_up(pending, todo, self.workers, submit)
+            top_up(pending, todo, self._queued, submit)
             while pending:
                 (ref,), _ = ray.wait(list(pending), num_returns=1)
                 task = pending.pop(ref)
                 record = self._result(ref)
-                top_up(pending, todo, self.workers, submit)  # the next runs while this is saved
+                top_up(pending, todo, self._queued, submit)  # more run while this is saved
                 yield task, record
         finally:
             for ref in pending:
