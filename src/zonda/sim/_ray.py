@@ -10,12 +10,20 @@ from __future__ import annotations
 
 import os
 import socket
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable
 from typing import Any
 
-from zonda._validation import describe
 from zonda.errors import InvalidInputError
-from zonda.sim._backends import EpisodeFn, Task, check_workers, single_thread, top_up
+from zonda.sim._backends import (
+    EpisodeFn,
+    Task,
+    check_retries,
+    check_workers,
+    settle_worker,
+    single_thread,
+    top_up,
+)
+from zonda.sim._pool import Stream
 
 __all__ = ["RAY_MAX_CALLS_PER_WORKER", "RayBackend"]
 
@@ -24,6 +32,12 @@ RAY_MAX_CALLS_PER_WORKER = 200
 
 _LOCAL_OBJECT_STORE_BYTES = 200 * 1024**2
 """Object store of a Ray instance started by zonda (episode results are a few hundred bytes)."""
+
+
+_LOCAL_WORKER_NICENESS = 0
+"""Niceness a Ray started by zonda adds to its worker processes: none, so episodes run at the
+priority of the command that started them, as on the local backend (Ray's own default, 15,
+leaves them only the CPU time nothing else on the machine wants)."""
 
 
 LOOPBACK_NODE_IP = "127.0.0.2"
@@ -48,7 +62,9 @@ def _check_reachable(address: str, timeout_s: float = 10.0) -> None:
 
 def _ray_call(fn: EpisodeFn, spec: Any, variant: str, index: int) -> Any:
     single_thread()
-    return fn(spec, variant, index)
+    record = fn(spec, variant, index)
+    settle_worker()
+    return record
 
 
 class RayBackend:
@@ -77,12 +93,7 @@ class RayBackend:
     ) -> None:
         if workers is not None:
             check_workers(workers)
-        if isinstance(worker_retries, bool) or not isinstance(worker_retries, int):
-            raise InvalidInputError(
-                f"worker_retries must be an integer >= 0, got {describe(worker_retries)}"
-            )
-        if worker_retries < 0:
-            raise InvalidInputError(f"worker_retries must be an integer >= 0, got {worker_retries}")
+        check_retries(worker_retries)
         try:
             import ray
         except ImportError:
@@ -103,12 +114,17 @@ class RayBackend:
                     log_to_driver=False,
                     configure_logging=False,
                     _node_ip_address=LOOPBACK_NODE_IP,
+                    _system_config={"worker_niceness": _LOCAL_WORKER_NICENESS},
                 )
             else:
                 _check_reachable(address)
                 ray.init(address=address, log_to_driver=False, configure_logging=False)
         cpus = int(ray.cluster_resources().get("CPU", 1))
         self.workers = workers if workers is not None else max(1, cpus)
+        # Ray runs at most ``workers`` episodes at once when they are all its CPUs; then one
+        # more episode per worker can wait in Ray's queue, to start the moment a worker is free.
+        own_cpus = workers is None or (self._started and address is None)
+        self._queued = 2 * self.workers if own_cpus else self.workers
         self._remote = ray.remote(
             num_cpus=1,
             max_retries=worker_retries,
@@ -116,7 +132,7 @@ class RayBackend:
             max_calls=RAY_MAX_CALLS_PER_WORKER,
         )(_ray_call)
 
-    def imap(self, fn: EpisodeFn, spec: Any, tasks: Iterable[Task]) -> Iterator[tuple[Task, Any]]:
+    def imap(self, fn: EpisodeFn, spec: Any, tasks: Iterable[Task]) -> Stream:
         """Run ``fn(spec, *task)`` as Ray tasks; yield ``(task, record or None)`` as each
         finishes (``None``: its worker died on every try)."""
         ray = self._ray
@@ -128,13 +144,13 @@ class RayBackend:
             return self._remote.remote(fn, spec_ref, *task)
 
         try:
-            top_up(pending, todo, self.workers, submit)
+            top_up(pending, todo, self._queued, submit)
             while pending:
-                ready, _ = ray.wait(list(pending), num_returns=1)
-                for ref in ready:
-                    task = pending.pop(ref)
-                    yield task, self._result(ref)
-                top_up(pending, todo, self.workers, submit)
+                (ref,), _ = ray.wait(list(pending), num_returns=1)
+                task = pending.pop(ref)
+                record = self._result(ref)
+                top_up(pending, todo, self._queued, submit)  # more run while this is saved
+                yield task, record
         finally:
             for ref in pending:
                 ray.cancel(ref, force=True)
