@@ -190,6 +190,13 @@ def import_time(stmt: str, repeats: int = 5) -> float:
     return statistics.median(samples)
 
 
+#: The plain NumPy step at 100 tracks took 50 us on an idle core when the targets were set; the
+#: absolute targets are scaled by it, so a loaded machine compares like with like.
+PLAIN_100_US = 50.0
+TARGET_UPDATE_US = 150.0  # tracker.update, up to 10 tracks
+TARGET_STEP_100_US = 80.0  # kf_predict + kf_update at 100 tracks
+
+
 def main() -> None:
     rng = np.random.default_rng(0)
     print(
@@ -199,9 +206,11 @@ def main() -> None:
     )
     print("|---|---|---|---|---|---|---|---|---|---|")
     plain_rows = []
+    results = {}
     for n in (1, 10, 100):
         f = bench_filter(n, rng)
         t = bench_tracker(n, rng)
+        results[n] = (f, t)
         cells = [f"{n}"]
         for ours, base, ratio in (f["fixed"], f["varying"], t):
             cells += [f"{ours * 1e6:.1f}", f"{base * 1e6:.1f}", f"{ratio:.1f}x"]
@@ -212,8 +221,40 @@ def main() -> None:
     print("|---|---|---|---|")
     for n, ours, base, speed in plain_rows:
         print(f"| {n} | {ours * 1e6:.1f} | {base * 1e6:.1f} | {1.0 / speed:.2f}x the time |")
-    print("  (targets: tracker.update <= 150 us up to 10 tracks, the batched step <= 80 us at 100")
-    print("   tracks, and the batched step no slower than filterpy for one track.)")
+    plain_100 = results[100][0]["plain"][1]
+    scale = plain_100 * 1e6 / PLAIN_100_US
+    print()
+    print(
+        "Targets, scaled by the plain step at 100 tracks measured in this run"
+        f" ({plain_100 * 1e6:.1f} us; {PLAIN_100_US:g} us on an idle core when the targets were"
+        " set, so times here are"
+        f" {scale:.2f}x an idle core's):"
+    )
+    print("| target | measured (us) | limit here (us) | measured / limit | met |")
+    print("|---|---|---|---|---|")
+    rows = [
+        (
+            f"tracker.update, {n} track(s) <= {TARGET_UPDATE_US:g} us",
+            results[n][1][0],
+            TARGET_UPDATE_US * scale * 1e-6,
+        )
+        for n in (1, 10)
+    ]
+    rows.append(
+        (
+            f"batched step, 100 tracks <= {TARGET_STEP_100_US:g} us",
+            results[100][0]["fixed"][0],
+            TARGET_STEP_100_US * scale * 1e-6,
+        )
+    )
+    ours_1, filterpy_1, _ = results[1][0]["fixed"]
+    rows.append(("batched step, 1 track <= filterpy's", ours_1, filterpy_1))
+    for label, measured, limit in rows:
+        ratio = measured / limit
+        print(
+            f"| {label} | {measured * 1e6:.1f} | {limit * 1e6:.1f} | {ratio:.2f} |"
+            f" {'yes' if ratio <= 1.0 else 'no'} |"
+        )
     base = import_time("import numpy, scipy.optimize")
     ours = import_time("import zonda.tracking")
     print(

@@ -230,3 +230,40 @@ def test_predict_of_many_tracks_equals_the_per_track_predict():
             )
             np.testing.assert_allclose(xs[i], xi[0], rtol=0, atol=1e-12)
             np.testing.assert_allclose(ps[i], pi[0], rtol=0, atol=1e-12)
+
+
+def test_a_track_alone_is_filtered_bit_for_bit_as_in_a_small_batch():
+    # One track's covariance takes a 2-D product path, fewer than 32 tracks the stacked products;
+    # a track's covariance and its update must not depend on the batch it is in.
+    rng = np.random.default_rng(5)
+    x = rng.normal(size=(6, 4))
+    a = rng.normal(size=(6, 4, 4))
+    p = a @ np.swapaxes(a, 1, 2) + np.eye(4)
+    z = rng.normal(size=(6, 2))
+    for model in ("piecewise", "continuous"):
+        xs, ps = kf_predict(x, p, 0.2, accel_std_mps2=0.6, process_noise_model=model)
+        xu, pu = kf_update(xs, ps, z, measurement_std_m=0.2)
+        for i in range(6):
+            _, pi = kf_predict(
+                x[i : i + 1], p[i : i + 1], 0.2, accel_std_mps2=0.6, process_noise_model=model
+            )
+            np.testing.assert_array_equal(pi[0], ps[i])
+            xj, pj = kf_update(xs[i : i + 1], pi, z[i : i + 1], measurement_std_m=0.2)
+            np.testing.assert_array_equal(xj[0], xu[i])
+            np.testing.assert_array_equal(pj[0], pu[i])
+
+
+def test_float64_fast_paths_still_check_finiteness():
+    x, p = kf_init([[0.0, 0.0], [1.0, 1.0]])
+    bad = p.copy()
+    bad[1, 2, 2] = np.inf
+    with pytest.raises(InvalidInputError, match="covariances must be finite"):
+        kf_predict(x, bad, 0.1)
+    with pytest.raises(InvalidInputError, match="covariances must be finite"):
+        kf_update(x, bad, np.zeros((2, 2)))
+    with pytest.raises(InvalidInputError, match="measurements_xy must be finite"):
+        kf_update(x, p, np.array([[0.0, np.nan], [0.0, 0.0]]))
+    # Finite values whose sum overflows are still finite.
+    huge = np.array([[1e308, 1e308], [1e308, 1e308]])
+    xu, _ = kf_update(x, p, huge)
+    assert np.isfinite(xu).all()

@@ -281,6 +281,10 @@ def test_bad_detections_and_config_raise():
         tracker.update([[0.0, 0.0, 0.0, 0.0]], 0.0)
     with pytest.raises(InvalidInputError, match="detections_xy must be finite"):
         tracker.update([[np.nan, 0.0]], 0.0)
+    with pytest.raises(InvalidInputError, match="detections_xy must be finite"):
+        tracker.update(np.array([[0.0, 1.0, 0.0], [np.inf, 0.0, 0.0]]), 0.0)
+    with pytest.raises(InvalidInputError, match=r"detections_xy must have shape \(M, 2\) or"):
+        tracker.update(np.zeros((2, 4)), 0.0)
     with pytest.raises(InvalidInputError, match="config must be a TrackingConfig"):
         PedestrianTracker({"gate_m": 1.0})  # type: ignore[arg-type]
 

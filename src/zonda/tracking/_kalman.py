@@ -54,7 +54,27 @@ _PROCESS_NOISE_MODELS = ("piecewise", "continuous")
 
 
 def check_process_noise_model(process_noise_model: str) -> str:
+    if type(process_noise_model) is str and process_noise_model in _PROCESS_NOISE_MODELS:
+        return process_noise_model
     return check_choice(process_noise_model, "process_noise_model", _PROCESS_NOISE_MODELS)
+
+
+def _positive(value: float, name: str) -> float:
+    """`check_positive` with a fast path for a plain float (the usual argument)."""
+    if type(value) is float and 0.0 < value < math.inf:
+        return value
+    return check_positive(value, name)
+
+
+def _scalar_step(dt_s: float) -> float:
+    """One shared time step as a float: finite, > 0 and at most MAX_TIME_STEP_S."""
+    if not (math.isfinite(dt_s) and dt_s > 0.0):
+        raise InvalidInputError(f"dt_s must be finite and > 0, got {float(dt_s)}")
+    if dt_s > MAX_TIME_STEP_S:
+        raise InvalidInputError(
+            f"dt_s must be at most MAX_TIME_STEP_S = {MAX_TIME_STEP_S:g} s, got {dt_s}"
+        )
+    return float(dt_s)
 
 
 def _q_blocks(dt: float | FloatArray, var: float, model: str) -> tuple[Any, Any, Any]:
@@ -67,13 +87,7 @@ def _q_blocks(dt: float | FloatArray, var: float, model: str) -> tuple[Any, Any,
 def check_dt(dt_s: ArrayLike, n: int) -> FloatArray:
     """``dt_s`` as an ``(n,)`` float64 array of finite values > 0, at most MAX_TIME_STEP_S."""
     if isinstance(dt_s, float | int) and not isinstance(dt_s, bool):
-        if not (math.isfinite(dt_s) and dt_s > 0.0):
-            raise InvalidInputError(f"dt_s must be finite and > 0, got {float(dt_s)}")
-        if dt_s > MAX_TIME_STEP_S:
-            raise InvalidInputError(
-                f"dt_s must be at most MAX_TIME_STEP_S = {MAX_TIME_STEP_S:g} s, got {dt_s}"
-            )
-        return np.full(n, float(dt_s))
+        return np.full(n, _scalar_step(dt_s))
     dt = check_array(dt_s, "dt_s", ndim=(0, 1), kinds="iuf", shape_hint="() or (N,)")
     if dt.ndim == 1 and dt.shape[0] != n:
         raise InvalidInputError(
@@ -98,9 +112,7 @@ def _checked(value: ArrayLike, name: str, shape: tuple[int | None, ...], hint: s
         and value.ndim == len(shape)
         and all(s is None or s == v for s, v in zip(shape, value.shape, strict=True))
     ):
-        # One reduction: the sum is finite when every entry is (an overflow re-checks).
-        if not math.isfinite(float(value.sum())) and not np.isfinite(value).all():
-            raise InvalidInputError(f"{name} must be finite, got NaN or infinite values")
+        _check_finite(value, name)
         return value
     out: FloatArray = check_array(
         value, name, shape=shape, kinds="biuf", finite=True, shape_hint=hint
@@ -108,7 +120,28 @@ def _checked(value: ArrayLike, name: str, shape: tuple[int | None, ...], hint: s
     return out
 
 
+def _check_finite(value: FloatArray, name: str) -> None:
+    # One reduction: the sum is finite when every entry is (an overflow re-checks).
+    if not math.isfinite(_add_reduce(value, axis=None)) and not np.isfinite(value).all():
+        raise InvalidInputError(f"{name} must be finite, got NaN or infinite values")
+
+
+_add_reduce = np.add.reduce
+
+
 def _check_states(states: ArrayLike, covariances: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    if (  # the fast path: float64 arrays of shapes (N, 4) and (N, 4, 4)
+        type(states) is np.ndarray
+        and type(covariances) is np.ndarray
+        and states.dtype == np.float64
+        and covariances.dtype == np.float64
+        and states.ndim == 2
+        and states.shape[1] == 4
+        and covariances.shape == (states.shape[0], 4, 4)
+    ):
+        _check_finite(states, "states")
+        _check_finite(covariances, "covariances")
+        return states, covariances
     x = _checked(states, "states", (None, 4), "(N, 4)")
     n = x.shape[0]
     p = _checked(covariances, "covariances", (n, 4, 4), f"(N, 4, 4) = ({n}, 4, 4)")
@@ -261,6 +294,15 @@ def init_arrays(z: FloatArray, s_z: float, s_v: float) -> tuple[FloatArray, Floa
 
 def _check_measurements(measurements_xy: ArrayLike, n: int | None) -> FloatArray:
     raw: Any = measurements_xy
+    if (  # the fast path: a float64 array of shape (n, 2)
+        type(raw) is np.ndarray
+        and raw.dtype == np.float64
+        and raw.ndim == 2
+        and raw.shape[1] == 2
+        and (n is None or raw.shape[0] == n)
+    ):
+        _check_finite(raw, "measurements_xy")
+        return raw
     size = raw.size if isinstance(raw, np.ndarray) else np.size(raw)
     if size == 0 and (n is None or n == 0):
         return np.zeros((0, 2))
@@ -310,9 +352,11 @@ def kf_predict(
     [[0.5, -0.5, 1.0, -1.0]]
     """
     x, p = _check_states(states, covariances)
-    dt = check_dt(dt_s, x.shape[0])
-    sigma = check_positive(accel_std_mps2, "accel_std_mps2")
+    sigma = _positive(accel_std_mps2, "accel_std_mps2")
     model = check_process_noise_model(process_noise_model)
+    if type(dt_s) is float:  # the usual call: one shared step
+        return predict_arrays(x, p, _scalar_step(dt_s), sigma * sigma, model)
+    dt = check_dt(dt_s, x.shape[0])
     shared = np.ndim(dt_s) == 0 and dt.size > 0
     return predict_arrays(x, p, float(dt[0]) if shared else dt, sigma * sigma, model)
 
@@ -333,6 +377,9 @@ def predict_arrays(
     if isinstance(dt, float):
         f, ft, kron_t, q = _step_matrices(dt, var, model)
         x_new: FloatArray = x @ ft
+        if p.shape[0] == 1:  # the same products as below, without the stacking overhead
+            p_one: FloatArray = (np.dot(np.dot(f, p[0]), ft) + q)[None]
+            return x_new, p_one
         if p.shape[0] < _KRON_MIN_TRACKS:
             p_small: FloatArray = f @ p @ ft + q
             return x_new, p_small
@@ -408,7 +455,7 @@ def kf_update(
     """
     x, p = _check_states(states, covariances)
     z = _check_measurements(measurements_xy, x.shape[0])
-    s_z = check_positive(measurement_std_m, "measurement_std_m")
+    s_z = _positive(measurement_std_m, "measurement_std_m")
     return update_arrays(x, p, z, s_z * s_z)
 
 
@@ -421,6 +468,12 @@ def update_arrays(
     return x_new, p_new
 
 
+#: Flat indices of ``P`` (row-major 4 x 4) gathered into ``adj S``: ``p11, p01, p10, p00``.
+_ADJ_TAKE = np.array([5, 1, 4, 0], dtype=np.intp)
+#: Signs of the adjugate's entries.
+_ADJ_SIGN = np.array([1.0, -1.0, -1.0, 1.0])
+
+
 def update_terms(
     x: FloatArray, p: FloatArray, z: FloatArray, r: float
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -429,18 +482,22 @@ def update_terms(
     # H selects the position, so P H^T = P[:, :, :2], H P = P[:, :2, :], and S is 2x2 with an
     # explicit inverse. For the optimal gain the Joseph form filterpy uses,
     # (I - K H) P (I - K H)^T + K R K^T, equals P - K H P; it is symmetrised after.
-    s00 = p[:, 0, 0] + r
-    s11 = p[:, 1, 1] + r
-    s01 = p[:, 0, 1]
-    s10 = p[:, 1, 0]
-    det = s00 * s11 - s01 * s10
-    adj = np.stack((s11, -s01, -s10, s00), axis=1).reshape(x.shape[0], 2, 2)
-    s_inv: FloatArray = adj / det[:, None, None]
+    n = x.shape[0]
+    # S's entries gathered from P in one take, laid out as adj S = [[s11, -s01], [-s10, s00]]
+    # before the signs: [p11 + r, p01, p10, p00 + r].
+    s_adj = p.reshape(n, 16).take(_ADJ_TAKE, axis=1)
+    s_adj[:, ::3] += r  # the diagonal entries
+    prod = s_adj * s_adj[:, ::-1]  # s11 s00, s01 s10, ...
+    det = prod[:, 0] - prod[:, 1]
+    s_adj /= det[:, None]
+    s_adj *= _ADJ_SIGN
+    s_inv: FloatArray = s_adj.reshape(n, 2, 2)
     k = p[:, :, :2] @ s_inv  # (N, 4, 2)
     y = z - x[:, :2]
     x_new: FloatArray = x + (k @ y[:, :, None])[:, :, 0]
     p_new = p - k @ p[:, :2, :]
-    p_sym: FloatArray = 0.5 * (p_new + np.swapaxes(p_new, 1, 2))
+    p_sym: FloatArray = p_new + np.swapaxes(p_new, 1, 2)
+    p_sym *= 0.5
     return x_new, p_sym, y, s_inv, det
 
 

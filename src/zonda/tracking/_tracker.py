@@ -5,6 +5,7 @@ Dimension names: ``N`` tracks, ``M`` detections, ``P`` prediction horizons.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -61,6 +62,17 @@ class Association:
 def _check_xy(value: ArrayLike, name: str) -> FloatArray:
     """(M, 2) float64 positions; an empty input of any shape is (0, 2); (M, 3) drops z."""
     raw: Any = value
+    if (  # the fast path: a float64 array of shape (M, 2) or (M, 3)
+        type(raw) is np.ndarray
+        and raw.dtype == np.float64
+        and raw.ndim == 2
+        and raw.shape[1] in (2, 3)
+        and raw.shape[0]
+    ):
+        if not math.isfinite(_add_reduce(raw, axis=None)) and not np.isfinite(raw).all():
+            raise InvalidInputError(f"{name} must be finite, got NaN or infinite values")
+        fast: FloatArray = np.ascontiguousarray(raw[:, :2])
+        return fast
     try:
         empty = np.size(raw) == 0 and np.ndim(raw) <= 2
     except ValueError:  # a ragged sequence
@@ -125,56 +137,65 @@ def _associate(t: FloatArray, d: FloatArray, gate: float) -> Association:
             np.arange(n, dtype=np.int64),
             np.arange(m, dtype=np.int64),
         )
-    d2 = (t[:, 0, None] - d[None, :, 0]) ** 2 + (t[:, 1, None] - d[None, :, 1]) ** 2
+    d2 = np.subtract.outer(t[:, 0], d[:, 0])
+    d2 *= d2
+    dy = np.subtract.outer(t[:, 1], d[:, 1])
+    dy *= dy
+    d2 += dy  # (N, M) squared distances
     ok = d2 <= gate * gate
     row_deg, col_deg = ok.sum(axis=1), ok.sum(axis=0)
     # A track and a detection that are each other's only in-gate partner are matched in every
     # optimal assignment; the Hungarian algorithm solves only the rest.
-    ti, di = np.nonzero(ok & (row_deg[:, None] == 1) & (col_deg[None, :] == 1))
+    ti = np.flatnonzero(row_deg == 1)
+    di = ok[ti].argmax(axis=1)  # the one in-gate detection of each of those tracks
+    mutual = col_deg[di] == 1
+    if np.count_nonzero(mutual) < mutual.shape[0]:
+        ti, di = ti[mutual], di[mutual]
+    k = ti.shape[0]
+    if k == n == m:  # every track matched to every detection one to one
+        return Association(_pairs(ti, di), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
+    if np.count_nonzero(row_deg) == k or np.count_nonzero(col_deg) == k:
+        return _association(_pairs(ti, di), n, m)  # nothing left for the solver
+    from scipy.optimize import linear_sum_assignment  # imported on first use: heavy
+
     open_rows = row_deg > 0
     open_rows[ti] = False
     open_cols = col_deg > 0
     open_cols[di] = False
     rows = np.flatnonzero(open_rows)
     cols = np.flatnonzero(open_cols)
-    if not (rows.size and cols.size):
-        matches = np.stack([ti, di], axis=1)
-        if ti.size == n == m:  # every track matched to every detection one to one
-            empty = np.zeros(0, dtype=np.int64)
-            return Association(matches.astype(np.int64, copy=False), empty, empty.copy())
-        return _association(matches, n, m)
-    pairs = [np.stack([ti, di], axis=1)]
-    if rows.size and cols.size:
-        from scipy.optimize import linear_sum_assignment  # imported on first use: heavy
-
-        sub_ok = ok[np.ix_(rows, cols)]
-        # Any assignment has at most k = min(rows, cols) pairs whose in-gate costs sum to at
-        # most k * gate, so one out-of-gate pair costs more than every all-in-gate alternative:
-        # the solver maximises the number of gated pairs, then minimises their total distance.
-        cost = np.full(sub_ok.shape, (min(sub_ok.shape) + 1) * gate)
-        cost[sub_ok] = np.sqrt(d2[np.ix_(rows, cols)][sub_ok])
-        r, c = linear_sum_assignment(cost)
-        keep = sub_ok[r, c]
-        pairs.append(np.stack([rows[r[keep]], cols[c[keep]]], axis=1))
-    matches = np.concatenate(pairs)
-    matches = matches[np.argsort(matches[:, 0], kind="stable")] if matches.size else matches
+    sub_ok = ok[np.ix_(rows, cols)]
+    # Any assignment has at most k = min(rows, cols) pairs whose in-gate costs sum to at
+    # most k * gate, so one out-of-gate pair costs more than every all-in-gate alternative:
+    # the solver maximises the number of gated pairs, then minimises their total distance.
+    cost = np.full(sub_ok.shape, (min(sub_ok.shape) + 1) * gate)
+    cost[sub_ok] = np.sqrt(d2[np.ix_(rows, cols)][sub_ok])
+    r, c = linear_sum_assignment(cost)
+    keep = sub_ok[r, c]
+    matches = np.concatenate([_pairs(ti, di), _pairs(rows[r[keep]], cols[c[keep]])])
+    matches = matches[np.argsort(matches[:, 0], kind="stable")]
     return _association(matches, n, m)
 
 
+_add_reduce = np.add.reduce
+
+
+def _pairs(ti: IntArray, di: IntArray) -> IntArray:
+    """``(K, 2)`` int64 pairs of two (K,) index arrays."""
+    out = np.empty((ti.shape[0], 2), dtype=np.int64)
+    out[:, 0] = ti
+    out[:, 1] = di
+    return out
+
+
 def _association(matches: IntArray, n: int, m: int) -> Association:
-    """The [`Association`][zonda.tracking.Association] of ``matches`` (K, 2) sorted by track, among
-    n tracks and m
-    detections."""
-    matches = matches.astype(np.int64, copy=False)
-    matched_t = np.zeros(n, dtype=bool)
-    matched_t[matches[:, 0]] = True
-    matched_d = np.zeros(m, dtype=bool)
-    matched_d[matches[:, 1]] = True
-    return Association(
-        matches,
-        np.flatnonzero(~matched_t).astype(np.int64),
-        np.flatnonzero(~matched_d).astype(np.int64),
-    )
+    """The [`Association`][zonda.tracking.Association] of ``matches`` (K, 2) int64 sorted by track,
+    among n tracks and m detections."""
+    matched_t = np.ones(n, dtype=bool)
+    matched_t[matches[:, 0]] = False
+    matched_d = np.ones(m, dtype=bool)
+    matched_d[matches[:, 1]] = False
+    return Association(matches, np.flatnonzero(matched_t), np.flatnonzero(matched_d))
 
 
 def _readonly(a: FloatArray) -> FloatArray:
@@ -237,31 +258,6 @@ class Track:
         object.__setattr__(
             self, "last_seen_s", check_finite_scalar(self.last_seen_s, "last_seen_s")
         )
-
-    @classmethod
-    def _trusted(
-        cls,
-        track_id: int,
-        state: FloatArray,
-        covariance: FloatArray,
-        confirmed: bool,
-        hits: int,
-        last_seen_s: float,
-        detection_index: int,
-    ) -> Track:
-        """Build from the tracker's own valid arrays (read-only rows) without re-validating."""
-        self = object.__new__(cls)
-        self.__dict__.update(
-            track_id=track_id,
-            position=state[:2],
-            velocity=state[2:],
-            covariance=covariance,
-            confirmed=confirmed,
-            hits=hits,
-            last_seen_s=last_seen_s,
-            detection_index=detection_index,
-        )
-        return self
 
     @property
     def state(self) -> FloatArray:
@@ -477,6 +473,8 @@ class PedestrianTracker:
             self._hits += 1
             self._last_seen[:] = t
             self._det_index = di.copy()
+            if not assoc.unmatched_detections.shape[0]:  # none to drop, none to start
+                return self._publish()
             return self._finish(assoc, z, t)
         self._det_index = np.full(self._x.shape[0], -1, dtype=np.int64)
         if ti.size:
@@ -490,7 +488,7 @@ class PedestrianTracker:
         """Drop the tracks unseen for too long, start the new ones, publish."""
         keep = t - self._last_seen < self.config.max_unseen_s - _TIME_EPS_S
         new = assoc.unmatched_detections
-        if new.shape[0] or not keep.all():
+        if new.shape[0] or not np.logical_and.reduce(keep):
             self._drop_and_start(keep, z, new, t)
         return self._publish()
 
@@ -511,24 +509,35 @@ class PedestrianTracker:
 
     def _publish(self) -> list[Track]:
         """Build the [`Track`][zonda.tracking.Track] list of the current arrays."""
-        cfg = self.config
-        confirmed = (self._hits >= cfg.confirm_hits).tolist()
         # One read-only copy per update; each Track holds views of its rows.
         x_out, p_out = _readonly(self._x), _readonly(self._p)
-        self._tracks = [
-            Track._trusted(tid, x_out[i], p_out[i], conf, hits, seen, det)
-            for i, (tid, conf, hits, seen, det) in enumerate(
-                zip(
-                    self._ids.tolist(),
-                    confirmed,
-                    self._hits.tolist(),
-                    self._last_seen.tolist(),
-                    self._det_index.tolist(),
-                    strict=True,
-                )
+        new = object.__new__
+        tracks = []
+        for tid, pos, vel, cov, conf, hits, seen, det in zip(
+            self._ids.tolist(),
+            list(x_out[:, :2]),
+            list(x_out[:, 2:]),
+            list(p_out),
+            (self._hits >= self.config.confirm_hits).tolist(),
+            self._hits.tolist(),
+            self._last_seen.tolist(),
+            self._det_index.tolist(),
+            strict=True,
+        ):
+            track = new(Track)
+            track.__dict__.update(
+                track_id=tid,
+                position=pos,
+                velocity=vel,
+                covariance=cov,
+                confirmed=conf,
+                hits=hits,
+                last_seen_s=seen,
+                detection_index=det,
             )
-        ]
-        return list(self._tracks)
+            tracks.append(track)
+        self._tracks = tracks
+        return list(tracks)
 
     def predict(
         self, horizons_s: Sequence[float] | ArrayLike | None = None, *, confirmed_only: bool = False
