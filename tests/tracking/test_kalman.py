@@ -253,6 +253,7 @@ def test_a_track_alone_is_filtered_bit_for_bit_as_in_a_small_batch():
             np.testing.assert_array_equal(pj[0], pu[i])
 
 
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")
 def test_float64_fast_paths_still_check_finiteness():
     x, p = kf_init([[0.0, 0.0], [1.0, 1.0]])
     bad = p.copy()
