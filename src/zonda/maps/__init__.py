@@ -27,14 +27,14 @@ from zonda._lazy import lazy_exports
 
 if TYPE_CHECKING:  # pragma: no cover
     from zonda.maps._common import IntegrationStats
-    from zonda.maps._floor_map import FloorMap
-    from zonda.maps._object_map import (
-        ObjectInstance,
-        ObjectMap,
+    from zonda.maps._detection_confidence import (
         detection_confidence,
         distance_factor,
         fov_factor,
     )
+    from zonda.maps._floor_map import FloorMap
+    from zonda.maps._object_instances import ObjectInstance
+    from zonda.maps._object_map import ObjectMap
     from zonda.maps._overlays import (
         FloorOverlays,
         OverlayName,
@@ -81,17 +81,17 @@ _WHERE: dict[str, str] = {
     "FloorMap": "zonda.maps._floor_map",
     "FloorOverlays": "zonda.maps._overlays",
     "IntegrationStats": "zonda.maps._common",
-    "ObjectInstance": "zonda.maps._object_map",
+    "ObjectInstance": "zonda.maps._object_instances",
     "ObjectMap": "zonda.maps._object_map",
     "OverlayName": "zonda.maps._overlays",
     "SemanticMap": "zonda.maps._semantic_map",
     "TraversableMap": "zonda.maps._traversable_map",
-    "detection_confidence": "zonda.maps._object_map",
+    "detection_confidence": "zonda.maps._detection_confidence",
     "dilate_local": "zonda.maps._overlays",
     "disc_cells": "zonda.maps._overlays",
     "disk_offsets": "zonda.maps._traversable_map",
-    "distance_factor": "zonda.maps._object_map",
-    "fov_factor": "zonda.maps._object_map",
+    "distance_factor": "zonda.maps._detection_confidence",
+    "fov_factor": "zonda.maps._detection_confidence",
     "fov_weight": "zonda.maps._semantic_map",
     "height_difference": "zonda.maps._traversable_map",
     "merge_column_segments": "zonda.maps._traversable_map",

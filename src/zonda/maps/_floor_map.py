@@ -35,7 +35,8 @@ from zonda.config import ZondaConfig
 from zonda.errors import InvalidInputError
 from zonda.geometry import GridSpec
 from zonda.maps._common import IntegrationStats, Workspace, check_height
-from zonda.maps._object_map import ObjectMap, _distance_factor, _fov_factor
+from zonda.maps._detection_confidence import _distance_factor, _fov_factor
+from zonda.maps._object_map import ObjectMap
 from zonda.maps._semantic_map import SemanticMap
 from zonda.maps._traversable_map import TraversableMap
 from zonda.types import CameraIntrinsics, Detections, Observation

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -37,187 +36,24 @@ from zonda.maps._common import (
     Workspace,
     check_band,
     check_height,
-    unique_counts,
     unique_inverse,
     unique_sorted,
 )
-from zonda.types import CameraIntrinsics
+from zonda.maps._object_instances import (
+    ObjectInstance,
+    build_instances,
+    component_centroids,
+    frames_seen_hits,
+    label_components,
+    match_components,
+)
 
-__all__ = [
-    "ObjectInstance",
-    "ObjectMap",
-    "detection_confidence",
-    "distance_factor",
-    "fov_factor",
-]
+__all__ = ["ObjectInstance", "ObjectMap"]
 
 _CLASS_BITS = 20
 _CLASS_MOD = 1 << _CLASS_BITS
 _MAX_LOCAL_BINS = 8_000_000
 _LOG_FRAMES = 64
-
-
-def fov_factor(
-    boxes_xyxy: ArrayLike,
-    intrinsics: CameraIntrinsics,
-    *,
-    full_rho: float = 0.5,
-    edge_factor: float = 0.3,
-) -> FloatArray:
-    """``f_fov``: penalty of detections whose box centre is near the image border.
-
-    With ``rho = max(|u - cx| / (W / 2), |v - cy| / (H / 2))`` of the box centre ``(u, v)``:
-    1 for ``rho <= full_rho``, falling linearly to ``edge_factor`` at ``rho = 1`` (and
-    ``edge_factor`` beyond).
-
-    Parameters
-    ----------
-    boxes_xyxy : array-like of shape (N, 4)
-        Boxes ``(x_min, y_min, x_max, y_max)`` in pixels.
-    intrinsics : CameraIntrinsics
-        Gives ``cx, cy, W, H``.
-    full_rho, edge_factor : float, keyword-only
-        Shape of the penalty, both in [0, 1].
-
-    Returns
-    -------
-    numpy.ndarray of shape (N,), float64
-
-    Raises
-    ------
-    InvalidInputError
-        Malformed boxes, intrinsics or factors.
-
-    Examples
-    --------
-    >>> k = CameraIntrinsics(500.0, 500.0, 320.0, 240.0, 640, 480)
-    >>> fov_factor([[300, 220, 340, 260], [560, 220, 640, 260]], k).round(3).tolist()
-    [1.0, 0.475]
-    """
-    boxes = check_array(boxes_xyxy, "boxes_xyxy", shape=(None, 4), finite=True, kinds="biuf")
-    if not isinstance(intrinsics, CameraIntrinsics):
-        raise InvalidInputError(
-            f"intrinsics must be a CameraIntrinsics, got {describe(intrinsics)}"
-        )
-    full = check_in_range(full_rho, "full_rho", 0.0, 1.0)
-    edge = check_in_range(edge_factor, "edge_factor", 0.0, 1.0)
-    return _fov_factor(boxes, intrinsics, full, edge)
-
-
-def _fov_factor(
-    boxes: FloatArray, intrinsics: CameraIntrinsics, full: float, edge: float
-) -> FloatArray:
-    """[`fov_factor`][zonda.maps.fov_factor] on checked inputs."""
-    u = 0.5 * (boxes[:, 0] + boxes[:, 2])
-    v = 0.5 * (boxes[:, 1] + boxes[:, 3])
-    rho = np.maximum(
-        np.abs(u - intrinsics.cx) / (intrinsics.width / 2.0),
-        np.abs(v - intrinsics.cy) / (intrinsics.height / 2.0),
-    )
-    if full >= 1.0:
-        out: FloatArray = np.where(rho <= 1.0, 1.0, edge)
-        return out
-    frac = np.clip((rho - full) / (1.0 - full), 0.0, 1.0)
-    result: FloatArray = 1.0 - (1.0 - edge) * frac
-    return result
-
-
-def distance_factor(
-    depth_m: ArrayLike,
-    *,
-    full_m: tuple[float, float] = (0.5, 3.5),
-    zero_m: tuple[float, float] = (0.2, 5.0),
-) -> FloatArray:
-    """``f_dist``: 1 on ``full_m``, linear to 0 at ``zero_m`` on either side, 0 beyond.
-
-    Parameters
-    ----------
-    depth_m : array-like of shape (N,)
-        Median mask depths (m); NaN gives 0.
-    full_m, zero_m : tuple of float, keyword-only
-        ``zero_m[0] <= full_m[0] < full_m[1] <= zero_m[1]``.
-
-    Returns
-    -------
-    numpy.ndarray of shape (N,), float64
-
-    Raises
-    ------
-    InvalidInputError
-        When the intervals are not nested as above.
-
-    Examples
-    --------
-    >>> distance_factor([0.2, 0.35, 2.0, 4.25, 6.0]).round(3).tolist()
-    [0.0, 0.5, 1.0, 0.5, 0.0]
-    """
-    d = check_array(depth_m, "depth_m", ndim=(0, 1), kinds="biuf")
-    lo, hi = (float(v) for v in check_array(full_m, "full_m", shape=(2,), finite=True))
-    zlo, zhi = (float(v) for v in check_array(zero_m, "zero_m", shape=(2,), finite=True))
-    if not zlo <= lo < hi <= zhi:
-        raise InvalidInputError(
-            f"need zero_m[0] <= full_m[0] < full_m[1] <= zero_m[1], got {full_m} and {zero_m}"
-        )
-    return _distance_factor(d, lo, hi, zlo, zhi)
-
-
-def _distance_factor(d: FloatArray, lo: float, hi: float, zlo: float, zhi: float) -> FloatArray:
-    """[`distance_factor`][zonda.maps.distance_factor] on checked inputs."""
-    with np.errstate(invalid="ignore", divide="ignore"):
-        rise = np.where(lo > zlo, (d - zlo) / (lo - zlo if lo > zlo else 1.0), 1.0)
-        fall = np.where(zhi > hi, (zhi - d) / (zhi - hi if zhi > hi else 1.0), 1.0)
-        f = np.clip(np.minimum(rise, fall), 0.0, 1.0)
-        f = np.where((d >= zlo) & (d <= zhi), f, 0.0)
-    out: FloatArray = np.where(np.isfinite(d), f, 0.0)
-    return out
-
-
-def detection_confidence(scores: ArrayLike, f_fov: ArrayLike, f_dist: ArrayLike) -> FloatArray:
-    """``delta = clip(S_det * f_fov * f_dist, 0, 1)`` for N detections.
-
-    Raises
-    ------
-    InvalidInputError
-        When the three arrays are not (N,) of one length or not finite.
-
-    Examples
-    --------
-    >>> detection_confidence([0.9, 0.5], [1.0, 0.44], [1.0, 0.5]).round(3).tolist()
-    [0.9, 0.11]
-    """
-    s = check_array(scores, "scores", ndim=1, finite=True, kinds="biuf")
-    n = s.shape[0]
-    a = check_array(f_fov, "f_fov", shape=(n,), finite=True, kinds="biuf")
-    b = check_array(f_dist, "f_dist", shape=(n,), finite=True, kinds="biuf")
-    out: FloatArray = np.clip(s * a * b, 0.0, 1.0)
-    return out
-
-
-@dataclass(frozen=True, eq=False)
-class ObjectInstance:
-    """One object instance of the bird's-eye object map.
-
-    Attributes
-    ----------
-    id : int
-        Stable across frames.
-    label : str
-    cells : numpy.ndarray of shape (M, 2), int64
-        Its cells ``(row, col)``, row-major order.
-    centroid_world : numpy.ndarray of shape (3,), float64
-        Confidence-weighted mean of its voxel centres (world frame).
-    confidence : float
-        Largest BEV confidence over its cells.
-    frames_seen : int
-        Frames whose detections of this label hit its cells.
-    """
-
-    id: int
-    label: str
-    cells: IntArray
-    centroid_world: FloatArray
-    confidence: float
-    frames_seen: int
 
 
 class ObjectMap:
@@ -753,25 +589,8 @@ class ObjectMap:
         return self._inst_grid.copy()
 
     def _refresh_instances(self) -> None:
-        from scipy import ndimage
-
         labels, conf = self._compute_bev()
-        rows, cols = self.grid.shape
-        mask = (labels >= 0) & (conf >= self.instance_min_confidence)
-        comp = np.full((rows, cols), -1, dtype=np.int64)
-        comp_label: list[int] = []
-        if mask.any():
-            rr = np.flatnonzero(mask.any(axis=1))
-            cc = np.flatnonzero(mask.any(axis=0))
-            r0, r1, c0, c1 = rr[0], rr[-1] + 1, cc[0], cc[-1] + 1
-            sub_labels = labels[r0:r1, c0:c1]
-            sub_mask = mask[r0:r1, c0:c1]
-            sub = comp[r0:r1, c0:c1]
-            for c in unique_sorted(sub_labels[sub_mask]).tolist():
-                lab, n = ndimage.label(sub_mask & (sub_labels == c), structure=np.ones((3, 3)))
-                hit = lab > 0
-                sub[hit] = lab[hit] - 1 + len(comp_label)
-                comp_label.extend([c] * n)
+        comp, comp_label = label_components(labels, conf, self.instance_min_confidence)
         n_comp = len(comp_label)
         comp_flat = comp.reshape(-1)
         comp_cls = np.array(comp_label, dtype=np.int64)
@@ -780,94 +599,36 @@ class ObjectMap:
         cid = comp_flat[flat] if flat.size else np.zeros(0, dtype=np.int64)
         ok = cid >= 0
         ok[ok] = cls[ok] == comp_cls[cid[ok]]
-        centres = self._voxel_centres(vkeys[ok])
-        w = vconf[ok]
-        wsum = np.bincount(cid[ok], weights=w, minlength=n_comp)
-        cent = (
-            np.stack(
-                [
-                    np.bincount(cid[ok], weights=w * centres[:, k], minlength=n_comp)
-                    for k in range(3)
-                ],
-                axis=1,
-            )
-            / np.maximum(wsum, 1e-300)[:, None]
-        )
+        cent = component_centroids(cid[ok], vconf[ok], self._voxel_centres(vkeys[ok]), n_comp)
         cconf = np.zeros(n_comp)
         in_comp = comp_flat >= 0
         np.maximum.at(cconf, comp_flat[in_comp], conf.reshape(-1)[in_comp])
-        # match with previous instances: overlap first
-        prev_flat = self._inst_grid.reshape(-1)
-        both = in_comp & (prev_flat >= 0)
-        assigned = np.full(n_comp, -1, dtype=np.int64)
-        used: set[int] = set()
-        if both.any():
-            prev_labels = {k: self._class_index[v.label] for k, v in self._instances.items()}
-            pairs = comp_flat[both] * (self._next_id + 1) + prev_flat[both]
-            upairs, counts = unique_counts(pairs)
-            pc, pp = upairs // (self._next_id + 1), upairs % (self._next_id + 1)
-            for k in np.lexsort((pp, pc, -counts)).tolist():
-                a, b = int(pc[k]), int(pp[k])
-                if assigned[a] >= 0 or b in used or prev_labels.get(b) != comp_label[a]:
-                    continue
-                assigned[a] = b
-                used.add(b)
-        # then nearest unmatched centroid of the same label (greedy on the distance matrix)
-        free_prev = [k for k in sorted(self._instances) if k not in used]
-        free_comp = np.flatnonzero(assigned < 0)
-        if free_prev and free_comp.size:
-            prev_cent = np.array([self._instances[k].centroid_world for k in free_prev])
-            prev_cls = np.array([self._class_index[self._instances[k].label] for k in free_prev])
-            dist = np.linalg.norm(cent[free_comp][:, None, :] - prev_cent[None, :, :], axis=2)
-            ok_pair = (comp_cls[free_comp][:, None] == prev_cls[None, :]) & (
-                dist <= self.instance_match_radius_m
-            )
-            ia, ib = np.nonzero(ok_pair)
-            taken_a: set[int] = set()
-            for k in np.lexsort((ib, ia, dist[ia, ib])).tolist():
-                a, b = int(free_comp[ia[k]]), free_prev[int(ib[k])]
-                if a in taken_a or b in used:
-                    continue
-                assigned[a] = b
-                taken_a.add(a)
-                used.add(b)
-        for a in range(n_comp):
-            if assigned[a] < 0:
-                assigned[a] = self._next_id
-                self._next_id += 1
-        # frames seen: log entries that hit a component of their label
-        hits = np.zeros(n_comp, dtype=np.int64)
-        if self._log and n_comp:
-            frames = np.concatenate([np.full(e[2].size, e[0]) for e in self._log])
-            lcls = np.concatenate([np.full(e[2].size, e[1]) for e in self._log])
-            cells = np.concatenate([e[2] for e in self._log])
-            lc = comp_flat[cells]
-            good = lc >= 0
-            good[good] = comp_cls[lc[good]] == lcls[good]
-            fc = unique_sorted(frames[good] * n_comp + lc[good])
-            hits = np.bincount(fc % n_comp, minlength=n_comp)
+        previous_cls = {k: self._class_index[v.label] for k, v in self._instances.items()}
+        ids, self._next_id = match_components(
+            comp_flat,
+            comp_cls,
+            cent,
+            self._inst_grid.reshape(-1),
+            self._instances,
+            previous_cls,
+            self._next_id,
+            self.instance_match_radius_m,
+        )
+        hits = frames_seen_hits(self._log, comp_flat, comp_cls)
         self._log = []
-        instances: dict[int, ObjectInstance] = {}
-        inst_grid = np.full(rows * cols, -1, dtype=np.int32)
-        members = np.flatnonzero(comp_flat >= 0)
-        order = members[np.argsort(comp_flat[members], kind="stable")]
-        sorted_comp = comp_flat[order]
-        bounds = np.searchsorted(sorted_comp, np.arange(n_comp + 1))
-        for a in range(n_comp):
-            new_id = int(assigned[a])
-            cell_flat = np.sort(order[bounds[a] : bounds[a + 1]])
-            inst_grid[cell_flat] = new_id
-            prev = self._instances.get(new_id)
-            instances[new_id] = ObjectInstance(
-                id=new_id,
-                label=self.class_names[comp_label[a]],
-                cells=np.stack([cell_flat // cols, cell_flat % cols], axis=1),
-                centroid_world=cent[a],
-                confidence=float(cconf[a]),
-                frames_seen=(prev.frames_seen if prev is not None else 0) + int(hits[a]),
-            )
-        self._instances = instances
-        self._inst_grid = inst_grid.reshape(rows, cols)
+        seen_before = [self._instances.get(int(i)) for i in ids.tolist()]
+        frames_seen = hits + np.array(
+            [0 if prev is None else prev.frames_seen for prev in seen_before], dtype=np.int64
+        )
+        self._instances, self._inst_grid = build_instances(
+            comp_flat,
+            ids,
+            [self.class_names[c] for c in comp_label],
+            cent,
+            cconf,
+            frames_seen,
+            self.grid.shape,
+        )
         self._inst_dirty = False
 
     # ------------------------------------------------------------------ persistence
