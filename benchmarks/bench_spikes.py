@@ -3,11 +3,14 @@
 Pass 1 times every step of whole static and dyna episodes (simulated perception included, the
 simulator's rendering excluded) and prints the distribution: median, p90, p99, max and the
 steps over 150 ms, against the targets (p99 <= 60 ms, no step over 150 ms). The baseline of the
-ratio is the median step of the same run (a tail is a multiple of the typical step).
+ratio is the median step of the same run (a tail is a multiple of the typical step): the targets
+were set on an idle core whose median step was 19.9 ms, so they read as p99 <= 3.0x and max <=
+7.5x the median, which a loaded machine can check.
 
 Pass 2 replays the same episodes (same seeds, so the same steps) under cProfile, one profile per
 step, keeps the slowest steps' profiles and attributes their time to zonda's concerns by the
-module of each function (cumulative time of the outermost zonda call per concern): planning
+module of each function (cumulative time of the outermost zonda calls per concern, and the
+costliest of those calls): planning
 (``zonda.control`` grid search), clustering and frontiers (``zonda.frontiers``), crossing
 (``zonda.topology``), mapping (``zonda.maps``), tracking, verification, the agent itself.
 
@@ -29,6 +32,12 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np
 
 from zonda.sim import SimConfig, SimEnv, make_agent, make_episodes
+
+IDLE_MEDIAN_MS = (
+    19.9  # median ZondaAgent.step at 640x480 on an idle core, when the targets were set
+)
+P99_MS = 60.0
+MAX_MS = 150.0
 
 CONCERNS = (
     ("zonda/control/_mppi", "mppi"),
@@ -79,10 +88,12 @@ def concern_of(filename: str) -> str | None:
     return None
 
 
-def attribute(stats: pstats.Stats) -> dict[str, float]:
+def attribute(stats: pstats.Stats) -> tuple[dict[str, float], dict[str, tuple[str, float]]]:
     """Cumulative seconds per concern, counting a function only when no caller shares its
-    concern (so nested calls within one concern are not counted twice)."""
+    concern (so nested calls within one concern are not counted twice), and the costliest such
+    outermost function of each concern."""
     per: dict[str, float] = defaultdict(float)
+    top: dict[str, tuple[str, float]] = {}
     raw = stats.stats  # type: ignore[attr-defined]
     for func, (_, _, _, cum, callers) in raw.items():
         name = concern_of(func[0])
@@ -91,7 +102,10 @@ def attribute(stats: pstats.Stats) -> dict[str, float]:
         if any(concern_of(c[0]) == name for c in callers):
             continue
         per[name] += cum
-    return per
+        if cum > top.get(name, ("", -1.0))[1]:
+            where = func[0].replace("\\", "/").rsplit("zonda/", 1)[-1]
+            top[name] = (f"{where}:{func[2]}", cum)
+    return per, top
 
 
 def main() -> None:
@@ -101,12 +115,22 @@ def main() -> None:
     ms = np.array([s[0] for s in steps])
     med = float(np.median(ms))
     p99 = float(np.percentile(ms, 99))
+    worst = float(ms.max())
     print(f"ZondaAgent.step at 640x480, {per_suite} static + {per_suite} dyna episodes, one core")
     print(
-        f"steps {ms.size}: median {med:.1f} ms, p90 {np.percentile(ms, 90):.1f}, p99 {p99:.1f} "
-        f"(target <= 60: {'met' if p99 <= 60 else 'NOT met'}), max {ms.max():.1f} ms, over 150 ms: "
-        f"{int(np.count_nonzero(ms > 150))} (target 0); p99 / median {p99 / med:.1f}x"
+        f"steps {ms.size}: median {med:.1f} ms, p90 {np.percentile(ms, 90):.1f}, p99 {p99:.1f}, "
+        f"max {worst:.1f} ms, over 150 ms: {int(np.count_nonzero(ms > 150))}"
     )
+    # The absolute targets hold on an idle core, where the median step at 640x480 was
+    # IDLE_MEDIAN_MS; on a loaded machine they are read as multiples of the median.
+    print(f"targets as multiples of the median (idle-core median {IDLE_MEDIAN_MS} ms):")
+    for label, value, limit_ms in (("p99", p99, P99_MS), ("max", worst, MAX_MS)):
+        limit = limit_ms / IDLE_MEDIAN_MS
+        print(
+            f"  {label}: {value:.1f} ms = {value / med:.2f}x the median; target <= {limit_ms:g} ms"
+            f" = {limit:.2f}x: {'met' if value / med <= limit else 'NOT met'}"
+            f" (absolute: {'met' if value <= limit_ms else 'not met'} on this machine)"
+        )
     edges = [0, 10, 20, 30, 40, 60, 100, 150, np.inf]
     hist = np.histogram(ms, bins=edges)[0]
     print(
@@ -118,13 +142,18 @@ def main() -> None:
     profiled = run(per_suite, profile=True)
     profiled.sort(key=lambda s: -s[0])
     print(f"\nslowest {slowest} steps under cProfile (times inflated by the profiler):")
-    print("| suite | step | ms | time by concern (ms) |")
-    print("|---|---|---|---|")
+    print("| suite | step | ms | time by concern (ms) | costliest call of the top two concerns |")
+    print("|---|---|---|---|---|")
     for t, suite, k, stats in profiled[:slowest]:
         assert stats is not None
-        parts = sorted(attribute(stats).items(), key=lambda kv: -kv[1])
+        per, top = attribute(stats)
+        parts = sorted(per.items(), key=lambda kv: -kv[1])
         text = ", ".join(f"{name} {sec * 1e3:.0f}" for name, sec in parts if sec * 1e3 >= 1)
-        print(f"| {suite} | {k} | {t:.0f} | {text} |")
+        calls = "; ".join(
+            f"{top[name][0]} {top[name][1] * 1e3:.0f}" for name, _ in parts if name != "agent"
+        )
+        calls = "; ".join(calls.split("; ")[:2])
+        print(f"| {suite} | {k} | {t:.0f} | {text} | {calls} |")
 
 
 if __name__ == "__main__":

@@ -27,7 +27,8 @@ checked against py-motmetrics' own expectation on MOTChallenge TUD-Campus (IoU m
 distance threshold 0.5: IDF1 0.5577, MOTA 0.5265).
 
 Run: ``python benchmarks/eval_eth_ucy.py`` (needs the ``bench`` extra for motmetrics; without
-it the MOT columns are skipped). Set ``ZONDA_SHARED_DATA`` if ../shared/data is elsewhere.
+it the MOT columns are skipped); ``python benchmarks/eval_eth_ucy.py --loso`` prints only the
+last table, both fits leave one scene out. Set ``ZONDA_SHARED_DATA`` if ../shared/data is elsewhere.
 """
 
 from __future__ import annotations
@@ -478,4 +479,7 @@ def leave_one_scene_out(root: Path, cfg: TrackingConfig) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    if "--loso" in sys.argv[1:]:
+        leave_one_scene_out(shared_data(), TrackingConfig())
+    else:
+        main()
