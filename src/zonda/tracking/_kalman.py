@@ -376,10 +376,11 @@ def predict_arrays(
     """
     if isinstance(dt, float):
         f, ft, kron_t, q = _step_matrices(dt, var, model)
-        x_new: FloatArray = x @ ft
         if p.shape[0] == 1:  # the same products as below, without the stacking overhead
             p_one: FloatArray = (np.dot(np.dot(f, p[0]), ft) + q)[None]
-            return x_new, p_one
+            x_one: FloatArray = np.dot(x, ft)
+            return x_one, p_one
+        x_new: FloatArray = x @ ft
         if p.shape[0] < _KRON_MIN_TRACKS:
             p_small: FloatArray = f @ p @ ft + q
             return x_new, p_small
@@ -483,6 +484,8 @@ def update_terms(
     # explicit inverse. For the optimal gain the Joseph form filterpy uses,
     # (I - K H) P (I - K H)^T + K R K^T, equals P - K H P; it is symmetrised after.
     n = x.shape[0]
+    if n == 1:
+        return _update_one(x, p, z, r)
     # S's entries gathered from P in one take, laid out as adj S = [[s11, -s01], [-s10, s00]]
     # before the signs: [p11 + r, p01, p10, p00 + r].
     s_adj = p.reshape(n, 16).take(_ADJ_TAKE, axis=1)
@@ -492,13 +495,32 @@ def update_terms(
     s_adj /= det[:, None]
     s_adj *= _ADJ_SIGN
     s_inv: FloatArray = s_adj.reshape(n, 2, 2)
-    k = p[:, :, :2] @ s_inv  # (N, 4, 2)
     y = z - x[:, :2]
+    k = p[:, :, :2] @ s_inv  # (N, 4, 2)
     x_new: FloatArray = x + (k @ y[:, :, None])[:, :, 0]
     p_new = p - k @ p[:, :2, :]
     p_sym: FloatArray = p_new + np.swapaxes(p_new, 1, 2)
     p_sym *= 0.5
     return x_new, p_sym, y, s_inv, det
+
+
+def _update_one(
+    x: FloatArray, p: FloatArray, z: FloatArray, r: float
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """`update_terms` of one track: the same operations on 2-D arrays and Python floats (IEEE
+    double arithmetic either way, so the results are bit for bit those of the batched path)."""
+    p0 = p[0]
+    p00, p01, _, _, p10, p11 = p0.ravel()[:6].tolist()
+    s00, s11 = p00 + r, p11 + r
+    det = s11 * s00 - p01 * p10
+    s_inv = np.array([[s11 / det, -(p01 / det)], [-(p10 / det), s00 / det]])
+    y = z - x[:, :2]
+    k = np.dot(p0[:, :2], s_inv)  # (4, 2)
+    x_new: FloatArray = (x[0] + np.dot(k, y[0]))[None]
+    p_new = p0 - np.dot(k, p0[:2, :])
+    p_sym: FloatArray = (p_new + p_new.T)[None]
+    p_sym *= 0.5
+    return x_new, p_sym, y, s_inv[None], np.array([det])
 
 
 def filter_sequences(
