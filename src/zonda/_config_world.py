@@ -17,7 +17,13 @@ class RobotConfig(_Section):
     """The robot platform (the simulated robot's defaults)."""
 
     radius_m: float = Field(0.18, gt=0.0, description="Robot footprint radius (m).")
-    camera_height_m: float = Field(0.88, gt=0.0, description="Camera height above the floor (m).")
+    camera_height_m: float = Field(
+        0.88,
+        gt=0.0,
+        description="The camera's height above the floor, as a record of the robot's build (m): "
+        "the agent takes the camera pose from each observation's cam2world and does not read "
+        "this field; adapters that build cam2world may.",
+    )
     clearance_height_m: float = Field(
         0.88, gt=0.0, description="Height of the robot's top above the floor (m)."
     )
