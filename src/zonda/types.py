@@ -366,9 +366,10 @@ class DiscreteAction(enum.IntEnum):
 
     Examples
     --------
-    >>> print(DiscreteAction.MOVE_FORWARD), int(DiscreteAction.MOVE_FORWARD)
+    >>> print(DiscreteAction.MOVE_FORWARD)
     MOVE_FORWARD
-    (None, 1)
+    >>> int(DiscreteAction.MOVE_FORWARD)
+    1
     """
 
     STOP = 0
