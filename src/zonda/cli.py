@@ -12,6 +12,11 @@ import json
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # pragma: no cover
+    from zonda.config import ZondaConfig
+    from zonda.sim import PerceptionConfig
 
 __all__ = ["COMMANDS", "main"]
 
@@ -48,7 +53,7 @@ def _run_config(args: argparse.Namespace) -> int:
 
 
 def _configure_bench(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--suite", choices=("static", "dyna", "real"), default="static")
+    parser.add_argument("--suite", choices=("static", "dyna", "real", "crowd"), default="static")
     parser.add_argument("--episodes", type=int, default=20, help="episodes per variant")
     parser.add_argument("--seed", type=int, default=0, help="seed of the episode set")
     parser.add_argument(
@@ -123,6 +128,20 @@ def _configure_bench(parser: argparse.ArgumentParser) -> None:
         help="with --backend ray: the cluster's head, HOST:PORT (default: RAY_ADDRESS, else a "
         "Ray started for this run)",
     )
+    parser.add_argument(
+        "--sim-option",
+        dest="sim_options",
+        action="append",
+        default=[],
+        choices=("box-masks", "open-vocab-scores", "wrong-class", "view-verifier"),
+        help="switch on a simulated-perception option (repeatable; see docs/guide/simulator.md)",
+    )
+    parser.add_argument(
+        "--calibrate",
+        action="store_true",
+        help="set the agent's score thresholds from the simulated detector's scores "
+        "(zonda.verify.calibrate_thresholds); on by default with open-vocab-scores",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress line")
     parser.add_argument(
         "--compare",
@@ -165,6 +184,29 @@ def _check_bench_args(args: argparse.Namespace) -> None:
             raise InvalidInputError(f"{option} must be an integer >= {low}, got {value}")
 
 
+def _bench_perception(
+    args: argparse.Namespace,
+) -> tuple[PerceptionConfig | None, ZondaConfig | None]:
+    """The perception options of ``--sim-option`` and, with ``--calibrate`` (implied by
+    open-vocab-scores), the agent configuration calibrated to the detector's scores."""
+    from zonda.config import ZondaConfig
+    from zonda.sim import detector_calibration_set, perception_with_options
+    from zonda.verify import calibrate_thresholds
+
+    if not args.sim_options and not args.calibrate:
+        return None, None
+    perception = perception_with_options(args.sim_options)
+    if not (args.calibrate or "open-vocab-scores" in args.sim_options):
+        return perception, None
+    base = ZondaConfig.paper() if args.preset == "paper" else ZondaConfig()
+    cal = calibrate_thresholds(*detector_calibration_set(perception, episodes=24), config=base)
+    print(
+        f"calibrated thresholds: score scale {cal.scale:.3f} (median true score "
+        f"{cal.true_score:.3f}), delta_target {cal.config.verify.delta_target:.3f}"
+    )
+    return perception, cal.config
+
+
 def _run_bench(args: argparse.Namespace) -> int:
     from zonda.errors import InvalidInputError
     from zonda.sim import (
@@ -192,6 +234,7 @@ def _run_bench(args: argparse.Namespace) -> int:
     if args.maps_dirs and args.suite != "real":
         raise InvalidInputError(f"--maps-dir is for --suite real, got --suite {args.suite}")
     maps = {"maps": find_map_yamls(args.maps_dirs or [])} if args.suite == "real" else None
+    perception, config = _bench_perception(args)
     try:
         report = run_benchmark(
             args.suite,
@@ -206,7 +249,9 @@ def _run_bench(args: argparse.Namespace) -> int:
             backend=args.backend,
             ray_address=args.ray_address,
             episode_kwargs=maps,
-            preset=args.preset,
+            preset=args.preset if config is None else "default",
+            config=config,
+            perception=perception,
         )
     except KeyboardInterrupt:
         kept = f"; finished episodes are kept in {journal}, rerun with --resume" if journal else ""

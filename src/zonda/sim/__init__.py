@@ -25,10 +25,12 @@ if TYPE_CHECKING:  # pragma: no cover
         Stairs,
         class_id,
     )
+    from zonda.sim._calibration_set import CALIBRATION_SEED, detector_calibration_set
     from zonda.sim._compare import VariantComparison, compare_reports, comparison_table, load_report
     from zonda.sim._config import PerceptionConfig, SimConfig
+    from zonda.sim._crowd import CrowdWalker, spawn_crowd, walking_model_of
     from zonda.sim._env import PEDESTRIAN_ID_BASE, SimEnv, StepInfo
-    from zonda.sim._episodes import SUITES, Episode, episode_at, make_episodes
+    from zonda.sim._episodes import CROWD_SIZE, SUITES, Episode, episode_at, make_episodes
     from zonda.sim._floorplan import MapCleaning, RoomSegmentation, clean_free_space, segment_rooms
     from zonda.sim._generator import generate_building
     from zonda.sim._harness import (
@@ -45,9 +47,16 @@ if TYPE_CHECKING:  # pragma: no cover
     )
     from zonda.sim._map_building import building_from_occupancy_map
     from zonda.sim._metrics import FAILURE_KINDS, EpisodeResult, score_episode, spl_term, summarize
+    from zonda.sim._options import SIM_OPTIONS, perception_with_options
     from zonda.sim._oracle import ShortestPathFollower
     from zonda.sim._palette import PALETTE, colour_lut, decode_colours
-    from zonda.sim._pedestrians import Pedestrian, advance_pedestrian, position_at, spawn_pedestrian
+    from zonda.sim._pedestrians import (
+        Pedestrian,
+        Walker,
+        advance_pedestrian,
+        position_at,
+        spawn_pedestrian,
+    )
     from zonda.sim._perception import (
         SimDetector,
         SimEmbedder,
@@ -67,6 +76,7 @@ if TYPE_CHECKING:  # pragma: no cover
     )
     from zonda.sim._render import render_top_down, save_top_down_png, top_down_image
     from zonda.sim._scene import BuildingSpec, Scene, load_scene
+    from zonda.sim._sim_verifier import ViewVerifier, view_clarity
     from zonda.sim._stats import (
         BOOTSTRAP_RESAMPLES,
         BOOTSTRAP_SEED,
@@ -76,6 +86,7 @@ if TYPE_CHECKING:  # pragma: no cover
         paired_comparison,
         wilson_interval,
     )
+    from zonda.sim._walking import WalkingModel, fit_walking_model
     from zonda.sim._world import (
         RayHits,
         WalkGraph,
@@ -90,19 +101,23 @@ __all__ = [
     "BACKENDS",
     "BOOTSTRAP_RESAMPLES",
     "BOOTSTRAP_SEED",
+    "CALIBRATION_SEED",
     "CLASSES",
+    "CROWD_SIZE",
     "FAILURE_KINDS",
     "LOOKALIKES",
     "PALETTE",
     "PEDESTRIAN_ID_BASE",
     "ROOM_CONTENTS",
     "ROOM_TYPES",
+    "SIM_OPTIONS",
     "SUITES",
     "TARGET_CATEGORIES",
     "WORKER_LOST",
     "BenchmarkReport",
     "Building",
     "BuildingSpec",
+    "CrowdWalker",
     "Episode",
     "EpisodeRecord",
     "EpisodeResult",
@@ -130,7 +145,10 @@ __all__ = [
     "StepInfo",
     "VariantComparison",
     "VariantReport",
+    "ViewVerifier",
     "WalkGraph",
+    "Walker",
+    "WalkingModel",
     "advance_pedestrian",
     "bootstrap_mean_interval",
     "build_walk_graph",
@@ -143,8 +161,10 @@ __all__ = [
     "compare_reports",
     "comparison_table",
     "decode_colours",
+    "detector_calibration_set",
     "episode_at",
     "find_map_yamls",
+    "fit_walking_model",
     "generate_building",
     "journal_path_for",
     "load_report",
@@ -153,6 +173,7 @@ __all__ = [
     "make_episodes",
     "mcnemar_exact",
     "paired_comparison",
+    "perception_with_options",
     "position_at",
     "read_journal",
     "render_top_down",
@@ -164,17 +185,33 @@ __all__ = [
     "segment_rooms",
     "select_layer",
     "sim_perception",
+    "spawn_crowd",
     "spawn_pedestrian",
     "spl_term",
     "summarize",
     "top_down_image",
+    "view_clarity",
     "walkable_mask",
+    "walking_model_of",
     "wilson_interval",
     "write_json_atomic",
 ]
 
 # Where each name lives: the module is imported on first access (see zonda._lazy).
 _WHERE: dict[str, str] = {
+    "CALIBRATION_SEED": "zonda.sim._calibration_set",
+    "detector_calibration_set": "zonda.sim._calibration_set",
+    "SIM_OPTIONS": "zonda.sim._options",
+    "perception_with_options": "zonda.sim._options",
+    "CROWD_SIZE": "zonda.sim._episodes",
+    "CrowdWalker": "zonda.sim._crowd",
+    "spawn_crowd": "zonda.sim._crowd",
+    "walking_model_of": "zonda.sim._crowd",
+    "Walker": "zonda.sim._pedestrians",
+    "ViewVerifier": "zonda.sim._sim_verifier",
+    "view_clarity": "zonda.sim._sim_verifier",
+    "WalkingModel": "zonda.sim._walking",
+    "fit_walking_model": "zonda.sim._walking",
     "ABLATIONS": "zonda.sim._harness",
     "BACKENDS": "zonda.sim._backends",
     "BOOTSTRAP_RESAMPLES": "zonda.sim._stats",

@@ -68,6 +68,56 @@ class SimConfig(_Section):
     pedestrian_on_arrival: Literal["stand", "vanish"] = Field(
         "stand", description="What a pedestrian does at the end of its path."
     )
+    crowd_spawn_min_m: float = Field(
+        2.0, ge=0.0, description="Crowd episodes: nobody starts closer than this to the robot (m)."
+    )
+    crowd_stand_share: float = Field(
+        0.25, ge=0.0, le=1.0, description="Crowd episodes: share of people who stand all along."
+    )
+    crowd_group_share: float = Field(
+        0.4, ge=0.0, le=1.0, description="Crowd episodes: share of walkers who walk in a group."
+    )
+    crowd_stairs_share: float = Field(
+        0.3,
+        ge=0.0,
+        le=1.0,
+        description="Crowd episodes: share of walks that end on another floor (via the stairs).",
+    )
+    crowd_crossing_share: float = Field(
+        0.25,
+        ge=0.0,
+        le=1.0,
+        description="Crowd episodes: share of walks routed through the robot's start area.",
+    )
+    crowd_dwell_s: tuple[float, float] = Field(
+        (1.0, 8.0), description="Crowd episodes: a walker pauses this long between walks (s)."
+    )
+    crowd_group_gap_m: float = Field(
+        0.6, gt=0.0, description="Crowd episodes: spacing of group members (m)."
+    )
+    walk_speed_log_mean: float = Field(
+        -0.2242,
+        description="Log of a walker's preferred speed: mean (log m/s; ETH/UCY fit).",
+    )
+    walk_speed_log_std: float = Field(
+        0.4034, ge=0.0, description="Log of a walker's preferred speed: std (ETH/UCY fit)."
+    )
+    walk_speed_ar: float = Field(
+        0.9168,
+        ge=0.0,
+        lt=1.0,
+        description="Per-step (0.4 s) AR(1) coefficient of the relative speed (ETH/UCY fit).",
+    )
+    walk_speed_noise: float = Field(
+        0.1267,
+        ge=0.0,
+        description="Per-step (0.4 s) innovation std of the relative speed (ETH/UCY fit).",
+    )
+    walk_heading_noise_rad: float = Field(
+        0.1209,
+        ge=0.0,
+        description="Per-step (0.4 s) std of the heading change while walking (rad; ETH/UCY fit).",
+    )
     stuck_window_steps: int = Field(
         50, ge=1, description="Window of the 'stuck' failure test (steps)."
     )
@@ -82,6 +132,9 @@ class SimConfig(_Section):
         lo, hi = self.pedestrian_spawn_m
         if not 0.0 <= lo <= hi:
             raise ValueError("pedestrian_spawn_m must be (low, high) with 0 <= low <= high")
+        lo, hi = self.crowd_dwell_s
+        if not 0.0 <= lo <= hi:
+            raise ValueError("crowd_dwell_s must be (low, high) with 0 <= low <= high")
         return self
 
 
@@ -128,6 +181,56 @@ class PerceptionConfig(_Section):
     verifier_false_accept_near_far: float = _rate(0.05, "False accept with near and far views.")
     verifier_false_reject: float = _rate(0.05, "False reject of a true target.")
     near_far_split_m: float = Field(1.5, gt=0.0, description="near < split <= far (m).")
+    mask_model: Literal["exact", "box"] = Field(
+        "exact",
+        description="'exact' instance masks, or 'box': the filled box, as a detector without a "
+        "segmenter gives.",
+    )
+    score_model: Literal["linear", "open_vocab"] = Field(
+        "linear",
+        description="'linear': scores fall from score_max to score_min with distance; "
+        "'open_vocab': low Beta-distributed scores of an open-vocabulary detector.",
+    )
+    open_vocab_score_near: float = Field(
+        0.45, gt=0.0, lt=1.0, description="'open_vocab': mean score of a close, visible object."
+    )
+    open_vocab_score_far: float = Field(
+        0.2, gt=0.0, lt=1.0, description="'open_vocab': mean score at miss_far_m."
+    )
+    open_vocab_lookalike_score: float = Field(
+        0.3, gt=0.0, lt=1.0, description="'open_vocab': mean score of a look-alike false positive."
+    )
+    open_vocab_concentration: float = Field(
+        20.0, gt=0.0, description="'open_vocab': Beta concentration (a + b) of every score."
+    )
+    wrong_class_rate: float = _rate(
+        0.0,
+        "Per frame and object with a look-alike class among the asked labels: the box is "
+        "reported under the look-alike's label instead of its own.",
+    )
+    verifier_model: Literal["bands", "views"] = Field(
+        "bands",
+        description="'bands': error rates by the distance bands of the views; 'views': errors "
+        "from each view's distance, visible share and image-edge contact (ViewVerifier).",
+    )
+    view_clear_m: float = Field(
+        1.0, gt=0.0, description="'views': a view this close or closer is fully clear (m)."
+    )
+    view_far_clarity: float = _rate(0.3, "'views': clarity of a view at miss_far_m and beyond.")
+    view_edge_clarity: float = _rate(0.6, "'views': clarity factor of a view touching the edge.")
+    view_reveal_max: float = _rate(
+        0.9, "'views': chance that a fully clear view shows a look-alike is not the target."
+    )
+    view_fool_max: float = _rate(
+        0.6, "'views': chance a look-alike is accepted when no view shows the difference."
+    )
+    view_unrelated_accept: float = _rate(
+        0.02, "'views': acceptance of an object that is not the target nor a look-alike."
+    )
+    view_reject_clear: float = _rate(0.03, "'views': false reject of a target in a clear view.")
+    view_reject_unclear: float = _rate(
+        0.4, "'views': false reject of a target in a view of clarity 0."
+    )
     floor_error_rate: float = _rate(0.1, "Probability the floor reasoner answers wrongly.")
     room_prior_error_rate: float = _rate(0.0, "Probability the room prior names a wrong room.")
 
@@ -140,4 +243,6 @@ class PerceptionConfig(_Section):
             raise ValueError("lookalike_score must be (low, high) with 0 <= low <= high <= 1")
         if self.score_min > self.score_max:
             raise ValueError("score_min must be <= score_max")
+        if self.open_vocab_score_far > self.open_vocab_score_near:
+            raise ValueError("open_vocab_score_far must be <= open_vocab_score_near")
         return self

@@ -9,7 +9,9 @@ stops (``allow_sliding=False``). Stair steps (0.167 m) are climbed. Turns are 30
 ``velocity_dt_s``.
 Pedestrians walk during every step; a pedestrian closer than the two radii ends the episode as
 a collision. At the end of its path a pedestrian stands still (or vanishes with
-``pedestrian_on_arrival="vanish"``).
+``pedestrian_on_arrival="vanish"``). A crowd episode (``Episode.crowd``) spawns a crowd of
+[`CrowdWalker`][zonda.sim.CrowdWalker] people instead (see
+[`spawn_crowd`][zonda.sim.spawn_crowd]).
 
 Observations are real [`Observation`][zonda.types.Observation] frames rendered by exact ray casting
 ([`cast_rays`][zonda.sim.cast_rays]): depth in metres (0 outside 0.5-5.0 m), the colour-coded RGB
@@ -35,8 +37,9 @@ from zonda.errors import InvalidInputError
 from zonda.geometry import cam2base_forward, pose_from_xyz_yaw, wrap_angle
 from zonda.sim._building import CLASSES, ROOM_TYPES, Building
 from zonda.sim._config import SimConfig
+from zonda.sim._crowd import spawn_crowd
 from zonda.sim._palette import colour_lut
-from zonda.sim._pedestrians import Pedestrian, advance_pedestrian, spawn_pedestrian
+from zonda.sim._pedestrians import Walker, advance_pedestrian, spawn_pedestrian
 from zonda.sim._scene import Scene, load_scene
 from zonda.sim._world import (
     KIND_CEILING,
@@ -173,7 +176,7 @@ class SimEnv:
         self._scene: Scene | None = None
         self._episode: Any = None
         self._state: _State | None = None
-        self.pedestrians: list[Pedestrian] = []
+        self.pedestrians: list[Walker] = []
 
     # ------------------------------------------------------------------ properties
     @property
@@ -270,7 +273,20 @@ class SimEnv:
         self.pedestrians = []
         rng = np.random.default_rng([int(episode.seed), 7])
         goals = self._scene.goal_nodes(episode.target, cfg.success_distance_m)
-        for i in range(int(episode.num_pedestrians)):
+        if episode.crowd:
+            self.pedestrians = list(
+                spawn_crowd(
+                    self._scene.graph,
+                    self._scene.node_floor,
+                    start,
+                    n=int(episode.num_pedestrians),
+                    floor=max(floor, 0),
+                    config=cfg,
+                    rng=rng,
+                    id_base=PEDESTRIAN_ID_BASE,
+                )
+            )
+        for i in range(0 if episode.crowd else int(episode.num_pedestrians)):
             ped = spawn_pedestrian(
                 self._scene.graph,
                 start,
@@ -314,7 +330,7 @@ class SimEnv:
         st.node = int(ids[best])
         return True
 
-    def _active(self) -> list[Pedestrian]:
+    def _active(self) -> list[Walker]:
         """Pedestrians that are in the world (not vanished at the end of their path)."""
         if self.config.pedestrian_on_arrival == "stand":
             return self.pedestrians
@@ -337,7 +353,9 @@ class SimEnv:
         n_sub = max(
             1,
             math.ceil(abs(v_mps) * duration_s / cfg.collision_substep_m),
-            math.ceil(cfg.pedestrian_speed_mps * duration_s / cfg.collision_substep_m)
+            math.ceil(
+                max(p.speed_mps for p in self.pedestrians) * duration_s / cfg.collision_substep_m
+            )
             if self.pedestrians
             else 1,
         )

@@ -1,9 +1,11 @@
 """Benchmark episodes: a building, a start pose and a target category.
 
-Three suites: ``"static"`` (no pedestrians) and ``"dyna"`` (one pedestrian per episode, the
-HM3D-DYNA setting) in generated buildings, and ``"real"``: buildings made from ROS occupancy
-maps of real buildings (two and three floors), the maps taken in turn, the first round of
-maps without pedestrians, the next with one, and so on.
+Four suites: ``"static"`` (no pedestrians), ``"dyna"`` (one pedestrian per episode, the
+HM3D-DYNA setting) and ``"crowd"`` (a crowd of ``CROWD_SIZE`` people per episode: walkers,
+groups, people crossing doorways and stairs, people who stand; see
+[`spawn_crowd`][zonda.sim.spawn_crowd]) in generated buildings, and ``"real"``: buildings made
+from ROS occupancy maps of real buildings (two and three floors), the maps taken in turn, the
+first round of maps without pedestrians, the next with one, and so on.
 
 In a share of the episodes (default 40 %, never less than one third) every instance of the
 target category is on a floor other than the start floor, so the agent must use the stairs.
@@ -27,10 +29,13 @@ from zonda.errors import InvalidInputError
 from zonda.sim._building import TARGET_CATEGORIES
 from zonda.sim._scene import BuildingSpec, Scene, load_scene
 
-__all__ = ["SUITES", "Episode", "episode_at", "make_episodes"]
+__all__ = ["CROWD_SIZE", "SUITES", "Episode", "episode_at", "make_episodes"]
 
-SUITES: tuple[str, ...] = ("static", "dyna", "real")
+SUITES: tuple[str, ...] = ("static", "dyna", "real", "crowd")
 """Episode suites."""
+
+CROWD_SIZE: tuple[int, int] = (3, 6)
+"""People in a ``"crowd"`` episode: drawn uniformly from this range (both ends included)."""
 
 
 @dataclass(frozen=True)
@@ -42,7 +47,7 @@ class Episode:
     episode_id : str
         ``"<suite>-<seed>-<index>"``.
     suite : str
-        ``"static"``, ``"dyna"`` or ``"real"``.
+        ``"static"``, ``"dyna"``, ``"real"`` or ``"crowd"``.
     seed : int
         Seed of the episode's own randomness (pedestrian spawn, perception seeds).
     building : BuildingSpec
@@ -63,6 +68,9 @@ class Episode:
         No target instance is on the start floor.
     shortest_path_m : float
         Ground-truth geodesic distance from the start to the nearest success position (m).
+    crowd : bool
+        The pedestrians are a crowd ([`spawn_crowd`][zonda.sim.spawn_crowd]) rather than
+        walkers toward the target.
     """
 
     episode_id: str
@@ -77,6 +85,7 @@ class Episode:
     target_floors: tuple[int, ...]
     cross_floor: bool
     shortest_path_m: float
+    crowd: bool = False
 
 
 def _pick(
@@ -111,10 +120,14 @@ def _pick(
     return None
 
 
-def _pedestrians(suite: str, i: int, n_maps: int) -> int:
-    """Pedestrians of episode ``i``: one in dyna, one in every second round of real maps."""
+def _pedestrians(suite: str, i: int, n_maps: int, seed: int) -> int:
+    """Pedestrians of episode ``i``: one in dyna, one in every second round of real maps, a
+    crowd of ``CROWD_SIZE`` people in crowd."""
     if suite == "dyna":
         return 1
+    if suite == "crowd":
+        lo, hi = CROWD_SIZE
+        return int(np.random.default_rng([seed, i, 3]).integers(lo, hi + 1))
     if suite == "real":
         return (i // n_maps) % 2
     return 0
@@ -137,9 +150,10 @@ def make_episodes(
 
     Parameters
     ----------
-    suite : {"static", "dyna", "real"}
-        ``"dyna"`` spawns one pedestrian per episode; ``"real"`` builds episode ``i`` from map
-        ``maps[i % len(maps)]``, with one pedestrian in every second round over the maps.
+    suite : {"static", "dyna", "real", "crowd"}
+        ``"dyna"`` spawns one pedestrian per episode, ``"crowd"`` a crowd of ``CROWD_SIZE``
+        people; ``"real"`` builds episode ``i`` from map ``maps[i % len(maps)]``, with one
+        pedestrian in every second round over the maps.
     n : int
         Number of episodes (>= 0).
     seed : int
@@ -330,10 +344,11 @@ def episode_at(
             start_yaw_rad=float(gen.uniform(-math.pi, math.pi)),
             start_floor=start_floor,
             target=target,
-            num_pedestrians=_pedestrians(suite, i, len(map_list)),
+            num_pedestrians=_pedestrians(suite, i, len(map_list), int(seed)),
             target_floors=tfloors,
             cross_floor=start_floor not in tfloors,
             shortest_path_m=geo,
+            crowd=suite == "crowd",
         )
     raise InvalidInputError(
         f"could not make episode {i} of suite {suite!r} (seed {seed}) in 40 buildings"

@@ -9,6 +9,7 @@ the camera sees as a ``"person"`` instance.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -17,7 +18,31 @@ from zonda._validation import check_array, check_positive
 from zonda.errors import InvalidInputError, NoPathError
 from zonda.sim._world import WalkGraph
 
-__all__ = ["Pedestrian", "advance_pedestrian", "position_at", "spawn_pedestrian"]
+__all__ = ["Pedestrian", "Walker", "advance_pedestrian", "position_at", "spawn_pedestrian"]
+
+
+@runtime_checkable
+class Walker(Protocol):
+    """What the environment needs of a person: where it is, its size, and time passing."""
+
+    instance_id: int
+    radius_m: float
+    height_m: float
+    speed_mps: float
+
+    @property
+    def position(self) -> FloatArray:
+        """Current position (3,) (m)."""
+        ...
+
+    @property
+    def arrived(self) -> bool:
+        """Whether it has finished walking (it then stands, or vanishes)."""
+        ...
+
+    def advance(self, dt_s: float) -> FloatArray:
+        """Let ``dt_s`` seconds pass; returns the new position (3,)."""
+        ...
 
 
 @dataclass
@@ -84,6 +109,11 @@ class Pedestrian:
         """Whether the end of the path is reached."""
         return bool(self.travelled_m >= self.length_m - 1e-9)
 
+    def advance(self, dt_s: float) -> FloatArray:
+        """Walk for ``dt_s`` seconds at ``speed_mps``; returns the new position (3,)."""
+        self.travelled_m += self.speed_mps * dt_s
+        return self.position
+
 
 def position_at(path_xyz: ArrayLike, s_m: float) -> FloatArray:
     """The point at horizontal arc length ``s_m`` along a polyline (clamped to its ends).
@@ -124,8 +154,11 @@ def position_at(path_xyz: ArrayLike, s_m: float) -> FloatArray:
     return out
 
 
-def advance_pedestrian(ped: Pedestrian, dt_s: float) -> FloatArray:
+def advance_pedestrian(ped: Walker, dt_s: float) -> FloatArray:
     """Walk ``ped`` for ``dt_s`` seconds (in place); returns its new position (3,).
+
+    ``ped`` is a [`Pedestrian`][zonda.sim.Pedestrian] or any other walker with an
+    ``advance(dt_s)`` method (such as a crowd's [`CrowdWalker`][zonda.sim.CrowdWalker]).
 
     Raises
     ------
@@ -139,8 +172,7 @@ def advance_pedestrian(ped: Pedestrian, dt_s: float) -> FloatArray:
     [0.5, 0.0, 0.0]
     """
     dt = check_positive(dt_s, "dt_s", allow_zero=True)
-    ped.travelled_m += ped.speed_mps * dt
-    return ped.position
+    return ped.advance(dt)
 
 
 def spawn_pedestrian(

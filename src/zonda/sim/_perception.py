@@ -21,7 +21,7 @@ import numpy as np
 from zonda._typing import FloatArray, UInt8Array
 from zonda._validation import describe
 from zonda.errors import InvalidInputError
-from zonda.protocols import FloorClass
+from zonda.protocols import FloorClass, TargetVerifier
 from zonda.sim._building import CLASSES, LOOKALIKES, ROOM_CONTENTS, ROOM_TYPES
 from zonda.sim._config import PerceptionConfig
 from zonda.sim._env import PEDESTRIAN_ID_BASE
@@ -82,8 +82,28 @@ class SimDetector:
     ``min_area_ratio`` of the image) are never reported. The randomness of a frame is a
     function of the seed, the episode, the step and the instance, so asking twice about the
     same frame gives the same answer, as a real detector would. Per-detection
-    ``extras["instance_id"]`` carries the true instance id (ground truth for the simulated
-    verifier).
+    ``extras["instance_id"]`` carries the true instance id and ``extras["visible_share"]`` the
+    visible share of the object in [0, 1] (ground truth for the simulated verifiers).
+
+    Options of [`PerceptionConfig`][zonda.sim.PerceptionConfig] (all off by default):
+
+    * ``mask_model="box"``: every mask is the filled bounding box of the object's pixels, as a
+      detector without a segmenter returns (the Hugging Face adapters without SAM do); the
+      mask then covers background and occluders too.
+    * ``score_model="open_vocab"``: scores like a real open-vocabulary detector's, low and
+      broad. A true detection scores a Beta variate with concentration
+      ``open_vocab_concentration`` (20) and a mean falling linearly with distance from
+      ``open_vocab_score_near`` (0.45) at 0.5 m to ``open_vocab_score_far`` (0.2) at
+      ``miss_far_m``, scaled by ``0.5 + 0.5 * visibility``; a look-alike false positive scores
+      a Beta variate of mean ``open_vocab_lookalike_score`` (0.3), so the two overlap. This is
+      the range in which OWLv2 and Grounding DINO report objects in indoor frames (their usual
+      cut-offs are 0.1 and 0.35: see the ``score_threshold`` and ``box_threshold`` defaults of
+      `zonda.adapters.hf`), far below the 0.3-0.95 of the linear model.
+    * ``wrong_class_rate``: per frame, an object whose look-alike partner
+      ([`LOOKALIKES`][zonda.sim.LOOKALIKES], both ways: a radio for a tv and a tv for a radio)
+      is among the asked labels is reported under the partner's label instead of its own, with
+      the score and miss rate of a true detection; a confident wrong-class box, unlike the
+      ``lookalike_rate`` false positives that come with their own lower scores.
 
     Parameters
     ----------
@@ -142,6 +162,7 @@ class SimDetector:
         scores: list[float] = []
         boxes: list[list[float]] = []
         masks: list[Any] = []
+        visible: list[float] = []
         out_ids: list[int] = []
         for iid in ids.tolist():
             label = _label_of(self.env, iid)
@@ -167,35 +188,74 @@ class SimDetector:
             cols = np.nonzero(mask.any(axis=0))[0]
             box = [float(cols[0]), float(rows[0]), float(cols[-1]), float(rows[-1])]
             u_det, u_fp, noise, fp_score = gen.random(), gen.random(), gen.normal(), gen.random()
-            if label in wanted and u_det < (1.0 - self._p_miss(d)) * vis:
-                t = np.clip((d - 0.5) / (c.miss_far_m - 0.5), 0.0, 1.0)
-                s = c.score_max - t * (c.score_max - c.score_min)
-                s *= 0.5 + 0.5 * vis
-                s += c.score_noise_std * noise
-                out_labels.append(label)
-                scores.append(float(np.clip(s, 0.01, 1.0)))
+            u_wrong, u_beta = gen.random(), gen.random()
+            if c.mask_model == "box":
+                mask = np.zeros_like(mask)
+                mask[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1] = True
+            said = label
+            partner = _PARTNERS.get(label)
+            if partner is not None and partner in wanted and u_wrong < c.wrong_class_rate:
+                said = partner
+            t = float(np.clip((d - 0.5) / (c.miss_far_m - 0.5), 0.0, 1.0))
+            if said in wanted and u_det < (1.0 - self._p_miss(d)) * vis:
+                out_labels.append(said)
+                scores.append(self._score(t, vis, noise, u_beta))
                 boxes.append(box)
                 masks.append(mask)
+                visible.append(vis)
                 out_ids.append(iid)
             if as_target is not None and as_target in wanted and u_fp < c.lookalike_rate:
-                lo, hi = c.lookalike_score
                 out_labels.append(as_target)
-                scores.append(float(lo + (hi - lo) * fp_score))
+                scores.append(self._lookalike_score(fp_score))
                 boxes.append(box)
                 masks.append(mask)
+                visible.append(vis)
                 out_ids.append(iid)
         if not out_labels:
             empty = Detections.empty((h, w))
-            return Detections(
-                (), empty.scores, empty.boxes_xyxy, empty.masks, {"instance_id": np.zeros(0, int)}
-            )
+            extras = {"instance_id": np.zeros(0, int), "visible_share": np.zeros(0)}
+            return Detections((), empty.scores, empty.boxes_xyxy, empty.masks, extras)
         return Detections(
             tuple(out_labels),
             np.asarray(scores),
             np.asarray(boxes),
             np.stack(masks),
-            {"instance_id": np.asarray(out_ids, dtype=np.int64)},
+            {
+                "instance_id": np.asarray(out_ids, dtype=np.int64),
+                "visible_share": np.asarray(visible, dtype=np.float64),
+            },
         )
+
+    def _score(self, t: float, vis: float, noise: float, u: float) -> float:
+        """Score of a detection at normalised distance ``t`` and visible share ``vis``."""
+        c = self.config
+        if c.score_model == "open_vocab":
+            mean = c.open_vocab_score_near - t * (c.open_vocab_score_near - c.open_vocab_score_far)
+            return _beta_quantile(mean * (0.5 + 0.5 * vis), c.open_vocab_concentration, u)
+        s = c.score_max - t * (c.score_max - c.score_min)
+        s *= 0.5 + 0.5 * vis
+        s += c.score_noise_std * noise
+        return float(np.clip(s, 0.01, 1.0))
+
+    def _lookalike_score(self, u: float) -> float:
+        """Score of a look-alike false positive from a uniform draw ``u``."""
+        c = self.config
+        if c.score_model == "open_vocab":
+            return _beta_quantile(c.open_vocab_lookalike_score, c.open_vocab_concentration, u)
+        lo, hi = c.lookalike_score
+        return float(lo + (hi - lo) * u)
+
+
+_PARTNERS: dict[str, str] = {**LOOKALIKES, **{v: k for k, v in LOOKALIKES.items()}}
+"""Each look-alike pair in both directions (a radio for a tv and a tv for a radio)."""
+
+
+def _beta_quantile(mean: float, concentration: float, u: float) -> float:
+    """The ``u``-quantile of the Beta law with this mean and ``a + b``, kept in [0.01, 0.99]."""
+    from scipy.special import betaincinv
+
+    m = min(max(mean, 0.01), 0.99)
+    return float(np.clip(betaincinv(m * concentration, (1.0 - m) * concentration, u), 0.01, 0.99))
 
 
 def _word_vector(word: str, dim: int, seed: int) -> FloatArray:
@@ -489,7 +549,7 @@ class SimPerception:
     detector: SimDetector
     embedder: SimEmbedder
     room_prior: SimRoomPrior
-    verifier: SimVerifier
+    verifier: TargetVerifier
     floor_reasoner: SimFloorReasoner
 
 
@@ -497,6 +557,9 @@ def sim_perception(
     env: Any, config: PerceptionConfig | None = None, seed: int = 0
 ) -> SimPerception:
     """All simulated models for ``env`` with one configuration and seed.
+
+    The verifier is a [`SimVerifier`][zonda.sim.SimVerifier], or a
+    [`ViewVerifier`][zonda.sim.ViewVerifier] with ``verifier_model="views"``.
 
     Examples
     --------
@@ -507,10 +570,17 @@ def sim_perception(
     (True, True)
     """
     cfg = config or PerceptionConfig()
+    verifier: TargetVerifier
+    if cfg.verifier_model == "views":
+        from zonda.sim._sim_verifier import ViewVerifier
+
+        verifier = ViewVerifier(env, cfg, seed)
+    else:
+        verifier = SimVerifier(env, cfg, seed)
     return SimPerception(
         SimDetector(env, cfg, seed),
         SimEmbedder(cfg, seed),
         SimRoomPrior(cfg, seed),
-        SimVerifier(env, cfg, seed),
+        verifier,
         SimFloorReasoner(cfg, seed),
     )

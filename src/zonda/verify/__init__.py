@@ -37,6 +37,11 @@ if TYPE_CHECKING:  # pragma: no cover
         select_views,
         usefulness_key,
     )
+    from zonda.verify._calibration import (
+        REFERENCE_TRUE_SCORE,
+        ThresholdCalibration,
+        calibrate_thresholds,
+    )
     from zonda.verify._quality import (
         area_factor,
         edge_factor,
@@ -54,15 +59,18 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = [
     "BANDS",
+    "REFERENCE_TRUE_SCORE",
     "ApproachGoal",
     "Band",
     "FailureKind",
     "MultiViewVerifier",
     "ObservationBuffer",
+    "ThresholdCalibration",
     "VerificationMemory",
     "VerifierFailure",
     "approach_cell",
     "area_factor",
+    "calibrate_thresholds",
     "call_with_timeout",
     "distance_band",
     "edge_factor",
@@ -76,6 +84,9 @@ __all__ = [
 
 # Where each name lives: the module is imported on first access (see zonda._lazy).
 _WHERE: dict[str, str] = {
+    "REFERENCE_TRUE_SCORE": "zonda.verify._calibration",
+    "ThresholdCalibration": "zonda.verify._calibration",
+    "calibrate_thresholds": "zonda.verify._calibration",
     "ApproachGoal": "zonda.verify._approach",
     "BANDS": "zonda.verify._buffer",
     "Band": "zonda.verify._buffer",
