@@ -18,11 +18,11 @@ __all__ = ["SIM_OPTIONS", "perception_with_options"]
 SIM_OPTIONS: dict[str, dict[str, Any]] = {
     "box-masks": {"mask_model": "box"},
     "open-vocab-scores": {"score_model": "open_vocab"},
-    "wrong-class": {"wrong_class_rate": 0.3},
+    "wrong-class": {"wrong_class_rate": 0.5},
     "view-verifier": {"verifier_model": "views"},
 }
 """Option name -> the perception fields it sets: box masks (a detector without a segmenter),
-low open-vocabulary scores, wrong-class boxes on look-alikes (30 % of the frames), and the
+low open-vocabulary scores, wrong-class boxes on look-alikes (50 % of the frames), and the
 verifier whose errors depend on the views ([`ViewVerifier`][zonda.sim.ViewVerifier])."""
 
 
