@@ -1,10 +1,10 @@
 """Labelled detections of the simulated detector, for threshold calibration.
 
 [`detector_calibration_set`][zonda.sim.detector_calibration_set] plays the part of the small
-labelled set a user collects with a real detector: it runs the simulated detector on the
-panoramas (``turns`` frames at the start pose) of static episodes of its own seed, asks for
-every target category, and marks each detection correct when the detected instance is of the
-class it is labelled with. Hand the result to
+labelled set a user collects with a real detector: it runs the simulated detector on the frames
+of static episodes of its own seed (a panorama at the start, then a walk along the shortest
+path toward the target), asks for every target category, and marks each detection correct
+when the detected instance is of the class it is labelled with. Hand the result to
 [`calibrate_thresholds`][zonda.verify.calibrate_thresholds].
 """
 
@@ -18,6 +18,7 @@ from zonda.sim._building import TARGET_CATEGORIES
 from zonda.sim._config import PerceptionConfig, SimConfig
 from zonda.sim._env import SimEnv
 from zonda.sim._episodes import episode_at
+from zonda.sim._oracle import ShortestPathFollower
 from zonda.sim._perception import SimDetector, _label_of
 from zonda.types import DiscreteAction
 
@@ -32,6 +33,7 @@ def detector_calibration_set(
     *,
     episodes: int = 12,
     turns: int = 12,
+    walk_steps: int = 60,
     seed: int = CALIBRATION_SEED,
     sim_config: SimConfig | None = None,
 ) -> tuple[FloatArray, BoolArray]:
@@ -44,7 +46,10 @@ def detector_calibration_set(
     episodes : int, keyword-only
         Static episodes (one panorama each), >= 1.
     turns : int, keyword-only
-        Frames per panorama (one per ``TURN_LEFT``), >= 1.
+        Frames of the panorama at the start (one per ``TURN_LEFT``), >= 1.
+    walk_steps : int, keyword-only
+        Frames taken after the panorama while walking the shortest path toward the
+        episode's target (so the target is seen from far and near), >= 0.
     seed : int, keyword-only
         Seed of the episodes and of the detector.
     sim_config : SimConfig, optional
@@ -58,26 +63,34 @@ def detector_calibration_set(
     Raises
     ------
     InvalidInputError
-        When ``episodes`` or ``turns`` is not a positive integer.
+        When ``episodes`` or ``turns`` is not a positive integer, or ``walk_steps`` negative.
 
     Examples
     --------
-    >>> scores, correct = detector_calibration_set(episodes=1, turns=2)
+    >>> scores, correct = detector_calibration_set(episodes=1, turns=2, walk_steps=2)
     >>> scores.shape == correct.shape, correct.dtype.name
     (True, 'bool')
     """
-    for name, value in (("episodes", episodes), ("turns", turns)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise InvalidInputError(f"{name} must be an integer >= 1, got {value!r}")
+    for name, value, low in (
+        ("episodes", episodes, 1),
+        ("turns", turns, 1),
+        ("walk_steps", walk_steps, 0),
+    ):
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise InvalidInputError(f"{name} must be an integer >= {low}, got {value!r}")
     env = SimEnv(sim_config)
     detector = SimDetector(env, perception, seed=seed)
     scores: list[float] = []
     correct: list[bool] = []
     for i in range(episodes):
         obs = env.reset(episode_at("static", i, episodes, seed))
-        for k in range(turns):
+        oracle = ShortestPathFollower(env)
+        for k in range(turns + walk_steps):
             if k:
-                obs, _info = env.step(DiscreteAction.TURN_LEFT)
+                action = DiscreteAction.TURN_LEFT if k < turns else oracle.act()
+                if action is DiscreteAction.STOP:
+                    break
+                obs, _info = env.step(action)
             det = detector.detect(obs, list(TARGET_CATEGORIES))
             ids = np.asarray(det.extras["instance_id"]).tolist()
             for label, score, iid in zip(det.labels, det.scores.tolist(), ids, strict=True):

@@ -203,7 +203,10 @@ def _walk(
     ok = _walkable(graph, moved).astype(np.float64)
     ok = np.convolve(np.pad(ok, 2, mode="edge"), np.full(5, 0.2), mode="valid")
     ok = np.where(ok > 0.999, 1.0, ok * 0.5)  # ramp the sway down near walls
-    pts[:, :2] += (ok * sway)[:, None] * normal
+    swayed = pts.copy()
+    swayed[:, :2] += (ok * sway)[:, None] * normal
+    keep = _walkable(graph, swayed)
+    pts[keep] = swayed[keep]
     pts[0], pts[-1] = path_xyz[0], path_xyz[-1]
     return pts
 

@@ -27,7 +27,7 @@ from zonda.errors import InvalidInputError
 
 __all__ = ["REFERENCE_TRUE_SCORE", "ThresholdCalibration", "calibrate_thresholds"]
 
-REFERENCE_TRUE_SCORE = 0.72
+REFERENCE_TRUE_SCORE = 0.67
 """Median score of the true detections of the detector the default thresholds were set with
 (the simulator's default detector: ``zonda.sim.detector_calibration_set(episodes=24)``)."""
 
