@@ -135,3 +135,22 @@ def test_crowd_episode_is_deterministic_in_the_env():
         tracks.append(env.pedestrian_tracks)
     assert len(tracks[0]) == len(tracks[1])
     assert all(np.array_equal(a, b) for a, b in zip(*tracks, strict=True))
+
+
+def test_walkers_wait_for_the_robot_in_their_way():
+    path = np.stack([np.linspace(0.0, 2.0, 21), np.zeros(21), np.zeros(21)], axis=1)
+    robot = [1.5, 0.0, 0.0]
+    polite = CrowdWalker(1, path, dt_s=0.1, yield_m=0.9)
+    for _ in range(30):
+        polite.advance(0.1, robot)
+    assert np.hypot(*(polite.position[:2] - robot[:2])) >= 0.9 - 1e-9
+    assert polite.position[0] < 0.7
+    # without the robot, or with yield_m = 0, it walks on through
+    rude = CrowdWalker(2, path, dt_s=0.1)
+    for _ in range(30):
+        rude.advance(0.1, robot)
+    assert rude.arrived
+    # walking away from the robot is never held up
+    away = CrowdWalker(3, path[::-1].copy(), dt_s=0.1, yield_m=0.9)
+    away.advance(0.1, [2.3, 0.0, 0.0])
+    assert away.t_s == pytest.approx(0.1)

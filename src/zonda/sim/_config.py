@@ -92,6 +92,12 @@ class SimConfig(_Section):
     crowd_dwell_s: tuple[float, float] = Field(
         (1.0, 8.0), description="Crowd episodes: a walker pauses this long between walks (s)."
     )
+    crowd_yield_m: float = Field(
+        0.9,
+        ge=0.0,
+        description="Crowd episodes: a walker waits rather than come closer than this to the "
+        "robot (m); 0: people never react to the robot.",
+    )
     crowd_group_gap_m: float = Field(
         0.6, gt=0.0, description="Crowd episodes: spacing of group members (m)."
     )

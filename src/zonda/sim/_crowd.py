@@ -15,7 +15,10 @@ relative speed, and a heading noise that drives a bounded sideways sway (at most
 ``_SWAY_MAX_M``) kept on walkable cells. Group members walk in single file behind their leader,
 ``crowd_group_gap_m`` apart, with the leader's speed profile.
 
-People never react to the robot or to each other (they may pass through one another). Every
+People do not react to each other (they may pass through one another). They react to the
+robot only by waiting: a walker whose next step would bring it closer to the robot than
+``crowd_yield_m`` (and closer than it is) stops until that is no longer so; a robot that drives
+into a waiting or standing person still collides. Every
 walker's whole timed trajectory is drawn at reset from the episode's ``rng`` and sampled every
 ``_DT_S`` seconds, so the same episode gives the same crowd, byte for byte.
 """
@@ -65,6 +68,8 @@ class CrowdWalker:
         ``"walker"``, ``"group"`` (member of a group) or ``"stander"``.
     radius_m, height_m : float
         Body size.
+    yield_m : float
+        The walker waits rather than come closer than this to the robot (m); 0 never waits.
     t_s : float
         Time walked so far (s).
 
@@ -86,6 +91,7 @@ class CrowdWalker:
     kind: str = "walker"
     radius_m: float = 0.25
     height_m: float = 1.7
+    yield_m: float = 0.0
     t_s: float = 0.0
     speed_mps: float = field(init=False)
 
@@ -100,7 +106,10 @@ class CrowdWalker:
     @property
     def position(self) -> FloatArray:
         """Position (3,) at ``t_s`` (linear between samples)."""
-        k = self.t_s / self.dt_s
+        return self._at(self.t_s)
+
+    def _at(self, t_s: float) -> FloatArray:
+        k = t_s / self.dt_s
         i = min(int(k), len(self.xyz) - 1)
         j = min(i + 1, len(self.xyz) - 1)
         t = min(max(k - i, 0.0), 1.0)
@@ -112,9 +121,23 @@ class CrowdWalker:
         """Whether the drawn trajectory is used up (the walker then stands)."""
         return bool(self.t_s >= (len(self.xyz) - 1) * self.dt_s - 1e-9)
 
-    def advance(self, dt_s: float) -> FloatArray:
-        """Let ``dt_s`` seconds pass; returns the new position (3,)."""
-        self.t_s += check_positive(dt_s, "dt_s", allow_zero=True)
+    def advance(self, dt_s: float, robot_xyz: ArrayLike | None = None) -> FloatArray:
+        """Let ``dt_s`` seconds pass; returns the new position (3,).
+
+        With ``yield_m > 0`` and the robot's position given, the walker waits (its time does
+        not advance) when its next position would be closer to the robot than both
+        ``yield_m`` and its current one: people stop for a robot in their way rather than
+        walk into it.
+        """
+        dt = check_positive(dt_s, "dt_s", allow_zero=True)
+        if self.yield_m > 0.0 and robot_xyz is not None:
+            robot = np.asarray(robot_xyz, dtype=np.float64)
+            now, nxt = self._at(self.t_s), self._at(self.t_s + dt)
+            d_now = math.hypot(now[0] - robot[0], now[1] - robot[1])
+            d_next = math.hypot(nxt[0] - robot[0], nxt[1] - robot[1])
+            if d_next < self.yield_m and d_next < d_now - 1e-9 and abs(nxt[2] - robot[2]) < 1.0:
+                return now
+        self.t_s += dt
         return self.position
 
 
@@ -364,7 +387,11 @@ def spawn_crowd(
         "model": model,
         "samples": samples,
     }
-    size = {"radius_m": config.pedestrian_radius_m, "height_m": config.pedestrian_height_m}
+    size = {
+        "radius_m": config.pedestrian_radius_m,
+        "height_m": config.pedestrian_height_m,
+        "yield_m": config.crowd_yield_m,
+    }
     n_stand = round(config.crowd_stand_share * n)
     out: list[CrowdWalker] = []
     for _ in range(n_stand):

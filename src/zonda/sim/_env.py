@@ -381,7 +381,7 @@ class SimEnv:
                                 break
             st.yaw = float(wrap_angle(st.yaw + w_radps * dt))
             for ped in self.pedestrians:
-                advance_pedestrian(ped, dt)
+                advance_pedestrian(ped, dt, st.xyz)
             if self._touching():
                 st.pedestrian_collision = True
                 break

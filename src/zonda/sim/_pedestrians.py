@@ -40,8 +40,8 @@ class Walker(Protocol):
         """Whether it has finished walking (it then stands, or vanishes)."""
         ...
 
-    def advance(self, dt_s: float) -> FloatArray:
-        """Let ``dt_s`` seconds pass; returns the new position (3,)."""
+    def advance(self, dt_s: float, robot_xyz: ArrayLike | None = None) -> FloatArray:
+        """Let ``dt_s`` seconds pass (the robot at ``robot_xyz``); returns the new position."""
         ...
 
 
@@ -109,8 +109,9 @@ class Pedestrian:
         """Whether the end of the path is reached."""
         return bool(self.travelled_m >= self.length_m - 1e-9)
 
-    def advance(self, dt_s: float) -> FloatArray:
-        """Walk for ``dt_s`` seconds at ``speed_mps``; returns the new position (3,)."""
+    def advance(self, dt_s: float, robot_xyz: ArrayLike | None = None) -> FloatArray:
+        """Walk for ``dt_s`` seconds at ``speed_mps`` (the robot is ignored); returns the new
+        position (3,)."""
         self.travelled_m += self.speed_mps * dt_s
         return self.position
 
@@ -154,11 +155,12 @@ def position_at(path_xyz: ArrayLike, s_m: float) -> FloatArray:
     return out
 
 
-def advance_pedestrian(ped: Walker, dt_s: float) -> FloatArray:
+def advance_pedestrian(ped: Walker, dt_s: float, robot_xyz: ArrayLike | None = None) -> FloatArray:
     """Walk ``ped`` for ``dt_s`` seconds (in place); returns its new position (3,).
 
     ``ped`` is a [`Pedestrian`][zonda.sim.Pedestrian] or any other walker with an
-    ``advance(dt_s)`` method (such as a crowd's [`CrowdWalker`][zonda.sim.CrowdWalker]).
+    ``advance(dt_s, robot_xyz)`` method (such as a crowd's
+    [`CrowdWalker`][zonda.sim.CrowdWalker], which may wait for the robot at ``robot_xyz``).
 
     Raises
     ------
@@ -172,7 +174,7 @@ def advance_pedestrian(ped: Walker, dt_s: float) -> FloatArray:
     [0.5, 0.0, 0.0]
     """
     dt = check_positive(dt_s, "dt_s", allow_zero=True)
-    return ped.advance(dt)
+    return ped.advance(dt, robot_xyz)
 
 
 def spawn_pedestrian(
