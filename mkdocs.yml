@@ -112,3 +112,4 @@ nav:
           - "0015 A candidate with no viewing cell is tried again later": decisions/0015-candidate-retry.md
           - "0016 Keep the exploration goal unless another block beats it": decisions/0016-switch-margin.md
           - "0017 Odometry overrides an impossible floor-reasoner answer": decisions/0017-odometry-checks-reasoner.md
+          - "0030 Score thresholds are calibrated to the detector's scores": decisions/0030-threshold-calibration.md
