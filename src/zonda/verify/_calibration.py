@@ -112,7 +112,8 @@ def calibrate_thresholds(
 
     Examples
     --------
-    >>> cal = calibrate_thresholds([0.35, 0.3, 0.4, 0.2, 0.1], [True, True, True, False, False])
+    >>> cal = calibrate_thresholds([0.35, 0.3, 0.4, 0.2, 0.1], [True, True, True, False, False],
+    ...                            reference_score=0.7)
     >>> round(cal.scale, 3), round(cal.config.verify.delta_target, 3), cal.accept_score
     (0.5, 0.25, 0.3)
     """
