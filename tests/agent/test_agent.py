@@ -10,15 +10,15 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from functools import lru_cache
 from typing import Any
 
 import numpy as np
 import pytest
 
-from zonda.agent import AgentEvent, AgentState, Mode, ZondaAgent
-from zonda.agent import _agent as agent_module
+from zonda.agent import AgentEvent, AgentState, Mode, StopReason, ZondaAgent
 from zonda.config import ZondaConfig
 from zonda.control import geodesic_distances
 from zonda.errors import InvalidInputError
@@ -34,6 +34,7 @@ from zonda.sim import (
     sim_perception,
 )
 from zonda.testing import FakeDetector, FakeEmbedder, FakeRoomPrior, FakeVerifier
+from zonda.topology import SearchDecision
 from zonda.types import (
     CameraIntrinsics,
     Detections,
@@ -93,11 +94,15 @@ def drive(
     *,
     edit: Callable[[int, Observation], Observation] | None = None,
     until: Callable[[ZondaAgent], bool] | None = None,
+    prepare: Callable[[ZondaAgent], None] | None = None,
 ) -> list[object]:
     """Run up to ``steps`` agent steps (``edit(i, obs)`` may replace the observation) and check
-    every action; stops early at STOP, the end of the episode or when ``until(agent)``."""
+    every action; stops early at STOP, the end of the episode or when ``until(agent)``.
+    ``prepare(agent)`` runs after ``reset`` (the episode's components are new then)."""
     obs = env.reset(ep)
     agent.reset(ep.target)
+    if prepare is not None:
+        prepare(agent)
     actions: list[object] = []
     for i in range(steps):
         seen = edit(i, obs) if edit is not None else obs
@@ -742,18 +747,34 @@ def stair_episode() -> Episode:
     )
 
 
+def force_crossing(floor_id: int | None = None) -> Callable[[ZondaAgent], None]:
+    """A ``prepare`` hook: the agent's floor search ends every floor (or only ``floor_id``)
+    at once instead of exploring it, so the robot goes for the stairs."""
+
+    def prepare(agent: ZondaAgent) -> None:
+        search = agent.search
+        explore = search.explore
+
+        def forced(pose: Any, fmap: Any, fid: int | None, **kw: Any) -> SearchDecision:
+            if floor_id is None or fid == floor_id:
+                return search.finish_floor(pose, fmap, fid, "forced")
+            return explore(pose, fmap, fid, **kw)
+
+        search.explore = forced  # type: ignore[method-assign]
+
+    return prepare
+
+
 def climb_with_raising_reasoner() -> tuple[ZondaAgent, RaisingFloorReasoner, list[object]]:
-    """Run the stair episode with exploration cut short (the agent's private
-    ``_floor_exhausted`` is called instead of exploring, so it goes for the stairs at once)
-    until a few steps after the floor reasoner was asked."""
+    """Run the stair episode with exploration cut short (each floor's search ends at once, so
+    the robot goes for the stairs) until a few steps after the floor reasoner was asked."""
     ep = stair_episode()
     env = SimEnv(SIM)
     fr = RaisingFloorReasoner()
     agent = sim_agent(env, ep, floor_reasoner=fr)
     fr.agent = agent
-    agent._explore = lambda obs, fmap: agent._floor_exhausted(obs, fmap, "forced")  # type: ignore[method-assign]
     until = lambda a: fr.calls > 0 and a.state().step >= fr.first_call_step + 3  # noqa: E731
-    actions = drive(env, agent, ep, 150, until=until)
+    actions = drive(env, agent, ep, 150, until=until, prepare=force_crossing())
     return agent, fr, actions
 
 
@@ -795,8 +816,9 @@ def test_explore_budget_without_known_stairs_keeps_exploring() -> None:
 
 
 def test_stairs_seen_after_the_budget_are_tried_at_once() -> None:
-    """After a failed early crossing the next try waits 50 floor steps, unless at least
-    ``_MIN_STAIR_EVIDENCE_CELLS`` more cells pass ``delta_stair``: then it comes the next step."""
+    """After a failed early crossing the next try waits ``explore_budget_retry_steps`` floor
+    steps, unless at least ``min_stair_evidence_cells`` more cells pass ``delta_stair``: then it
+    comes the next step."""
     ep = dataclasses.replace(make_episodes("static", 1, seed=5, floors=(1,))[0], target="unicorn")
     env = SimEnv(SIM)
     cfg = ZondaConfig().with_updates({"floors": {"explore_budget_steps": 5}})
@@ -804,13 +826,13 @@ def test_stairs_seen_after_the_budget_are_tried_at_once() -> None:
     tries: list[int] = []
     obs = env.reset(ep)
     agent.reset(ep.target)  # a fresh cross-floor planner: wrap its begin after this
-    begin = agent._cross.begin
+    begin = agent.crossing.begin
 
     def counting_begin(*args: Any, **kwargs: Any) -> Any:
-        tries.append(agent._floor_steps)
+        tries.append(agent.search.floor_steps)
         return begin(*args, **kwargs)
 
-    agent._cross.begin = counting_begin  # type: ignore[method-assign]
+    agent.crossing.begin = counting_begin  # type: ignore[method-assign]
     for _ in range(40):
         obs = env.step(agent.step(obs))[0]
     assert tries == [5]  # one try at the budget, none for 50 steps after it
@@ -827,7 +849,7 @@ def test_stairs_seen_after_the_budget_are_tried_at_once() -> None:
     obs = env.step(agent.step(obs))[0]
     assert tries == [5]
     stairs[0, : agent.config.floors.min_stair_evidence_cells] = True  # enough: try now
-    at = agent._floor_steps + 1
+    at = agent.search.floor_steps + 1
     obs = env.step(agent.step(obs))[0]
     assert tries == [5, at]
     for _ in range(5):  # the same cells again: no new try
@@ -844,30 +866,30 @@ def test_frontiers_lean_toward_stairs_once_the_budget_is_used() -> None:
     env = SimEnv(SIM)
     agent = sim_agent(env, ep, cfg)
     drive(env, agent, ep, 20)
-    fmap = agent.state().floor_map
-    assert fmap is not None and agent._floor_steps < 30
+    fmap, fid = agent.state().floor_map, agent.state().floor_id
+    assert fmap is not None and agent.search.floor_steps < 30
     target, stairs = fmap.semantic.normalized(), fmap.stair_semantic.normalized()
     assert fmap.stair_semantic.observed.any() and not np.array_equal(target, stairs)
-    assert np.array_equal(agent._frontier_values(fmap), target)
-    agent._floor_steps = 30
-    assert np.array_equal(agent._frontier_values(fmap), np.maximum(target, stairs))
+    assert np.array_equal(agent.search.frontier_values(fmap, fid), target)
+    lean = agent.search.frontier_values(fmap, fid, steps=30)
+    assert np.array_equal(lean, np.maximum(target, stairs))
     # once a stair of this floor is recorded (the robot came by it), the target map alone
-    graph = agent._cross.graph
+    graph = agent.crossing.graph
     graph.edges_from = lambda floor_id: [object()]  # type: ignore[method-assign,assignment,return-value]
-    assert np.array_equal(agent._frontier_values(fmap), target)
+    assert np.array_equal(agent.search.frontier_values(fmap, fid, steps=30), target)
 
     for upd in ({"stair_texts": ()}, {"explore_budget_steps": None}, {"enable_cross_floor": False}):
         env = SimEnv(SIM)
         agent = sim_agent(env, ep, cfg.with_updates({"floors": upd}))
         drive(env, agent, ep, 5)
-        assert agent.state().floor_map is not None
-        agent._floor_steps = 30
+        st = agent.state()
+        assert st.floor_map is not None
         assert np.array_equal(
-            agent._frontier_values(agent.state().floor_map),
-            agent.state().floor_map.semantic.normalized(),
+            agent.search.frontier_values(st.floor_map, st.floor_id, steps=30),
+            st.floor_map.semantic.normalized(),
         )
         if "stair_texts" in upd or "enable_cross_floor" in upd:
-            assert not agent.state().floor_map.stair_semantic.observed.any()  # not even built
+            assert not st.floor_map.stair_semantic.observed.any()  # not even built
 
 
 def test_stair_texts_are_validated() -> None:
@@ -894,12 +916,14 @@ def test_planning_falls_back_to_the_robot_radius_when_the_margin_closes_every_do
     assert fallbacks and "robot radius" in fallbacks[0].message
     assert sum(a is DiscreteAction.MOVE_FORWARD for a in actions) >= 15
 
+    def no_fallback(agent: ZondaAgent) -> None:
+        agent.navigator.use_tight = lambda: False  # type: ignore[method-assign]
+
     env = SimEnv(SIM)
     without = sim_agent(env, ep, cfg)
-    without._use_tight = lambda: False  # type: ignore[method-assign]
-    actions = drive(env, without, ep, 60)
+    actions = drive(env, without, ep, 60, prepare=no_fallback)
     assert actions[-1] is DiscreteAction.STOP
-    assert (without.state().stop_reason or "").startswith("gave up")
+    assert without.state().stop_kind is StopReason.GAVE_UP
 
 
 @pytest.mark.parametrize("rechecks", [0, 2])
@@ -912,11 +936,13 @@ def test_floor_counts_as_explored_only_after_the_rechecks(rechecks: int) -> None
     env = SimEnv(SIM)
     agent = sim_agent(env, ep, cfg)
     drive(env, agent, ep, 40, until=lambda a: a.mode is Mode.EXPLORE)
-    planner = agent._planner
+    agent.search.new_floor(drop_plan=True)  # no goal kept from before
+    planner = agent.search.planner
+    plan = planner.plan
     resets = []
-    planner.plan = lambda *a, **k: planner._exhausted((0, 0), "no reachable frontier")  # type: ignore[method-assign]
+    # nothing plannable: every plan is exhausted
+    planner.plan = lambda mask, *a, **k: plan(np.zeros_like(mask), *a, **k)  # type: ignore[method-assign]
     planner.reset = lambda: resets.append(1)  # type: ignore[method-assign]
-    agent._plan = None  # no goal kept from before
     obs = env.step(DiscreteAction.TURN_LEFT)[0]
     assert agent.step(obs) is DiscreteAction.STOP
     st = agent.state()
@@ -928,10 +954,13 @@ def test_floor_counts_as_explored_only_after_the_rechecks(rechecks: int) -> None
 
 def test_a_person_mapped_in_a_doorway_is_forgotten_before_the_floor_counts_as_explored() -> None:
     """The demo's dyna episode (seed 0): a pedestrian stood in the room's doorway while the
-    detector missed it, its depth closed the door, and the floor counted as explored from inside
-    the room at step 29. The cells around where it was tracked are forgotten instead (a plan
+    detector missed it, and its depth closed the door, so the floor would count as explored
+    from inside the room. The cells around where it was tracked are forgotten instead (a plan
     event), and the robot explores on; without that it gives up."""
     from zonda.demo import demo_episodes
+
+    def keep_trail(agent: ZondaAgent) -> None:
+        agent.overlays.forget_trail = lambda fmap: np.zeros((0, 2), dtype=np.int64)  # type: ignore[method-assign]
 
     ep = demo_episodes(0)[1]
     assert ep.suite == "dyna"
@@ -939,15 +968,12 @@ def test_a_person_mapped_in_a_doorway_is_forgotten_before_the_floor_counts_as_ex
     for forget in (True, False):
         env = SimEnv(SimConfig(max_steps=45))
         agent = sim_agent(env, ep)
-        if not forget:
-            agent._forget_trail = lambda fmap: False  # type: ignore[method-assign]
-        actions = drive(env, agent, ep, 45)
+        actions = drive(env, agent, ep, 45, prepare=None if forget else keep_trail)
         st = agent.state()
         forgot = [e for e in st.events if e.kind == "plan" and "forgetting" in e.message]
-        outcomes[forget] = (bool(forgot), actions[-1] is DiscreteAction.STOP, st.stop_reason)
+        outcomes[forget] = (bool(forgot), actions[-1] is DiscreteAction.STOP, st.stop_kind)
     assert outcomes[True][:2] == (True, False)
-    assert outcomes[False][:2] == (False, True)
-    assert (outcomes[False][2] or "").startswith("gave up")
+    assert outcomes[False] == (False, True, StopReason.GAVE_UP)
 
 
 def test_the_robot_steps_aside_for_a_person_walking_at_it() -> None:
@@ -967,18 +993,6 @@ def test_the_robot_steps_aside_for_a_person_walking_at_it() -> None:
         start = np.asarray(ep.start_xy)
         moved[enable] = float(np.hypot(*(np.asarray(env.trajectory)[-1, :2] - start)))
     assert moved[True] >= 0.25 and moved[False] < 0.05  # at least one step aside vs none
-
-
-def test_segment_distance_and_its_position_along() -> None:
-    from zonda.agent._agent import _segment_distance
-
-    pts = np.array([[0.0, 1.0], [2.0, -0.5], [-1.0, 0.0], [5.0, 0.0]])
-    d, along = _segment_distance(pts, np.array([0.0, 0.0]), np.array([4.0, 0.0]))
-    np.testing.assert_allclose(d, [1.0, 0.5, 1.0, 1.0])
-    np.testing.assert_allclose(along, [0.0, 2.0, 0.0, 4.0])
-    d, along = _segment_distance(pts[:1], np.zeros(2), np.zeros(2))  # a standing person
-    np.testing.assert_allclose(d, [1.0])
-    np.testing.assert_allclose(along, [0.0])
 
 
 @pytest.mark.parametrize("keep", [0.0, 0.2])
@@ -1023,78 +1037,92 @@ def test_forward_steps_replace_the_turn_step_zigzag(keep: float) -> None:
 # ======================================================================= stairwells
 
 
-def synthetic_floor(agent: ZondaAgent) -> tuple[Any, tuple[int, int]]:
+# ======================================================================= stairwells
+
+
+@contextmanager
+def editing(fmap: Any) -> Iterator[dict[str, Any]]:
+    """Edit ``fmap``'s traversable map through its public state: yields copies of its arrays
+    (``observed``, ``traversable``, ``obstacle``, ``ground``, ...) and stores them back."""
+    arrays = {k: np.array(v, copy=True) for k, v in fmap.traversable.state().items()}
+    yield arrays
+    fmap.traversable.set_state(arrays)
+
+
+def synthetic_floor(config: ZondaConfig) -> tuple[Any, tuple[int, int]]:
     """A 6 m x 4 m seen floor at z = 0 with, to its east, a flight rising out of the height band
     (0.4 m to 1.4 m, then unknown) and a bed top at 0.55 m fenced by obstacle cells. Returns
     the map and the robot's cell."""
-    from zonda.maps import FloorMap
-
-    fmap = FloorMap.create((0.0, 0.0), 0.0, agent.config)
-    tr = fmap.traversable
+    fmap = FloorMap.create((0.0, 0.0), 0.0, config)
     r0, c0 = (np.asarray(fmap.grid.shape) // 2).tolist()
     rows, cols = slice(r0 - 20, r0 + 20), slice(c0 - 30, c0 + 30)
-    tr._observed[rows, cols] = True
-    tr._traversable[rows, cols] = True
-    tr._ground[rows, cols] = 0.0
-    # the flight: 10 columns east of the floor, heights 0.4 ... 1.4 m, 1.2 m wide
-    steps = np.linspace(0.4, 1.4, 10)
-    fr = slice(r0 - 6, r0 + 6)
-    tr._observed[fr, c0 + 30 : c0 + 40] = True
-    tr._traversable[fr, c0 + 30 : c0 + 40] = True
-    tr._ground[fr, c0 + 30 : c0 + 40] = steps[None, :]
-    # a bed top: flat and traversable at 0.55 m, but fenced by its edges
-    tr._ground[r0 + 8 : r0 + 14, c0 - 20 : c0 - 10] = 0.55
-    tr._traversable[r0 + 7 : r0 + 15, c0 - 21 : c0 - 9] = False
-    tr._obstacle[r0 + 7 : r0 + 15, c0 - 21 : c0 - 9] = True
-    tr._traversable[r0 + 8 : r0 + 14, c0 - 20 : c0 - 10] = True
-    tr._obstacle[r0 + 8 : r0 + 14, c0 - 20 : c0 - 10] = False
+    with editing(fmap) as tr:
+        tr["observed"][rows, cols] = True
+        tr["traversable"][rows, cols] = True
+        tr["ground"][rows, cols] = 0.0
+        # the flight: 10 columns east of the floor, heights 0.4 ... 1.4 m, 1.2 m wide
+        steps = np.linspace(0.4, 1.4, 10)
+        fr = slice(r0 - 6, r0 + 6)
+        tr["observed"][fr, c0 + 30 : c0 + 40] = True
+        tr["traversable"][fr, c0 + 30 : c0 + 40] = True
+        tr["ground"][fr, c0 + 30 : c0 + 40] = steps[None, :]
+        # a bed top: flat and traversable at 0.55 m, but fenced by its edges
+        tr["ground"][r0 + 8 : r0 + 14, c0 - 20 : c0 - 10] = 0.55
+        tr["traversable"][r0 + 7 : r0 + 15, c0 - 21 : c0 - 9] = False
+        tr["obstacle"][r0 + 7 : r0 + 15, c0 - 21 : c0 - 9] = True
+        tr["traversable"][r0 + 8 : r0 + 14, c0 - 20 : c0 - 10] = True
+        tr["obstacle"][r0 + 8 : r0 + 14, c0 - 20 : c0 - 10] = False
     return fmap, (r0, c0)
 
 
 def on_synthetic_floor(
     config: ZondaConfig | None = None,
 ) -> tuple[SimEnv, ZondaAgent, Any, tuple[int, int], Observation]:
-    """An agent exploring :func:`synthetic_floor` from its centre cell: the environment, the
-    agent, the map, the robot's cell and an observation with the robot's pose there."""
+    """An agent (reset, its components fresh) and :func:`synthetic_floor`, with the robot at the
+    floor's centre cell facing east: the environment, the agent, the map, the robot's cell and
+    an observation with the robot's pose there. Tests call the agent's components on the map."""
     env = SimEnv(SIM)
     agent = sim_agent(env, episode(), config)
     agent.reset("chair")
-    fmap, robot_rc = synthetic_floor(agent)
-    agent._map = fmap
-    agent._mode = Mode.EXPLORE
+    fmap, robot_rc = synthetic_floor(agent.config)
     pose = np.eye(4)
     pose[:2, 3] = fmap.grid.cell_to_world([robot_rc])[0]
     obs = dataclasses.replace(env.reset(episode()), base2world=pose)
     return env, agent, fmap, robot_rc, obs
 
 
+def plan_events(agent: ZondaAgent) -> list[str]:
+    """The messages of the floor search's events since the last call."""
+    return [e.message for e in agent.search.take_events()]
+
+
 def test_the_unknown_beyond_a_flight_is_not_an_exploration_frontier() -> None:
     env, agent, fmap, (r0, c0), _ = on_synthetic_floor()
-    seen = agent._explore_observed(fmap)
-    plain = agent._observed(fmap)
+    seen = agent.search.explore_observed(fmap)
+    plain = agent.overlays.observed(fmap)
     beyond = (r0, c0 + 42)  # 0.3 m past the flight's last mapped step
     assert not plain[beyond] and seen[beyond]
     assert not seen[r0, c0 + 48]  # 0.9 m past it: still unknown
     assert not seen[r0 - 25, c0]  # north of the floor: still unknown (a real frontier)
     off = sim_agent(env, episode(), ZondaConfig().with_updates({"agent": {"stairwell_seen_m": 0}}))
     off.reset("chair")
-    assert np.array_equal(off._explore_observed(fmap), off._observed(fmap))
+    assert np.array_equal(off.search.explore_observed(fmap), off.overlays.observed(fmap))
 
 
-def _walled_synthetic_floor(agent: ZondaAgent) -> tuple[Any, tuple[int, int]]:
+def _walled_synthetic_floor(config: ZondaConfig) -> tuple[Any, tuple[int, int]]:
     """:func:`synthetic_floor` walled in, its flight's sides too, with one 0.8 m door: unknown
     cells in the east wall 0.2 m to 0.9 m south of the flight."""
-    fmap, (r0, c0) = synthetic_floor(agent)
-    tr = fmap.traversable
+    fmap, (r0, c0) = synthetic_floor(config)
     wall = np.zeros(fmap.grid.shape, dtype=bool)
     wall[r0 - 21, c0 - 31 : c0 + 31] = wall[r0 + 20, c0 - 31 : c0 + 31] = True
     wall[r0 - 21 : r0 + 21, c0 - 31] = wall[r0 - 21 : r0 + 21, c0 + 30] = True
     wall[r0 - 7, c0 + 30 : c0 + 41] = wall[r0 + 6, c0 + 30 : c0 + 41] = True  # flight's sides
     wall[r0 - 6 : r0 + 6, c0 + 30] = False  # the flight's foot
-    tr._observed[wall] = tr._obstacle[wall] = True
-    tr._traversable[wall] = False
     door = (slice(r0 + 7, r0 + 15), c0 + 30)
-    tr._observed[door] = tr._obstacle[door] = tr._traversable[door] = False
+    with editing(fmap) as tr:
+        tr["observed"][wall] = tr["obstacle"][wall] = True
+        tr["traversable"][wall] = False
+        tr["observed"][door] = tr["obstacle"][door] = tr["traversable"][door] = False
     return fmap, (r0, c0)
 
 
@@ -1102,56 +1130,60 @@ def _walled_synthetic_floor(agent: ZondaAgent) -> tuple[Any, tuple[int, int]]:
 def test_a_door_beside_a_flight_is_looked_at_before_the_floor_counts_as_explored(
     margin_m: float,
 ) -> None:
-    """Traced: on an arrival floor, the stairwell margin counted the only door, beside the top
-    of the flight, as seen, and the floor as explored 73 steps after arrival. Once no other
-    frontier is left, the margin is dropped for the rest of the floor's search (an event)."""
+    """On an arrival floor, the stairwell margin can count the only door, beside the top of
+    the flight, as seen, and the floor as explored. Once no other frontier is left, the margin
+    is dropped for the rest of the floor's search (an event)."""
     cfg = ZondaConfig().with_updates(
         {"agent": {"frontier_rechecks": 0, "stairwell_seen_m": margin_m}}
     )
     _, agent, _, _, obs = on_synthetic_floor(cfg)
-    fmap, (r0, c0) = _walled_synthetic_floor(agent)
-    agent._map = fmap
+    fmap, (r0, c0) = _walled_synthetic_floor(agent.config)
     door = (r0 + 11, c0 + 30)  # the door's middle, within a 1 m margin of the flight
-    assert agent._explore_observed(fmap)[door] == (margin_m > 0)
-    agent._explore(obs, fmap)
-    plan = agent.state().exploration
+    assert agent.search.explore_observed(fmap)[door] == (margin_m > 0)
+    decision = agent.search.explore(obs.base2world, fmap, None)
+    assert decision.action is not None
+    plan = agent.search.plan
     assert plan is not None and plan.goal_rc is not None
     assert abs(plan.goal_rc[0] - door[0]) <= 5 and abs(plan.goal_rc[1] - door[1]) <= 5
-    dropped = [e for e in agent.state().events if "beside the stairwell" in e.message]
+    dropped = [m for m in plan_events(agent) if "beside the stairwell" in m]
     assert len(dropped) == (1 if margin_m > 0 else 0)  # without a margin nothing to drop
-    assert not agent._explore_observed(fmap)[door]
-    agent._new_floor_search()  # a new floor's search uses the margin again
-    assert agent._explore_observed(fmap)[door] == (margin_m > 0)
+    assert agent.search.stairwell_margin is (margin_m == 0)  # dropped only when it hid cells
+    assert not agent.search.explore_observed(fmap)[door]
+    agent.search.new_floor()  # a new floor's search uses the margin again
+    assert agent.search.explore_observed(fmap)[door] == (margin_m > 0)
 
 
 def _approaching_a_chair(agent: ZondaAgent, fmap: Any, rc: tuple[int, int]) -> None:
-    """Put a chair instance (3 x 3 cells centred on ``rc``) on the map and approach it."""
-    from zonda.maps._object_map import ObjectInstance
+    """Put a chair instance (3 x 3 cells centred on ``rc``) on the map and make it the agent's
+    candidate."""
+    from zonda.maps import ObjectInstance
 
     r, c = rc
     cells = np.array([(r + i, c + j) for i in (-1, 0, 1) for j in (-1, 0, 1)], dtype=np.int64)
     chair = ObjectInstance(7, "chair", cells, np.zeros(3), 0.9, 3)
     fmap.objects.instance = lambda iid: chair  # the one instance this test asks for
     fmap.objects.instances = lambda: [chair]
-    tr = fmap.traversable
-    tr._traversable[r - 1 : r + 2, c - 1 : c + 2] = False
-    tr._obstacle[r - 1 : r + 2, c - 1 : c + 2] = True
-    agent._candidate = 7
-    agent._mode = Mode.APPROACH
+    with editing(fmap) as tr:
+        tr["traversable"][r - 1 : r + 2, c - 1 : c + 2] = False
+        tr["obstacle"][r - 1 : r + 2, c - 1 : c + 2] = True
+    agent.navigator.forget_masks()
+    pose = np.eye(4)
+    pose[:2, 3] = fmap.grid.cell_to_world([(r, c)])[0]
+    assert agent.candidates.pick(fmap, pose, 0) == 7
 
 
 @pytest.mark.parametrize("how", ["goal mapped", "goal walled in"])
 def test_a_candidate_whose_viewing_cell_is_closed_gets_a_new_one_not_dropped(how: str) -> None:
-    """Traced (dyna-0-98): a person stood beside the bed; the kept viewing cell was mapped as
-    an obstacle and the candidate was dropped as "cannot be reached", though other cells around
-    the bed were reachable. A closed or cut-off kept cell is now chosen again."""
+    """A person standing beside the target can get the kept viewing cell mapped as an obstacle
+    (or cut off), though other cells around the target are reachable. A closed or cut-off kept
+    cell is chosen again, and the candidate is kept."""
     _, agent, fmap, (r0, c0), obs = on_synthetic_floor()
     _approaching_a_chair(agent, fmap, (r0 - 16, c0 + 22))
-    assert agent._approach(obs, fmap) is not None
-    first = agent._approach_goal
+    selector = agent.candidates
+    assert selector.approach(obs.base2world, fmap, 1).action is not None
+    first = selector.goal
     assert first is not None and agent.navigator.path is not None
     gr, gc = first.cell_rc
-    tr = fmap.traversable
     if how == "goal mapped":  # the goal cell and its surroundings seen as an obstacle
         box = (slice(gr - 2, gr + 3), slice(gc - 2, gc + 3))
     else:  # the goal stays free but a ring of obstacles 0.5 m out cuts it off
@@ -1159,23 +1191,22 @@ def test_a_candidate_whose_viewing_cell_is_closed_gets_a_new_one_not_dropped(how
         ring[gr - 5 : gr + 6, gc - 5 : gc + 6] = True
         ring[gr - 4 : gr + 5, gc - 4 : gc + 5] = False
         box = np.nonzero(ring)  # type: ignore[assignment]
-    tr._traversable[box] = False
-    tr._obstacle[box] = True
-    agent._step += 1  # the next step (the planning mask is cached per step)
-    agent.navigator.forget_masks()
-    assert agent._static_mask(fmap)[first.cell_rc] == (how == "goal walled in")
-    action = agent._approach(obs, fmap)
-    assert action is not None
-    assert agent.state().candidate_id == 7 and agent.mode is Mode.APPROACH
-    second = agent._approach_goal
+    with editing(fmap) as tr:
+        tr["traversable"][box] = False
+        tr["obstacle"][box] = True
+    agent.navigator.forget_masks()  # the next step (the planning mask is cached per step)
+    assert agent.navigator.static_mask(fmap)[first.cell_rc] == (how == "goal walled in")
+    decision = selector.approach(obs.base2world, fmap, 2)
+    assert decision.action is not None and decision.dropped is None
+    assert selector.candidate == 7
+    second = selector.goal
     assert second is not None and second.cell_rc != first.cell_rc
-    assert agent._static_mask(fmap)[second.cell_rc]
-    assert not [e for e in agent.state().events if "cannot be reached" in e.message]
+    assert agent.navigator.static_mask(fmap)[second.cell_rc]
 
 
 def _chair_in_a_niche(agent: ZondaAgent, fmap: Any, *, open_mouth: bool) -> tuple[int, int]:
     """A chair at the back of a 0.4 m wide niche with 0.6 m thick walls, 1.1 m deep (open to
-    the south, or closed), approached by the agent. The robot (radius 0.18 m) fits the niche;
+    the south, or closed), the agent's candidate. The robot (radius 0.18 m) fits the niche;
     with the 0.1 m planning margin no cell of it is plannable. Returns the chair's cell."""
     r0, c0 = (np.asarray(fmap.grid.shape) // 2).tolist()
     r, c = r0 - 10, c0 - 15
@@ -1185,119 +1216,129 @@ def _chair_in_a_niche(agent: ZondaAgent, fmap: Any, *, open_mouth: bool) -> tupl
     wall[r - 2 : r + 10, c - 8 : c - 2] = wall[r - 2 : r + 10, c + 2 : c + 8] = True
     if not open_mouth:
         wall[r + 4 : r + 10, c - 2 : c + 2] = True
-    tr = fmap.traversable
-    tr._traversable[wall] = False
-    tr._obstacle[wall] = True
+    with editing(fmap) as tr:
+        tr["traversable"][wall] = False
+        tr["obstacle"][wall] = True
+    agent.navigator.forget_masks()
     return r, c
 
 
 def test_a_candidate_in_a_niche_gets_a_viewing_cell_planned_with_the_radius_alone() -> None:
-    """Traced (static-0-60): a plant 2 m from the start, by walls, was a candidate after the
-    initial spin, but the planning margin closed every cell within 0.6 m of it and the
-    candidate was given up for good. Viewing cells are now also looked for without the margin."""
+    """A target by walls can have every cell within the approach distance closed by the
+    planning margin. Viewing cells are also looked for without the margin."""
     _, agent, fmap, _, obs = on_synthetic_floor()
     r, c = _chair_in_a_niche(agent, fmap, open_mouth=True)
-    assert not agent._static_mask(fmap)[r + 3 : r + 10, c - 2 : c + 2].any()  # margin: closed
-    action = agent._approach(obs, fmap)
-    assert action is not None
-    assert agent.state().candidate_id == 7 and agent.mode is Mode.APPROACH
-    goal = agent._approach_goal
+    nav = agent.navigator
+    assert not nav.static_mask(fmap)[r + 3 : r + 10, c - 2 : c + 2].any()  # margin: closed
+    decision = agent.candidates.approach(obs.base2world, fmap, 1)
+    assert decision.action is not None and agent.candidates.candidate == 7
+    goal = agent.candidates.goal
     assert (
         goal is not None and r + 2 <= goal.cell_rc[0] <= r + 7 and c - 2 <= goal.cell_rc[1] < c + 2
     )
-    assert agent.navigator.path is not None and tuple(agent.navigator.path[-1]) == goal.cell_rc
-    assert agent.navigator.tight  # the path into the niche fell back to the radius alone by itself
-    assert not [e for e in agent.state().events if "no reachable cell" in e.message]
+    assert nav.path is not None and tuple(nav.path[-1]) == goal.cell_rc
+    assert nav.tight  # the path into the niche fell back to the radius alone by itself
 
 
 def test_a_candidate_with_no_reachable_viewing_cell_is_tried_again_not_given_up() -> None:
-    """No reachable viewing cell defers the candidate for _CANDIDATE_RETRY_STEPS steps (it is
-    not given up or rejected). A retry that still finds none defers it again without an event;
+    """No reachable viewing cell defers the candidate for ``verify.candidate_retry_steps``
+    steps (it is not given up or rejected). A retry that still finds none defers it again;
     once its surroundings open, it is approached."""
     _, agent, fmap, _, obs = on_synthetic_floor()
     r, c = _chair_in_a_niche(agent, fmap, open_mouth=False)
-    agent._candidate_key = key = agent._instance_key(fmap, 7)
-    assert agent._approach(obs, fmap) is None
-    assert agent.state().candidate_id is None and agent.mode is Mode.EXPLORE
-    assert key not in agent._given_up_candidates
-    assert agent._mv is not None and not agent._mv.is_rejected(key)
-    retry = agent._step + agent.config.verify.candidate_retry_steps
-    assert agent._deferred_candidates == {key: retry}
-    n_events = len(agent.state().events)
-    agent._step = retry  # still closed: deferred again, silently
+    selector = agent.candidates
+    key = selector.candidate_key
+    assert key == selector.instance_key(fmap, 7)
+    decision = selector.approach(obs.base2world, fmap, 1)
+    assert decision.action is None and decision.dropped == "no reachable cell near candidate #7"
+    assert not decision.for_good and selector.candidate is None
+    assert key not in selector.given_up
+    assert selector.verifier is not None and not selector.verifier.is_rejected(key)
+    retry = 1 + agent.config.verify.candidate_retry_steps
+    assert selector.deferred == {key: retry}
+    agent.navigator.forget_masks()  # still closed at the retry step: deferred again
+    assert not selector.retry_ready(fmap, 7, obs.base2world, retry)
+    assert selector.deferred[key] == retry + agent.config.verify.candidate_retry_steps
+    with editing(fmap) as tr:  # the niche opens
+        tr["obstacle"][r + 4 : r + 10, c - 2 : c + 2] = False
+        tr["traversable"][r + 4 : r + 10, c - 2 : c + 2] = True
     agent.navigator.forget_masks()
-    assert not agent._retry_ready(fmap, 7, obs.base2world)
-    assert agent._deferred_candidates[key] == retry + agent.config.verify.candidate_retry_steps
-    assert len(agent.state().events) == n_events
-    fmap.traversable._obstacle[r + 4 : r + 10, c - 2 : c + 2] = False  # the niche opens
-    fmap.traversable._traversable[r + 4 : r + 10, c - 2 : c + 2] = True
-    agent._step += 1
-    agent.navigator.forget_masks()
-    assert agent._retry_ready(fmap, 7, obs.base2world)
-    assert key not in agent._deferred_candidates
+    assert selector.retry_ready(fmap, 7, obs.base2world, retry + 1)
+    assert key not in selector.deferred
 
 
 def test_a_deferred_candidate_is_skipped_until_its_retry_step() -> None:
-    _, agent, _, _, _ = on_synthetic_floor()
+    _, agent, _, _, obs = on_synthetic_floor()
     fmap = _map_with_target(agent, "chair")
-    assert agent._best_candidate(fmap) == 0
-    agent._deferred_candidates[agent._instance_key(fmap, 0)] = agent._step + 3
-    assert agent._best_candidate(fmap) is None
-    agent._step += 3
-    agent.navigator.forget_masks()
-    assert agent._best_candidate(fmap) == 0
+    selector = agent.candidates
+    assert selector.best(fmap, 0) == 0
+    assert selector.pick(fmap, obs.base2world, 0) == 0
+    assert selector.drop("no way there yet", step=0, for_good=False) == 0
+    retry = agent.config.verify.candidate_retry_steps
+    assert selector.best(fmap, retry - 1) is None
+    assert selector.best(fmap, retry) == 0
 
 
 def test_exploring_plans_over_the_first_steps_of_a_flight_only() -> None:
     _, agent, fmap, (r0, c0), _ = on_synthetic_floor()
-    mask = agent._static_mask(fmap)
+    nav = agent.navigator
+    mask = nav.static_mask(fmap)
     assert mask[r0, c0 + 32]  # 0.62 m up: a first step, plannable
     assert not mask[r0, c0 + 37]  # 1.18 m up: leaves the floor
-    agent._mode = Mode.CROSS_FLOOR
-    assert agent._static_mask(fmap)[r0, c0 + 37]
+    nav.on_floor = False  # crossing floors: the flights too
+    nav.forget_masks()
+    assert nav.static_mask(fmap)[r0, c0 + 37]
 
 
 def test_stair_evidence_is_looked_at_from_close_by_and_furniture_tops_are_not() -> None:
     _, agent, fmap, (r0, c0), obs = on_synthetic_floor()
-    goal = agent._stair_look_goal(obs, fmap)
+    search = agent.search
+    goal = search.stair_look_goal(obs.base2world, fmap)
     assert goal is not None
     gr, gc = goal.cell_rc
     assert abs(gr - r0) <= 6 and c0 + 20 <= gc < c0 + 31  # within 1 m, west of the flight
     assert abs(goal.yaw_rad) < math.radians(60)  # facing east, up the flight
-    reach = np.isfinite(agent._reachable(fmap, (r0, c0)))
-    evidence = agent._stair_evidence(fmap, reach)
+    reach = np.isfinite(search.reachable_m(fmap, (r0, c0)))
+    evidence = search.stair_evidence(fmap, reach)
     assert evidence[r0, c0 + 35] and not evidence[r0 + 10, c0 - 15]  # the bed is not stairs
     agent.overlays.layer(fmap, "inspected")[:] = True  # everything looked at: nothing to do
-    assert agent._stair_look_goal(obs, fmap) is None
+    assert search.stair_look_goal(obs.base2world, fmap) is None
 
 
 def test_no_usable_stairs_first_looks_at_the_evidence_then_gives_up_cleanly() -> None:
-    _, agent, fmap, (r0, c0), obs = on_synthetic_floor()
-    action = agent._floor_exhausted(obs, fmap, "no reachable frontier")
-    assert action is not DiscreteAction.STOP and agent._stair_look is not None
-    assert agent.state().mode is Mode.EXPLORE
-    assert any("looking closer at possible stairs" in e.message for e in agent.state().events)
-    agent._stair_look_steps = 10_000  # the look's step allowance is used up
-    assert agent._explore(obs, fmap) is DiscreteAction.STOP
-    st = agent.state()
-    assert st.stop_reason == "gave up: no usable stairs" and agent._stair_look is None
+    """A floor done with no usable stairs: the evidence is looked at first (within
+    ``floors.stair_look_steps``), then the crossing planner's answer, no stairs, ends the
+    search."""
+    from zonda.topology import CrossFloorOutcome
+
+    cfg = ZondaConfig().with_updates({"floors": {"stair_look_steps": 1}})
+    _, agent, fmap, (r0, c0), obs = on_synthetic_floor(cfg)
+    search = agent.search
+    decision = search.finish_floor(obs.base2world, fmap, None, "no reachable frontier")
+    assert decision.action is not None and decision.action is not DiscreteAction.STOP
+    assert search.stair_look is not None and not search.look_serves_budget
+    assert any("looking closer at possible stairs" in m for m in plan_events(agent))
+    decision = search.explore(obs.base2world, fmap, None)  # the look's one step is used up
+    assert decision.cross is not None and decision.cross.kind == "done"
+    assert decision.cross.outcome is CrossFloorOutcome.NO_STAIRS
+    assert search.stair_look is None
     assert agent.overlays.layer(fmap, "inspected")[r0, c0 + 35]
 
 
 def test_an_early_crossing_without_usable_stairs_looks_at_them_then_explores_on() -> None:
-    cfg = ZondaConfig().with_updates({"floors": {"explore_budget_steps": 5}})
+    cfg = ZondaConfig().with_updates({"floors": {"explore_budget_steps": 5, "stair_look_steps": 1}})
     _, agent, fmap, _, obs = on_synthetic_floor(cfg)
-    agent._floor_steps = 4
-    assert agent._explore_budget_used(obs, fmap) is None  # budget not used yet
-    agent._floor_steps = 6
-    action = agent._explore_budget_used(obs, fmap)
-    assert action is not None and action is not DiscreteAction.STOP
-    assert agent._stair_look is not None and agent._stair_look_for_budget
-    agent._stair_look_steps = 10_000
-    action = agent._explore(obs, fmap)
-    assert action is not DiscreteAction.STOP and agent.state().mode is Mode.EXPLORE
-    assert agent._stair_look is None and agent._stair_look_for_budget is False
-    assert not any(e.kind == "stop" for e in agent.state().events)
+    search = agent.search
+    for _ in range(4):  # budget not used yet: exploring
+        decision = search.explore(obs.base2world, fmap, None)
+        assert decision.action is not None and search.stair_look is None
+    decision = search.explore(obs.base2world, fmap, None)  # the budget: stairs? none usable
+    assert decision.action is not None and decision.action is not DiscreteAction.STOP
+    assert search.stair_look is not None and search.look_serves_budget
+    decision = search.explore(obs.base2world, fmap, None)  # the look is done: explore on
+    assert decision.action is not None and decision.cross is None and decision.give_up is None
+    assert search.stair_look is None and not search.look_serves_budget
+    assert not search.early_crossing
 
 
 def test_the_blind_disc_is_assumed_free_over_floor_not_over_a_drop() -> None:
@@ -1354,21 +1395,20 @@ def test_a_second_stuck_step_in_a_row_turns_before_the_next_plan() -> None:
 
 
 def test_a_path_keeps_the_robot_radius_from_a_stuck_mark_while_another_way_is_open() -> None:
-    """Traced on the seed-1 set (static-1-5): the start disc reopened every free cell around
-    the robot except the marked one, so the next path ran 0.1 m beside the cell a stuck step
-    had marked, through the same contact, and every later stuck step marked that cell again
-    until the agent gave up. Cells within the robot radius of a mark now stay closed when the
-    robot can leave its surroundings without them."""
+    """When the start disc reopens every free cell around the robot except a stuck mark, the
+    next path can run beside the mark, through the same contact. Cells within the robot radius
+    of a mark stay closed when the robot can leave its surroundings without them."""
     _, agent, fmap, (r0, c0), _ = on_synthetic_floor()
+    nav = agent.navigator
     mark = (r0, c0 + 2)  # the cell ahead of a robot facing east, as a stuck step marks it
     agent.overlays.layer(fmap, "blocked")[mark] = True
     here = fmap.grid.cell_to_world(np.array([[r0, c0]]))[0]
-    agent.navigator.navigate(pose_from_xyz_yaw(here[0], here[1], 0.0, 0.0), fmap, (r0, c0 + 12))
-    path = agent.navigator.path
+    nav.navigate(pose_from_xyz_yaw(here[0], here[1], 0.0, 0.0), fmap, (r0, c0 + 12))
+    path = nav.path
     assert path is not None and tuple(path[-1]) == (r0, c0 + 12)
-    gap_m = np.hypot(path[:, 0] - mark[0], path[:, 1] - mark[1]) * agent._res
+    gap_m = np.hypot(path[:, 0] - mark[0], path[:, 1] - mark[1]) * fmap.grid.resolution_m
     assert gap_m.min() > agent.config.robot.radius_m
-    start = agent._free_start(agent._static_mask(fmap), fmap, (r0, c0))
+    start = nav.free_start(nav.static_mask(fmap), fmap, (r0, c0))
     assert not start[r0 - 1, c0 + 2] and not start[r0 + 1, c0 + 3]  # beside the mark
     assert start[r0 - 3, c0] and start[r0, c0 - 3]  # the rest of the disc is open
 
@@ -1376,26 +1416,25 @@ def test_a_path_keeps_the_robot_radius_from_a_stuck_mark_while_another_way_is_op
 def test_cells_beside_stuck_marks_are_reopened_when_the_robot_is_boxed_in() -> None:
     """Three marks 0.2 m east of the robot, the only plannable space east of them: without
     the cells beside the marks the robot could not leave its surroundings, so the start disc
-    reopens them (the gaps between the marks) and a path leads out, as before the marks'
-    surroundings were kept closed."""
+    reopens them (the gaps between the marks) and a path leads out."""
     _, agent, fmap, (r0, c0), _ = on_synthetic_floor()
     blocked = agent.overlays.layer(fmap, "blocked")
     for dr in (-2, 0, 2):
         blocked[r0 + dr, c0 + 2] = True
     mask = np.zeros(fmap.grid.shape, dtype=bool)
     mask[r0 - 10 : r0 + 11, c0 + 4 : c0 + 15] = True  # plannable only east of the marks
-    start = agent._free_start(mask, fmap, (r0, c0))
+    start = agent.navigator.free_start(mask, fmap, (r0, c0))
     assert start[r0 + 1, c0 + 2] and start[r0 - 1, c0 + 2]  # the gaps, beside the marks
     assert not start[blocked].any()
-    dist = geodesic_distances(start, [(r0, c0)], resolution_m=agent._res)
+    dist = geodesic_distances(start, [(r0, c0)], resolution_m=fmap.grid.resolution_m)
     assert np.isfinite(dist[r0, c0 + 10])
 
 
-def walked_stair(agent: ZondaAgent, fmap: Any, robot_rc: tuple[int, int]) -> Any:
+def walked_stair(agent: ZondaAgent, fmap: Any, robot_rc: tuple[int, int]) -> tuple[Any, int]:
     """Record in the agent's floor graph a stair walked from a floor 3 m below up to ``fmap``'s
     floor, arriving at the robot's cell from the west: 12 path points 3.0-4.1 m west of it, 2.7
-    m (the top step) down to 0.5 m below the floor. Returns the path's cells."""
-    graph = agent._cross.graph
+    m (the top step) down to 0.5 m below the floor. Returns the path's cells and the floor."""
+    graph = agent.crossing.graph
     lower = graph.add_floor(fmap.base_height_m - 3.0, None)
     here = graph.add_floor(fmap.base_height_m, fmap)
     cells = np.array([[robot_rc[0], robot_rc[1] - 30 - k] for k in range(12)][::-1])
@@ -1404,8 +1443,7 @@ def walked_stair(agent: ZondaAgent, fmap: Any, robot_rc: tuple[int, int]) -> Any
     path = np.column_stack([xy, z])
     entry = np.array([*fmap.grid.cell_to_world([robot_rc])[0], fmap.base_height_m])
     graph.add_edge(lower, here, path[0], entry, np.vstack([path, entry]))
-    agent._floor_id = here
-    return cells
+    return cells, here
 
 
 def test_a_walked_stairwell_is_not_plannable_and_not_a_frontier() -> None:
@@ -1414,66 +1452,63 @@ def test_a_walked_stairwell_is_not_plannable_and_not_a_frontier() -> None:
     arrival the recorded path marks it: not plannable and seen for exploration (without a
     further margin); cells seen at the floor's level stay plannable."""
     _, agent, fmap, (r0, c0), _ = on_synthetic_floor()
-    tr = fmap.traversable
-    # the stairwell west of the floor: unknown, but the blind disc assumed it free
-    tr._observed[:, : c0 - 30] = False
-    tr._traversable[:, : c0 - 30] = False
-    tr._ground[:, : c0 - 30] = np.nan
-    near = agent.overlays.layer(fmap, "near")
+    nav = agent.navigator
+    with editing(fmap) as tr:  # the stairwell west of the floor: unknown
+        tr["observed"][:, : c0 - 30] = False
+        tr["traversable"][:, : c0 - 30] = False
+        tr["ground"][:, : c0 - 30] = np.nan
+    near = agent.overlays.layer(fmap, "near")  # but the blind disc assumed it free
     near[r0 - 8 : r0 + 9, c0 - 45 : c0 - 28] = True
-    cells = walked_stair(agent, fmap, (r0, c0))
-    before = agent._static_mask(fmap).copy()
+    cells, here = walked_stair(agent, fmap, (r0, c0))
+    before = nav.static_mask(fmap).copy()
     assert before[cells[:, 0], cells[:, 1]].any()  # the assumed-free disc leads onto the flight
-    agent._step += 1  # a new step: the mask cache is stale
-    agent.navigator.forget_masks()
-    agent._mark_walked_stairs(agent.state().floor_id)
+    nav.forget_masks()  # a new step: the mask cache is stale
+    agent.search.arrived(fmap, here)
     walked = agent.overlays.layer(fmap, "walked")
     assert walked[cells[:, 0], cells[:, 1]].all()
     assert walked[r0 + 5, c0 - 35] and not walked[r0 + 6, c0 - 35]  # 0.5 m either side
-    mask = agent._static_mask(fmap)
+    mask = nav.static_mask(fmap)
     assert not mask[cells[:-1, 0], cells[:-1, 1]].any()
     assert mask[cells[-1, 0], cells[-1, 1]]  # the last point is on the floor seen at its level
     assert not mask[r0, c0 - 31] and not mask[r0 + 5, c0 - 35]
     assert mask[r0, c0 - 20] and mask[r0 - 15, c0 - 25]  # the floor
-    seen = agent._explore_observed(fmap)
+    seen = agent.search.explore_observed(fmap)
     assert seen[walked].all()
     assert not seen[r0, c0 - 48] and not seen[r0 + 10, c0 - 35]  # no margin beyond the mark
-    # the floor seen at its level overrides the mark
-    tr._observed[r0 - 8 : r0 + 9, c0 - 45 : c0 - 28] = True
-    tr._traversable[r0 - 8 : r0 + 9, c0 - 45 : c0 - 28] = True
-    tr._ground[r0 - 8 : r0 + 9, c0 - 45 : c0 - 28] = 0.0
-    agent._step += 1
-    agent.navigator.forget_masks()
-    assert agent._static_mask(fmap)[r0, c0 - 35]
-
-
-def _heights_seen_by_check_level(
-    agent: ZondaAgent, obs: Observation, poses: Sequence[tuple[float, float, float, float]]
-) -> list[int | None]:
-    """Feed :meth:`ZondaAgent._check_level` one observation per ``(x, y, z, yaw)`` and return
-    the floor id after each."""
-    out: list[int | None] = []
-    for x, y, z, yaw in poses:
-        pose = pose_from_xyz_yaw(x, y, z, yaw)
-        agent._check_level(dataclasses.replace(obs, base2world=pose))
-        out.append(agent.state().floor_id)
-    return out
+    with editing(fmap) as tr:  # the floor seen at its level overrides the mark
+        tr["observed"][r0 - 8 : r0 + 9, c0 - 45 : c0 - 28] = True
+        tr["traversable"][r0 - 8 : r0 + 9, c0 - 45 : c0 - 28] = True
+        tr["ground"][r0 - 8 : r0 + 9, c0 - 45 : c0 - 28] = 0.0
+    nav.forget_masks()
+    assert nav.static_mask(fmap)[r0, c0 - 35]
 
 
 def test_a_robot_standing_on_a_step_below_its_floor_starts_no_floor_there() -> None:
     """A robot that walked down most of a flight from a floor at 3 m, then turned, stalled and
     moved once along a step at 0.67 m, keeps its height for four steps without being off the
-    steps: no floor starts there (at 85252f9 one did; in static-1-80 a move along a tread and
-    two turns in place did, and the episode gave up). Walking on, at a steady height, on the
-    floor below, does start one."""
-    env = SimEnv(SIM)
-    agent = sim_agent(env, episode())
+    steps: no floor starts there (a move along a tread and two turns in place must not start
+    one). Walking on, at a steady height, on the floor below, does start one."""
+    cfg = NO_VERIFY.with_updates({"agent": {"initial_spin_turns": 100}})  # turns in place only
+    agent = ZondaAgent(cfg, detector=FakeDetector(), rng=0)
     agent.reset("chair")
+    env = SimEnv(SIM)
     obs = env.reset(episode())
-    top = FloorMap.create(np.zeros(2), 3.0, agent.config)
-    agent._map, agent._mode = top, Mode.EXPLORE
-    agent._floor_id = agent._cross.graph.add_floor(3.0, top)
-    start = agent.state().floor_id
+    clock = [obs.timestamp_s]
+
+    def floors_after(poses: Sequence[tuple[float, float, float, float]]) -> list[int | None]:
+        out: list[int | None] = []
+        for x, y, z, yaw in poses:
+            clock[0] += 0.5
+            seen = dataclasses.replace(
+                obs, base2world=pose_from_xyz_yaw(x, y, z, yaw), timestamp_s=clock[0]
+            )
+            assert agent.step(seen) is not DiscreteAction.STOP
+            out.append(agent.state().floor_id)
+        return out
+
+    (start,) = floors_after([(0.0, 0.25, 3.0, -math.pi / 2)])  # the floor at 3 m
+    top = agent.state().floor_map
+    assert start is not None and top is not None and top.base_height_m == pytest.approx(3.0)
     down = [(0.0, -0.25 * i, 1.5 - 0.167 * i, -math.pi / 2) for i in range(6)]  # a flight
     stalled = [
         (0.0, -1.25, 0.67, -math.pi / 2 + 0.52),  # turn
@@ -1483,28 +1518,27 @@ def test_a_robot_standing_on_a_step_below_its_floor_starts_no_floor_there() -> N
         (0.2, -1.25, 0.67, 0.52),
         (0.2, -1.25, 0.67, 1.05),
     ]
-    assert _heights_seen_by_check_level(agent, obs, down + stalled) == [start] * 12
+    assert floors_after(down + stalled) == [start] * 12
     assert agent.state().floor_map is top
     walk = [(0.2, -1.5 - 0.25 * i, 0.0, -math.pi / 2) for i in range(5)]
-    floors = _heights_seen_by_check_level(agent, obs, walk)
+    floors = floors_after(walk)
     assert floors[:3] == [start] * 3 and floors[3] not in (None, start)
-    assert (
-        agent.state().floor_map is not top
-        and agent.state().floor_map.base_height_m == pytest.approx(0.0)
-    )
-    assert agent.state().events[-1].message.startswith(f"walked onto floor {floors[3]} at z = 0.00")
+    fmap = agent.state().floor_map
+    assert fmap is not top and fmap is not None and fmap.base_height_m == pytest.approx(0.0)
+    walked = [e for e in agent.state().events if e.kind == "floor"][-1]
+    assert walked.message.startswith(f"walked onto floor {floors[3]} at z = 0.00")
 
 
 def test_walked_stairs_are_marked_on_arrival_only_for_off_level_points() -> None:
     _, agent, fmap, (r0, c0), _ = on_synthetic_floor()
-    graph = agent._cross.graph
+    graph = agent.crossing.graph
     here = graph.add_floor(fmap.base_height_m, fmap)
     other = graph.add_floor(fmap.base_height_m + 3.0, None)
     level = np.array([[*fmap.grid.cell_to_world([(r0, c0 - k)])[0], 0.1] for k in range(8)])
     graph.add_edge(here, other, level[0], level[-1], level)
-    agent._mark_walked_stairs(here)
+    agent.search.arrived(fmap, here)
     assert not agent.overlays.layer(fmap, "walked").any()  # points within 0.3 m of the floor
-    agent._mark_walked_stairs(None)  # no floor: nothing happens
+    agent.search.arrived(fmap, None)  # no floor: nothing happens
     assert not agent.overlays.layer(fmap, "walked").any()
 
 
@@ -1513,32 +1547,60 @@ def test_an_early_crossing_takes_new_stairs_only_not_a_stored_route(
 ) -> None:
     """Every floor in the graph has been visited: when the cross-floor planner can only offer a
     stored route (GO_TO_EGRESS), the exploration budget does not leave the floor."""
-    from zonda.topology import CrossFloorOutcome, CrossFloorPhase
+    from zonda.topology import CrossFloorCommand, CrossFloorPhase
 
     cfg = ZondaConfig().with_updates({"floors": {"explore_budget_steps": 5}})
     _, agent, fmap, _, obs = on_synthetic_floor(cfg)
-    agent._floor_steps = 10
-    cross = agent._cross
+    cross = agent.crossing
+    routes: list[int] = []
 
     def route(*_: object, **__: object) -> object:
-        cmd = dataclasses.replace(cross._done(CrossFloorOutcome.KNOWN_FLOOR, "stub"), kind="follow")
+        routes.append(agent.search.floor_steps)
         cross.phase = CrossFloorPhase.GO_TO_EGRESS
-        return cmd
+        return CrossFloorCommand("follow", CrossFloorPhase.GO_TO_EGRESS, fmap, np.zeros((1, 3)))
 
     monkeypatch.setattr(cross, "begin", route)
-    assert agent._explore_budget_used(obs, fmap) is None
-    assert agent.mode is Mode.EXPLORE
+    for _ in range(6):
+        decision = agent.search.explore(obs.base2world, fmap, None)
+        assert decision.cross is None and decision.action is not None
+    assert routes == [5] and not agent.search.early_crossing
 
 
-def _arrive_on_floor_1(
-    agent: ZondaAgent, fmap: Any, obs: Observation, *, panorama_mapped: bool = False
-) -> None:
-    """Hand the agent, in CROSS_FLOOR, the planner's ``done`` command of an arrival on a new
-    floor 1 whose map is ``fmap``, and let it act on it."""
+def crossing_agent(
+    config: ZondaConfig | None = None,
+) -> tuple[SimEnv, ZondaAgent, Any, Observation]:
+    """An agent with a detector that sees nothing and no initial spin, reset for "chair",
+    with :func:`synthetic_floor` and an observation at its centre facing east."""
+    cfg = (config or NO_VERIFY).with_updates({"agent": {"initial_spin_turns": 0}})
+    agent = ZondaAgent(cfg, detector=FakeDetector(), rng=0)
+    agent.reset("chair")
+    env = SimEnv(SIM)
+    fmap, robot_rc = synthetic_floor(agent.config)
+    pose = np.eye(4)
+    pose[:2, 3] = fmap.grid.cell_to_world([robot_rc])[0]
+    obs = dataclasses.replace(env.reset(episode()), base2world=pose)
+    return env, agent, fmap, obs
+
+
+def cross_once(agent: ZondaAgent, command: Any) -> None:
+    """Make the agent's next exploration step begin a crossing with ``command`` (once)."""
+    search = agent.search
+    explore = search.explore
+    left = [command]
+
+    def crossing(*args: Any, **kwargs: Any) -> SearchDecision:
+        if left:
+            return SearchDecision(cross=left.pop(), why="a test crossing")
+        return explore(*args, **kwargs)
+
+    search.explore = crossing  # type: ignore[method-assign]
+
+
+def arrival(fmap: Any, *, panorama_mapped: bool = False) -> Any:
+    """The cross-floor planner's ``done`` command of an arrival on a new floor 1 (``fmap``)."""
     from zonda.topology import CrossFloorCommand, CrossFloorOutcome, CrossFloorPhase
 
-    agent._mode = Mode.CROSS_FLOOR
-    agent._cross_cmd = CrossFloorCommand(
+    return CrossFloorCommand(
         kind="done",
         phase=CrossFloorPhase.DONE,
         floor_map=fmap,
@@ -1548,16 +1610,18 @@ def _arrive_on_floor_1(
         reason="arrived on floor 1",
         panorama_mapped=panorama_mapped,
     )
-    agent._cross_floor(obs, fresh=True)
 
 
 @pytest.mark.parametrize("mapped", [True, False])
 def test_an_arrival_whose_map_holds_the_panorama_explores_without_a_spin(mapped: bool) -> None:
-    _, agent, fmap, _, obs = on_synthetic_floor()
-    _arrive_on_floor_1(agent, fmap, obs, panorama_mapped=mapped)
+    _, agent, fmap, obs = crossing_agent()
+    cross_once(agent, arrival(fmap, panorama_mapped=mapped))
+    agent.step(obs)
+    st = agent.state()
+    assert st.floor_id == 1 and st.floor_map is fmap
     assert agent.mode is (Mode.EXPLORE if mapped else Mode.INITIAL_SPIN)
-    if mapped:
-        assert agent.state().events[-1].message.endswith("its map holds the panorama")
+    modes = [e.message for e in st.events if e.kind == "mode"]
+    assert modes[-1].endswith("its map holds the panorama" if mapped else "on floor 1")
 
 
 @pytest.mark.parametrize("offset_m", [0.0, 1.0])
@@ -1566,23 +1630,31 @@ def test_an_arrival_maps_the_panorama_into_a_fresh_map_instead_of_spinning(
 ) -> None:
     """The frames of a panorama taken where the robot stands go into the new floor's map
     (no second spin); a panorama taken elsewhere (``offset_m``) does not, and the robot spins."""
-    _, agent, fmap, _, obs = on_synthetic_floor()
+    from zonda.topology import CrossFloorCommand, CrossFloorPhase
+
+    _, agent, fmap, obs = crossing_agent()
     fresh = FloorMap.create(obs.base2world[:2, 3], fmap.base_height_m, agent.config)
-    frames = []
-    x, y, z = obs.base2world[:3, 3]
     turns = agent.config.floors.panorama_turns
+    turn = CrossFloorCommand("turn", CrossFloorPhase.PANORAMA, None, turn_rad=2 * math.pi / turns)
+    commands = [turn] * (turns - 1) + [arrival(fresh)]
+    cross_once(agent, turn)
+    agent.crossing.phase = CrossFloorPhase.PANORAMA
+    agent.crossing.step = lambda *a, **k: commands.pop(0)  # type: ignore[method-assign]
+    x, y, z = obs.base2world[:3, 3]
     for k in range(turns + 1):
         pose = pose_from_xyz_yaw(x + (offset_m if k == 3 else 0.0), y, z, k * 2.0 * math.pi / turns)
         moved = pose @ invert_pose(obs.base2world)
-        view = dataclasses.replace(obs, base2world=pose, cam2world=moved @ obs.cam2world)
-        frames.append(agent_module._Frame(view, Detections.empty(), None, None, None))
-    agent._panorama, agent._frame = frames[:-1], frames[-1]
-    _arrive_on_floor_1(agent, fresh, obs)
+        view = dataclasses.replace(
+            obs, base2world=pose, cam2world=moved @ obs.cam2world, timestamp_s=0.5 * k
+        )
+        agent.step(view)
+    assert not commands and agent.state().floor_map is fresh
     seen = int(np.count_nonzero(fresh.traversable.observed))
     if offset_m == 0.0:
-        assert agent.mode is Mode.EXPLORE and agent._panorama == []
+        assert agent.mode is Mode.EXPLORE
         assert any(
-            e.message.endswith("the panorama's 13 frames mapped") for e in agent.state().events
+            e.message.endswith(f"the panorama's {turns + 1} frames mapped")
+            for e in agent.state().events
         )
         assert seen > 0
     else:
@@ -1596,14 +1668,8 @@ def test_a_climb_ends_with_the_panorama_in_the_new_floors_map() -> None:
     ep = stair_episode()
     env = SimEnv(SIM)
     agent = sim_agent(env, ep)
-    explore = agent._explore
-    agent._explore = lambda obs, fmap: (  # type: ignore[method-assign]
-        agent._floor_exhausted(obs, fmap, "forced")
-        if agent.state().floor_id == 0
-        else explore(obs, fmap)
-    )
     arrived = lambda a: a.state().floor_id == 1  # noqa: E731
-    drive(env, agent, ep, 200, until=arrived)
+    drive(env, agent, ep, 200, until=arrived, prepare=force_crossing(0))
     st = agent.state()
     assert st.floor_id == 1, "the robot did not reach floor 1"
     assert st.mode is Mode.EXPLORE
@@ -1612,8 +1678,7 @@ def test_a_climb_ends_with_the_panorama_in_the_new_floors_map() -> None:
     fm = st.floor_map
     assert fm is not None
     xy = fm.grid.cell_to_world(np.argwhere(fm.traversable.observed))
-    assert agent._last_pose is not None
-    d = xy - agent._last_pose[:2, 3]
+    d = xy - env.trajectory[-1, :2]  # where the robot stands, after its last step
     r = np.hypot(d[:, 0], d[:, 1])
     sector = np.floor((np.arctan2(d[:, 1], d[:, 0]) + math.pi) / (math.pi / 2)).astype(int) % 4
     near = (r > 0.6) & (r < 3.0)
@@ -1624,21 +1689,20 @@ def test_stair_evidence_joined_to_a_walked_flight_is_not_looked_at_again() -> No
     """A piece of stair evidence that holds a cell of a flight the robot walked is that known
     flight, and no look goes back to it; evidence elsewhere still counts."""
     _, agent, fmap, (r0, c0), obs = on_synthetic_floor()
-    tr = fmap.traversable
-    tr._ground[r0 - 18 : r0 - 14, c0 - 28 : c0 - 24] = (
-        0.5  # a second, unwalked patch up off the floor
-    )
-    reach = np.isfinite(agent._reachable(fmap, (r0, c0)))
-    before = agent._stair_evidence(fmap, reach)
+    search = agent.search
+    with editing(fmap) as tr:  # a second, unwalked patch up off the floor
+        tr["ground"][r0 - 18 : r0 - 14, c0 - 28 : c0 - 24] = 0.5
+    reach = np.isfinite(search.reachable_m(fmap, (r0, c0)))
+    before = search.stair_evidence(fmap, reach)
     assert before[r0, c0 + 35] and before[r0 - 16, c0 - 26]
     agent.overlays.layer(fmap, "walked")[r0 - 1 : r0 + 2, c0 + 33 : c0 + 35] = True  # walked cells
-    after = agent._stair_evidence(fmap, reach)
+    after = search.stair_evidence(fmap, reach)
     assert not after[:, c0 + 30 : c0 + 40].any()  # the whole walked flight is gone
     assert after[r0 - 16, c0 - 26]
-    goal = agent._stair_look_goal(obs, fmap)
+    goal = search.stair_look_goal(obs.base2world, fmap)
     assert goal is not None and goal.cell_rc[1] < c0  # the look goes to the west patch
     agent.overlays.layer(fmap, "walked")[r0 - 16, c0 - 26] = True
-    assert agent._stair_look_goal(obs, fmap) is None
+    assert search.stair_look_goal(obs.base2world, fmap) is None
 
 
 def _map_with_target(agent: ZondaAgent, label: str) -> Any:
@@ -1654,32 +1718,62 @@ def _map_with_target(agent: ZondaAgent, label: str) -> Any:
 def test_a_rejection_on_one_floor_does_not_reject_the_same_id_on_another() -> None:
     """Each map numbers its instances from 0: a look-alike rejected on floor 0 and the real
     target on floor 1 can both be #0, and the second is still a candidate (its own views too)."""
-    _, agent, _, _, _ = on_synthetic_floor()
+    _, agent, _, _, obs = on_synthetic_floor()
+    selector = agent.candidates
     floor0, floor1 = _map_with_target(agent, "chair"), _map_with_target(agent, "chair")
     assert [i.id for i in floor0.objects.instances()] == [i.id for i in floor1.objects.instances()]
-    assert agent._best_candidate(floor0) == 0
-    agent._candidate, agent._candidate_key = 0, agent._instance_key(floor0, 0)
-    agent._drop_candidate("candidate #0 rejected")
-    assert agent._best_candidate(floor0) is None
-    assert agent._best_candidate(floor1) == 0
-    assert agent._mv is not None and not agent._mv.is_rejected(agent._instance_key(floor1, 0))
-    assert agent._instance_key(floor0, 0) == agent._instance_key(floor0, 0)  # stable per map
-    assert agent._instance_key(floor0, 0) != agent._instance_key(floor1, 0)
+    assert selector.pick(floor0, obs.base2world, 0) == 0
+    selector.drop("candidate #0 rejected", step=0)
+    assert selector.best(floor0, 0) is None
+    assert selector.best(floor1, 0) == 0
+    assert selector.verifier is not None
+    assert not selector.verifier.is_rejected(selector.instance_key(floor1, 0))
+    assert selector.instance_key(floor0, 0) == selector.instance_key(floor0, 0)  # stable per map
+    assert selector.instance_key(floor0, 0) != selector.instance_key(floor1, 0)
 
 
 def test_a_stuck_step_while_crossing_reaches_the_crossings_paths() -> None:
     """The crossing plans its own paths to the stairs on the floor map, without the agent's
-    stuck marks; traced in static-0-63, it pushed into the same unmapped obstacle for 60 steps.
-    A stuck forward step in CROSS_FLOOR gives the marked cell to the crossing as well."""
-    _, agent, fmap, (r0, c0), obs = on_synthetic_floor()
-    agent._cross.begin(fmap, obs.base2world, set())
-    agent._mode = Mode.CROSS_FLOOR
-    assert agent._cross._planning_mask()[r0, c0 + 3]
-    agent._last_pose = obs.base2world
-    agent._last_action = DiscreteAction.MOVE_FORWARD
-    agent._check_motion(obs.base2world)  # a forward step that did not move: stuck
+    stuck marks, and could push into the same unmapped obstacle again and again. A stuck
+    forward step in CROSS_FLOOR gives the marked cell to the crossing as well."""
+    from zonda.topology import CrossFloorCommand, CrossFloorPhase
+
+    _, agent, fmap, obs = crossing_agent()
+    r0, c0 = robot_cell(fmap, obs.base2world)
+    ahead = np.array([[*fmap.grid.cell_to_world([(r0, c0 + k)])[0], 0.0] for k in (10, 20)])
+    follow = CrossFloorCommand("follow", CrossFloorPhase.GO_TO_STAIRS, fmap, ahead)
+    search = agent.search
+    explore = search.explore
+
+    def begin_crossing(*args: Any, **kwargs: Any) -> SearchDecision:
+        search.explore = explore  # type: ignore[method-assign]
+        agent.crossing.begin(fmap, obs.base2world, set())  # the crossing is on this map
+        return SearchDecision(cross=follow, why="a test crossing")
+
+    search.explore = begin_crossing  # type: ignore[method-assign]
+    agent.crossing.step = lambda *a, **k: follow  # type: ignore[method-assign]
+    assert agent.step(obs) is DiscreteAction.MOVE_FORWARD
+    assert agent.mode is Mode.CROSS_FLOOR and agent.state().floor_map is fmap
+    assert agent.crossing.planning_mask()[r0, c0 + 3]
+    agent.step(dataclasses.replace(obs, timestamp_s=obs.timestamp_s + 0.5))  # it did not move
     marked = np.argwhere(agent.overlays.layer(fmap, "blocked"))
     assert marked.tolist() == [[r0, c0 + 3]]  # 0.25 m ahead, facing east
-    assert agent._cross._avoid.tolist() == marked.tolist()
-    closed = agent._cross._planning_mask()
+    closed = agent.crossing.planning_mask()
     assert not closed[r0, c0 + 3] and not closed[r0 + 1, c0 + 3]
+
+
+def test_the_agent_tests_use_no_private_attribute_of_the_agent() -> None:
+    """The agent is tested through its public API and its components'; a test that needs a
+    private attribute of the agent says a seam is missing."""
+    import re
+    from pathlib import Path
+
+    pattern = re.compile(r"\b(?:agent|without|off|other|a)\._[a-z]")
+    for path in sorted(Path(__file__).parent.glob("*.py")):
+        text = path.read_text(encoding="utf-8")
+        hits = [
+            f"{path.name}:{n}: {line.strip()}"
+            for n, line in enumerate(text.splitlines(), 1)
+            if pattern.search(line) and "pattern" not in line
+        ]
+        assert not hits, "private agent attributes used:\n" + "\n".join(hits)

@@ -37,6 +37,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from zonda.topology._graph import ArchivableMap, FloorGraph, StairEdge
     from zonda.topology._map_view import CrossingMap, FlightPlan, map_grid, map_stairs
     from zonda.topology._progress import ProbeBudget, Watchdog, WaypointPath
+    from zonda.topology._search import FloorSearch, SearchDecision, SearchEvent
     from zonda.topology._stairs import StairRegion, stair_candidates
     from zonda.topology._transit import TransitMaps, transit_switch_due
     from zonda.topology._traversal import (
@@ -63,7 +64,10 @@ __all__ = [
     "CrossingMap",
     "FlightPlan",
     "FloorGraph",
+    "FloorSearch",
     "ProbeBudget",
+    "SearchDecision",
+    "SearchEvent",
     "StairEdge",
     "StairMemory",
     "StairRegion",
@@ -100,6 +104,9 @@ __all__ = [
 
 # Where each name lives: the module is imported on first access (see zonda._lazy).
 _WHERE: dict[str, str] = {
+    "SearchEvent": "zonda.topology._search",
+    "SearchDecision": "zonda.topology._search",
+    "FloorSearch": "zonda.topology._search",
     "ArchivableMap": "zonda.topology._graph",
     "CrossFloorCommand": "zonda.topology._commands",
     "CrossFloorOutcome": "zonda.topology._commands",

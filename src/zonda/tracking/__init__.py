@@ -62,6 +62,14 @@ if TYPE_CHECKING:  # pragma: no cover
         process_noise,
         transition_matrix,
     )
+    from zonda.tracking._monitor import (
+        PeopleMonitor,
+        PeopleUpdate,
+        StepAside,
+        Threat,
+        YieldSwath,
+        segment_distance,
+    )
     from zonda.tracking._perception import PersonCentroids, person_centroids, static_depth_mask
     from zonda.tracking._raster import rasterize_prediction_layers, rasterize_predictions
     from zonda.tracking._tracker import (
@@ -78,9 +86,14 @@ __all__ = [
     "NoiseFit",
     "PedestrianTracker",
     "PedestrianTrajectories",
+    "PeopleMonitor",
+    "PeopleUpdate",
     "PersonCentroids",
     "PredictionFit",
+    "StepAside",
+    "Threat",
     "Track",
+    "YieldSwath",
     "associate",
     "constant_velocity_forecast",
     "current_positions",
@@ -99,6 +112,7 @@ __all__ = [
     "process_noise",
     "rasterize_prediction_layers",
     "rasterize_predictions",
+    "segment_distance",
     "static_depth_mask",
     "trajectory_windows",
     "transition_matrix",
@@ -106,6 +120,12 @@ __all__ = [
 
 # Where each name lives: the module is imported on first access (see zonda._lazy).
 _WHERE: dict[str, str] = {
+    "segment_distance": "zonda.tracking._monitor",
+    "YieldSwath": "zonda.tracking._monitor",
+    "Threat": "zonda.tracking._monitor",
+    "StepAside": "zonda.tracking._monitor",
+    "PeopleUpdate": "zonda.tracking._monitor",
+    "PeopleMonitor": "zonda.tracking._monitor",
     "Association": "zonda.tracking._tracker",
     "NoiseFit": "zonda.tracking._fit",
     "PredictionFit": "zonda.tracking._fit",

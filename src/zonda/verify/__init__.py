@@ -45,6 +45,13 @@ if TYPE_CHECKING:  # pragma: no cover
         touches_edge,
         view_quality,
     )
+    from zonda.verify._selector import (
+        KEY_STRIDE,
+        ApproachDecision,
+        CandidateSelector,
+        CandidateVerdict,
+        detection_cell,
+    )
     from zonda.verify._verifier import (
         FailureKind,
         MultiViewVerifier,
@@ -54,8 +61,12 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = [
     "BANDS",
+    "KEY_STRIDE",
+    "ApproachDecision",
     "ApproachGoal",
     "Band",
+    "CandidateSelector",
+    "CandidateVerdict",
     "FailureKind",
     "MultiViewVerifier",
     "ObservationBuffer",
@@ -64,6 +75,7 @@ __all__ = [
     "approach_cell",
     "area_factor",
     "call_with_timeout",
+    "detection_cell",
     "distance_band",
     "edge_factor",
     "make_view",
@@ -76,6 +88,11 @@ __all__ = [
 
 # Where each name lives: the module is imported on first access (see zonda._lazy).
 _WHERE: dict[str, str] = {
+    "detection_cell": "zonda.verify._selector",
+    "CandidateVerdict": "zonda.verify._selector",
+    "CandidateSelector": "zonda.verify._selector",
+    "ApproachDecision": "zonda.verify._selector",
+    "KEY_STRIDE": "zonda.verify._selector",
     "ApproachGoal": "zonda.verify._approach",
     "BANDS": "zonda.verify._buffer",
     "Band": "zonda.verify._buffer",
