@@ -75,6 +75,7 @@ __all__ = [
 ]
 
 
+
 def crossing_rules_not_in_paper() -> dict[str, object]:
     """The ``crossing`` fields that add a rule the paper does not have, each with its off value.
 

@@ -86,7 +86,9 @@ class GridSpec:
         object.__setattr__(self, "resolution_m", check_positive(self.resolution_m, "resolution_m"))
         shape = tuple(self.shape) if isinstance(self.shape, tuple | list | np.ndarray) else ()
         if len(shape) != 2 or not all(
-            isinstance(s, int | np.integer) and not isinstance(s, bool) and 0 < s <= MAX_GRID_SIDE
+            isinstance(s, int | np.integer)
+            and not isinstance(s, bool)
+            and 0 < s <= MAX_GRID_SIDE
             for s in shape
         ):
             raise InvalidInputError(
