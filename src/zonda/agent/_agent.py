@@ -14,6 +14,7 @@ mode, the events and the mode changes.
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -53,6 +54,20 @@ __all__ = ["ZondaAgent"]
 
 Action = DiscreteAction | VelocityCommand
 
+logging.getLogger("zonda").addHandler(logging.NullHandler())  # a library: the user configures
+_log = logging.getLogger(__name__.rpartition("._")[0])  # "zonda.agent"
+
+_LEVELS: dict[EventKind, int] = {
+    EventKind.MODE: logging.INFO,
+    EventKind.STOP: logging.INFO,
+    EventKind.FLOOR: logging.INFO,
+    EventKind.VERDICT: logging.INFO,
+    EventKind.MODEL_FAILURE: logging.WARNING,
+    EventKind.POSE_JUMP: logging.WARNING,
+}
+"""The level each event kind is logged at on ``zonda.agent``; any other kind is routine
+(``DEBUG``)."""
+
 
 @dataclass(frozen=True)
 class _Frame:
@@ -91,9 +106,17 @@ class ZondaAgent:
     clock : callable, optional
         Wall-clock seconds for the per-module timing (``time.perf_counter``); timing never
         influences a decision.
+    on_event : callable, optional
+        Called with each [`AgentEvent`][zonda.agent.AgentEvent] as it happens (during `reset`
+        and `step`). An exception it raises is logged on ``zonda.agent`` and does not reach the
+        agent.
 
     Notes
     -----
+    Every event is also logged on the ``zonda.agent`` logger: mode changes, floors, verdicts
+    and stops at ``INFO``, model failures and pose jumps at ``WARNING``, the rest at ``DEBUG``
+    (the record's ``zonda_event`` attribute holds the event).
+
     Call `reset` with the target label, then `step` once per frame. ``step`` returns
     a [`DiscreteAction`][zonda.types.DiscreteAction] (``control.action_space == "discrete"``) or a
     [`VelocityCommand`][zonda.types.VelocityCommand] (``"continuous"``; the final stop is
@@ -122,6 +145,7 @@ class ZondaAgent:
         floor_reasoner: FloorReasoner | None = None,
         rng: np.random.Generator | int | None = None,
         clock: Callable[[], float] = time.perf_counter,
+        on_event: Callable[[AgentEvent], object] | None = None,
     ) -> None:
         self.config = config if config is not None else ZondaConfig()
         if not isinstance(self.config, ZondaConfig):
@@ -145,6 +169,9 @@ class ZondaAgent:
                 f"verifier is required with verify.mode = {self.config.verify.mode!r}; "
                 "pass a TargetVerifier or set verify.mode = 'none'"
             )
+        if on_event is not None and not callable(on_event):
+            raise InvalidInputError(f"on_event must be callable or None, got {describe(on_event)}")
+        self.on_event = on_event
         self.detector = detector
         self.embedder = embedder
         self.room_prior = room_prior
@@ -424,7 +451,25 @@ class ZondaAgent:
     # ================================================================== events and modes
 
     def _event(self, kind: EventKind, message: str, **data: Any) -> None:
-        self._events.append(AgentEvent(self._step, kind, message, data))
+        event = AgentEvent(self._step, kind, message, data)
+        self._events.append(event)
+        level = _LEVELS.get(kind, logging.DEBUG)
+        if _log.isEnabledFor(level):
+            _log.log(
+                level,
+                "step %d %s: %s",
+                event.step,
+                kind.value,
+                message,
+                extra={"zonda_event": event},
+            )
+        if self.on_event is not None:
+            try:
+                self.on_event(event)
+            except Exception:  # a user's callback must not stop the robot
+                _log.warning(
+                    "on_event callback raised on a %s event (ignored)", kind.value, exc_info=True
+                )
 
     def _on_model_failure(self, name: str, message: str) -> None:
         self._event(EventKind.MODEL_FAILURE, f"{name} failed: {message}", model=name)
