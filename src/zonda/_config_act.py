@@ -46,11 +46,11 @@ class VerifyConfig(_Section):
     fallback_accept_score: float = Field(
         0.8, ge=0.0, le=1.0, description="With 'accept_above': accept at this detector score."
     )
-    candidate_retry_steps: int = Field(
+    candidate_retry_steps: int | None = Field(
         10,
         ge=1,
         description="Not in the paper: a candidate with no reachable viewing cell is tried "
-        "again this many steps later instead of being given up (steps).",
+        "again this many steps later instead of being given up (steps). None: it is given up.",
     )
     approach_replan_steps: int = Field(
         10,
@@ -253,6 +253,43 @@ class ControlConfig(_Section):
     goal_tolerance_m: float = Field(
         0.2, ge=0.0, description="Discrete actions: STOP when the path's end is this close (m)."
     )
+    stuck_marks: bool = Field(
+        True,
+        description="Not in the paper: a stuck forward step marks the cell ahead as blocked "
+        "for planning (and, while crossing floors, for the crossing's paths). False: no mark; "
+        "stuck steps still count toward agent.max_stuck_replans and the recovery turns.",
+    )
+    keep_course_heading_rad: float = Field(
+        math.radians(45.0),
+        gt=0.0,
+        description="keep_course_m applies only while the look-ahead point is within this "
+        "angle of the heading (rad).",
+    )
+    keep_course_clearance_m: float = Field(
+        0.05,
+        ge=0.0,
+        description="keep_course_m needs the footprint at the step's end, grown by this, free "
+        "of obstacles, stuck marks and people (m).",
+    )
+    path_keep_steps: int = Field(
+        15,
+        ge=1,
+        description="A kept path is re-planned once this old (steps).",
+    )
+    path_keep_m: float = Field(
+        0.5,
+        ge=0.0,
+        description="A kept path is re-planned once the robot is farther than this from it (m).",
+    )
+    pose_jump_steps: float = Field(
+        4.0,
+        ge=0.0,
+        description="A pose that moved more than this many forward_m plus pose_jump_m in one "
+        "step jumped (relocalised): the plans are dropped (forward steps).",
+    )
+    pose_jump_m: float = Field(
+        0.5, ge=0.0, description="See pose_jump_steps: the distance added (m)."
+    )
     mppi: MPPIConfig = Field(default_factory=MPPIConfig)
 
 
@@ -336,6 +373,53 @@ class AgentConfig(_Section):
         True,
         description="Not in the paper: once a floor has no other frontier left, the "
         "stairwell_seen_m margin is dropped for the rest of its search. False: it is kept.",
+    )
+    explore_retries: int = Field(
+        6,
+        ge=1,
+        description="Exploration plans tried in one step: a goal the navigator finds no path "
+        "to is marked unreachable and the planner asked again; after this many the robot turns "
+        "in place.",
+    )
+    arrive_m: float = Field(
+        0.25,
+        gt=0.0,
+        description="A viewing cell (of a candidate or of stair evidence) is reached within "
+        "the larger of this and arrive_cells map cells (m).",
+    )
+    arrive_cells: float = Field(
+        2.5, ge=0.0, description="See arrive_m: the same radius in map cells (cells)."
+    )
+    yield_memory_s: float = Field(
+        1.0,
+        ge=0.0,
+        description="A threat (see yield_horizon_s) is remembered this long past its time of "
+        "closest approach (s).",
+    )
+    stair_look_inspect_m: float = Field(
+        2.0,
+        ge=0.0,
+        description="After a look at stair evidence, the evidence within floors.stair_look_m "
+        "plus this of the viewing cell counts as inspected (m).",
+    )
+    level_check: bool = Field(
+        True,
+        description="Not in the paper: outside a crossing, a robot whose height stays "
+        "floors.floor_change_m + floors.floor_match_tolerance_m from its map's base, steady "
+        "over level_places places, switches to the floor at that height (re-activated or "
+        "new). False: floors change only by crossing.",
+    )
+    level_places: int = Field(
+        4,
+        ge=1,
+        description="Places the height must be steady over for level_check; a place counts "
+        "once the robot is half a control.forward_m from the last one (places).",
+    )
+    level_steady_m: float = Field(
+        0.05,
+        ge=0.0,
+        description="For level_check: the largest spread of the heights over those places, "
+        "and of the current height from the last of them, that counts as steady (m).",
     )
 
 

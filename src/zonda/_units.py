@@ -52,6 +52,9 @@ _NAMED: dict[str, str] = {
     "temperature": "cost units",
     "stuck_recover_streak": "steps",
     "switch_margin": "score units",
+    "explore_retries": "plans",
+    "level_places": "places",
+    "pose_jump_steps": "forward steps",
 }
 
 _NUMERIC = (int, float)

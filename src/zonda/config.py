@@ -258,8 +258,10 @@ def paper_updates() -> dict[str, Any]:
             "delta_stair_grow": None,
             "delta_stair_down": None,
         },
-        "control": {"keep_course_m": 0.0},
+        "control": {"keep_course_m": 0.0, "stuck_marks": False},
+        "verify": {"candidate_retry_steps": None},
         "agent": {
+            "level_check": False,
             "yield_horizon_s": 0.0,
             "stairwell_seen_m": 0.0,
             "drop_stairwell_margin": False,

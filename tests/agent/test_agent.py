@@ -414,13 +414,17 @@ def drive_with_spinning_wheels(env: SimEnv, agent: ZondaAgent, ep: Any, steps: i
     return actions
 
 
-def test_wheel_slip_gives_stuck_events_then_a_clean_give_up() -> None:
+@pytest.mark.parametrize("marks", [True, False])
+def test_wheel_slip_gives_stuck_events_then_a_clean_give_up(marks: bool) -> None:
     """Forward steps that do not move the robot (an obstacle below the camera's view, wheel
-    slip) are detected as stuck; after ``max_stuck_replans`` the agent gives up with a reason."""
+    slip) are detected as stuck; after ``max_stuck_replans`` the agent gives up with a reason.
+    Each marks the cell ahead as blocked, unless ``control.stuck_marks`` is off."""
     ep = episode()
     env = SimEnv(SIM)
     limit = 3
-    cfg = ZondaConfig().with_updates({"agent": {"max_stuck_replans": limit}})
+    cfg = ZondaConfig().with_updates(
+        {"agent": {"max_stuck_replans": limit}, "control": {"stuck_marks": marks}}
+    )
     agent = sim_agent(env, ep, cfg)
     actions = drive_with_spinning_wheels(env, agent, ep, 120)
     st = agent.state()
@@ -428,6 +432,8 @@ def test_wheel_slip_gives_stuck_events_then_a_clean_give_up() -> None:
     stuck = [e for e in st.events if e.kind == "stuck"]
     assert len(stuck) == limit + 1
     assert st.stop_reason is not None and st.stop_reason.startswith("gave up: stuck")
+    assert st.floor_map is not None
+    assert bool(agent.overlays.layer(st.floor_map, "blocked").any()) is marks
 
 
 def test_no_verify_mode_stops_at_a_candidate_without_asking() -> None:
@@ -1483,12 +1489,18 @@ def test_a_walked_stairwell_is_not_plannable_and_not_a_frontier() -> None:
     assert nav.static_mask(fmap)[r0, c0 - 35]
 
 
-def test_a_robot_standing_on_a_step_below_its_floor_starts_no_floor_there() -> None:
+@pytest.mark.parametrize("level_check", [True, False])
+def test_a_robot_standing_on_a_step_below_its_floor_starts_no_floor_there(
+    level_check: bool,
+) -> None:
     """A robot that walked down most of a flight from a floor at 3 m, then turned, stalled and
     moved once along a step at 0.67 m, keeps its height for four steps without being off the
     steps: no floor starts there (a move along a tread and two turns in place must not start
-    one). Walking on, at a steady height, on the floor below, does start one."""
-    cfg = NO_VERIFY.with_updates({"agent": {"initial_spin_turns": 100}})  # turns in place only
+    one). Walking on, at a steady height, on the floor below, does start one, unless
+    ``agent.level_check`` is off."""
+    cfg = NO_VERIFY.with_updates(
+        {"agent": {"initial_spin_turns": 100, "level_check": level_check}}  # turns in place only
+    )
     agent = ZondaAgent(cfg, detector=FakeDetector(), rng=0)
     agent.reset("chair")
     env = SimEnv(SIM)
@@ -1522,6 +1534,9 @@ def test_a_robot_standing_on_a_step_below_its_floor_starts_no_floor_there() -> N
     assert agent.state().floor_map is top
     walk = [(0.2, -1.5 - 0.25 * i, 0.0, -math.pi / 2) for i in range(5)]
     floors = floors_after(walk)
+    if not level_check:
+        assert floors == [start] * 5 and agent.state().floor_map is top
+        return
     assert floors[:3] == [start] * 3 and floors[3] not in (None, start)
     fmap = agent.state().floor_map
     assert fmap is not top and fmap is not None and fmap.base_height_m == pytest.approx(0.0)

@@ -150,3 +150,21 @@ def test_an_arrival_starts_the_floor_afresh() -> None:
     s.arrived(fmap, None)
     assert s.floor_steps == 0 and s.stairwell_margin and not s.early_crossing
     assert s.plan is not None  # the last plan stays (for display) until a floor is walked onto
+
+
+@pytest.mark.parametrize("retries", [1, 3])
+def test_unreachable_goals_are_marked_and_the_next_plan_tried_up_to_the_retries(
+    retries: int,
+) -> None:
+    from zonda.types import DiscreteAction
+
+    cfg = ZondaConfig().with_updates({"agent": {"explore_retries": retries}})
+    overlays = FloorOverlays(cfg)
+    nav = Navigator(cfg, overlays, np.random.default_rng(0))
+    nav.navigate = lambda *a, **k: None  # type: ignore[method-assign]  # no path anywhere
+    s = FloorSearch(cfg, navigator=nav, overlays=overlays, crossing=CrossFloorPlanner(config=cfg))
+    marked: list[object] = []
+    s.planner.mark_unreachable = marked.append  # type: ignore[method-assign]
+    decision = s.explore(ORIGIN, room(cfg), 0)
+    assert len(marked) == retries
+    assert decision.action is DiscreteAction.TURN_LEFT  # then it turns in place

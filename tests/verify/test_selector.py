@@ -188,3 +188,12 @@ def test_views_go_to_the_instance_under_the_detection() -> None:
     assert cell is not None
     assert sel.instance_near(fmap.objects.instance_grid(), cell, fmap) == 0
     assert sel.instance_near(fmap.objects.instance_grid(), (0, 0), fmap) is None
+
+
+def test_without_retries_a_candidate_with_no_viewing_cell_is_given_up() -> None:
+    cfg = ZondaConfig().with_updates({"verify": {"candidate_retry_steps": None}})
+    sel = selector(config=cfg)
+    fmap = floor_with_chair()
+    sel.pick(fmap, np.eye(4), 0)
+    assert sel.drop("no reachable cell near candidate #0", step=3, for_good=False) == 0
+    assert sel.deferred == {} and sel.given_up == {sel.instance_key(fmap, 0)}

@@ -542,31 +542,35 @@ class ZondaAgent:
         return self._map
 
     def _check_level(self, obs: Observation) -> None:
-        """Follow a floor change the robot made outside CROSS_FLOOR.
+        """Follow a floor change the robot made outside CROSS_FLOOR (``agent.level_check``).
 
         The blind disc in front of a forward camera is assumed free, so an exploring robot can
         walk down (or up) a whole flight. Once its height is ``floor_change_m +
         floor_match_tolerance_m`` away from its map's base (past any half landing) and steady
-        over the last four places it stood at (off the steps), the map is archived and the floor
-        at that height is re-activated, or a new one started.
+        over the last ``agent.level_places`` places it stood at (off the steps), the map is
+        archived and the floor at that height is re-activated, or a new one started.
 
         A place counts once the robot has moved half a ``control.forward_m`` from the last one:
-        standing on a step (turning, or stuck) keeps the height steady too, so the last four
-        steps in time would start a floor part of the way down a flight.
+        standing on a step (turning, or stuck) keeps the height steady too, so the last steps in
+        time would start a floor part of the way down a flight.
         """
         assert self._map is not None
-        floors = self.config.floors
+        agent, floors = self.config.agent, self.config.floors
+        if not agent.level_check:
+            return
         xyz = obs.base2world[:3, 3].copy()
         z = float(xyz[2])
         recent = self._recent_xyz
         apart = 0.5 * self.config.control.forward_m
+        places = agent.level_places
         if not recent or float(np.linalg.norm(xyz[:2] - recent[-1][:2])) >= apart:
-            self._recent_xyz = recent = [*recent[-3:], xyz]
+            self._recent_xyz = recent = [*recent[max(0, len(recent) - places + 1) :], xyz]
         beyond = floors.floor_change_m + floors.floor_match_tolerance_m
-        if abs(z - self._map.base_height_m) < beyond or len(recent) < 4:
+        if abs(z - self._map.base_height_m) < beyond or len(recent) < places:
             return
         heights = [float(p[2]) for p in recent]
-        if max(heights) - min(heights) > 0.05 or abs(z - heights[-1]) > 0.05:
+        steady = agent.level_steady_m
+        if max(heights) - min(heights) > steady or abs(z - heights[-1]) > steady:
             return  # still on the steps: the height keeps changing
         graph = self._cross.graph
         if self._floor_id is not None:

@@ -218,7 +218,7 @@ class Navigator:
         asks for a turn before the next plan."""
         moved = float(np.linalg.norm(pose[:2, 3] - last_pose[:2, 3]))
         cfg = self.config.control
-        if moved > 4.0 * cfg.forward_m + 0.5:
+        if moved > cfg.pose_jump_steps * cfg.forward_m + cfg.pose_jump_m:
             self._events.append(
                 NavEvent(
                     "pose_jump", f"the pose jumped {moved:.2f} m: re-planning", {"moved_m": moved}
@@ -236,7 +236,7 @@ class Navigator:
         if step.streak >= cfg.stuck_recover_streak:
             self._recover_turns = 1
         marked = None
-        if not person_near and step.inside:
+        if cfg.stuck_marks and not person_near and step.inside:
             self.overlays.layer(fmap, "blocked")[step.cell_rc] = True
             marked = step.cell_rc
         self._events.append(
@@ -385,13 +385,15 @@ class Navigator:
     def path_valid(
         self, fmap: FloorMap, robot_rc: tuple[int, int], goal_rc: tuple[int, int]
     ) -> bool:
-        """Whether the kept path still leads to ``goal_rc``: younger than 15 steps, within
-        0.5 m of the robot, and its rest free of marks, people and closed cells."""
-        if self.path is None or self.path_goal != goal_rc or self.path_age >= 15:
+        """Whether the kept path still leads to ``goal_rc``: younger than
+        ``control.path_keep_steps`` steps, within ``control.path_keep_m`` of the robot, and its
+        rest free of marks, people and closed cells."""
+        keep = self.config.control
+        if self.path is None or self.path_goal != goal_rc or self.path_age >= keep.path_keep_steps:
             return False
         path = self.path
         d = np.hypot(path[:, 0] - robot_rc[0], path[:, 1] - robot_rc[1])
-        if float(d.min()) * self._res > 0.5:
+        if float(d.min()) * self._res > keep.path_keep_m:
             return False
         ahead = path[int(np.argmin(d)) :]
         if self.overlays.layer(fmap, "blocked")[ahead[:, 0], ahead[:, 1]].any():
@@ -488,9 +490,10 @@ class Navigator:
         self, pose: FloatArray, waypoints_xy: FloatArray, fmap: FloorMap
     ) -> bool:
         """Whether a forward step, instead of the small correcting turn, keeps the robot on
-        course: heading within 45 degrees of the look-ahead point, the step ends within
-        ``control.keep_course_m`` of the path and further along it, and the footprint there
-        (plus 5 cm) holds no obstacle, stuck mark or person."""
+        course: heading within ``control.keep_course_heading_rad`` of the look-ahead point, the
+        step ends within ``control.keep_course_m`` of the path and further along it, and the
+        footprint there (plus ``control.keep_course_clearance_m``) holds no obstacle, stuck
+        mark or person."""
         cfg = self.config.control
         if cfg.keep_course_m <= 0.0:
             return False
@@ -498,7 +501,7 @@ class Navigator:
         yaw = yaw_of(pose)
         target = lookahead_point(waypoints_xy, xy, lookahead_m=cfg.lookahead_m)
         err = float(wrap_angle(math.atan2(target[1] - xy[1], target[0] - xy[0]) - yaw))
-        if abs(err) > math.radians(45.0):
+        if abs(err) > cfg.keep_course_heading_rad:
             return False
         ahead = xy + cfg.forward_m * np.array([math.cos(yaw), math.sin(yaw)])
         pts = np.asarray(waypoints_xy, dtype=np.float64)
@@ -510,7 +513,7 @@ class Navigator:
             return False
         grid = fmap.grid
         centre = grid.world_to_cell(ahead[None, :])[0]
-        cells = disk_offsets(self._radius + 0.05, self._res) + centre
+        cells = disk_offsets(self._radius + cfg.keep_course_clearance_m, self._res) + centre
         if not grid.contains(cells).all():
             return False
         r, c = cells[:, 0], cells[:, 1]

@@ -299,7 +299,7 @@ class FloorSearch:
             if action is not None:
                 return SearchDecision(action)
         self._plan_age = 0
-        for _ in range(6):
+        for _ in range(self._cfg.agent.explore_retries):
             plan = self._planner.plan(
                 mask,
                 self.explore_observed(fmap),
@@ -546,7 +546,9 @@ class FloorSearch:
         self._stair_look_steps += 1
         here = fmap.grid.cell_to_world([goal.cell_rc])[0]
         done = self._stair_look_steps > self._cfg.floors.stair_look_steps
-        if not done and float(np.linalg.norm(pose[:2, 3] - here)) <= max(self._res * 2.5, 0.25):
+        agent = self._cfg.agent
+        arrive_m = max(self._res * agent.arrive_cells, agent.arrive_m)
+        if not done and float(np.linalg.norm(pose[:2, 3] - here)) <= arrive_m:
             err = float(wrap_angle(goal.yaw_rad - yaw_of(pose)))
             if abs(err) > self._cfg.control.heading_tolerance_rad:
                 return SearchDecision(self._nav.turn(left=err > 0))
@@ -558,7 +560,8 @@ class FloorSearch:
         # Inspected: every evidence cell within reach of this view counts as looked at.
         evidence = self.stair_evidence(fmap, np.ones(fmap.grid.shape, dtype=bool))
         near = np.zeros_like(evidence)
-        cells = disc_cells(fmap.grid, goal.cell_rc, self._cfg.floors.stair_look_m + 2.0)
+        reach_m = self._cfg.floors.stair_look_m + self._cfg.agent.stair_look_inspect_m
+        cells = disc_cells(fmap.grid, goal.cell_rc, reach_m)
         near[cells[:, 0], cells[:, 1]] = True
         self._overlays.layer(fmap, "inspected")[evidence & near] = True
         self._stair_look = None

@@ -46,7 +46,8 @@ class Threat:
     seen_s : float
         Time of ``position`` (s).
     until_s : float
-        The threat is forgotten after this time (s): its closest approach plus one second.
+        The threat is forgotten after this time (s): its closest approach plus
+        ``agent.yield_memory_s``.
     """
 
     track_id: int
@@ -320,7 +321,13 @@ class PeopleMonitor:
             if miss < clearance + agent.yield_heading_spread_rad * speed * tc:
                 self._threats = [h for h in self._threats if h.track_id != t.track_id]
                 self._threats.append(
-                    Threat(t.track_id, p0.copy(), t.velocity.copy(), now_s, now_s + tc + 1.0)
+                    Threat(
+                        t.track_id,
+                        p0.copy(),
+                        t.velocity.copy(),
+                        now_s,
+                        now_s + tc + agent.yield_memory_s,
+                    )
                 )
         self._threats = [h for h in self._threats if h.until_s > now_s]
         return tuple(self._threats)

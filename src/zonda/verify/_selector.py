@@ -289,7 +289,8 @@ class CandidateSelector:
         if self.viewing_cell(fmap, cells, robot_cell(fmap, pose)) is not None:
             del self._deferred[key]
             return True
-        self._deferred[key] = step + self._cfg.verify.candidate_retry_steps
+        retry = self._cfg.verify.candidate_retry_steps
+        self._deferred[key] = step + (0 if retry is None else retry)
         return False
 
     def viewing_cell(
@@ -372,7 +373,9 @@ class CandidateSelector:
             why = f"no reachable cell near candidate #{cid}"
             return self._dropped(cid, why, step, for_good=False)
         here = fmap.grid.cell_to_world([goal.cell_rc])[0]
-        if float(np.linalg.norm(pose[:2, 3] - here)) <= max(self._res * 2.5, 0.25):
+        agent = self._cfg.agent
+        arrive_m = max(self._res * agent.arrive_cells, agent.arrive_m)
+        if float(np.linalg.norm(pose[:2, 3] - here)) <= arrive_m:
             err = float(wrap_angle(goal.yaw_rad - yaw_of(pose)))
             if abs(err) > self._cfg.control.heading_tolerance_rad:
                 return ApproachDecision(cid, action=self._nav.turn(left=err > 0))
@@ -396,17 +399,19 @@ class CandidateSelector:
     def drop(self, why: str, *, step: int, for_good: bool = True) -> int | None:
         """Leave the current candidate: given up for the episode (and rejected in the
         verifier's memory with ``why``), or, with ``for_good=False``, deferred until ``step +
-        verify.candidate_retry_steps``. Returns the dropped instance id (None: there was none).
+        verify.candidate_retry_steps`` (given up when that is None). Returns the dropped
+        instance id (None: there was none).
 
         Deferring is for a candidate with no reachable viewing cell, routine early on: an
         object by a wall, seen from afar, has unmapped cells around it.
         """
         self._goal = None
         dropped = self._candidate
+        retry = self._cfg.verify.candidate_retry_steps
         if dropped is not None:
             key = self._candidate_key
-            if not for_good:
-                self._deferred[key] = step + self._cfg.verify.candidate_retry_steps
+            if not for_good and retry is not None:
+                self._deferred[key] = step + retry
             else:
                 self._given_up.add(key)
                 if self._mv is not None and not self._mv.is_rejected(key):
