@@ -1,4 +1,4 @@
-"""Draw ``docs/img/dataflow.png``: the data flow of one agent step (DESIGN.md section 3).
+"""Draw ``docs/img/dataflow.png``: the data flow of one agent step and its components.
 
 Run ``python docs/img/make_dataflow.py`` (needs the ``viz`` extra: matplotlib) after changing
 the picture; the PNG is committed so the site builds without matplotlib.
@@ -10,7 +10,7 @@ from pathlib import Path
 
 OUT = Path(__file__).resolve().parent / "dataflow.png"
 
-# (key, x, y, title, detail, colour): the pipeline in the middle, the models on the left
+# (key, x, y, title, detail, colour): the step top to bottom, the models on the left
 BOXES = [
     (
         "obs",
@@ -20,65 +20,83 @@ BOXES = [
         "rgb, depth, intrinsics,\ncam2world, base2world, t",
         "#dfe7f2",
     ),
-    ("perc", 5.0, 9.4, "perception", "detect(target, stairs, person)\nembed image", "#fde9c9"),
+    ("perc", 5.0, 9.5, "perceive", "detect(target, stairs, person)\nembed image", "#fde9c9"),
     (
-        "track",
-        8.6,
-        7.8,
-        "tracking",
-        "person masks -> 3D centroids\nKalman tracks + predictions",
+        "people",
+        8.9,
+        8.0,
+        "PeopleMonitor (tracking)",
+        "tracks, predictions, layers\nthreats, step-aside cell",
         "#f6d2d2",
     ),
     (
         "map",
         5.0,
-        7.8,
-        "static mapping (FloorMap)",
-        "object voxels, semantic heat,\ntraversable, observed",
+        8.0,
+        "FloorMap + FloorOverlays (maps)",
+        "objects, semantic, traversable\nblocked, near, walked, trail",
         "#d8efd8",
-    ),
-    (
-        "buf",
-        1.4,
-        7.8,
-        "verification buffer",
-        "views of target detections\nper object instance",
-        "#e6dcf2",
     ),
     (
         "mode",
         5.0,
-        6.0,
-        "mode logic (agent)",
+        6.4,
+        "mode table (ZondaAgent)",
         "SPIN -> EXPLORE | APPROACH -> VERIFY -> STOP\nno frontier -> CROSS_FLOOR -> EXPLORE",
         "#eeeeee",
     ),
     (
-        "plan",
-        5.0,
-        4.3,
-        "goal and path",
-        "cost = traversable AND NOT dynamic\nA* / Dijkstra",
-        "#dfe7f2",
+        "select",
+        1.1,
+        4.7,
+        "CandidateSelector (verify)",
+        "views, candidates, retries\nviewing cell, verdict",
+        "#e6dcf2",
     ),
-    ("ctrl", 5.0, 2.75, "controller", "discrete actions or\nMPPI velocity command", "#fde9c9"),
+    (
+        "search",
+        5.0,
+        4.7,
+        "FloorSearch (topology)",
+        "frontiers, budget, stair look\nfloor done, when to cross",
+        "#e6dcf2",
+    ),
+    (
+        "cross",
+        8.9,
+        4.7,
+        "CrossFloorPlanner (topology)",
+        "stairs, traversal, panorama\nfloor graph",
+        "#e6dcf2",
+    ),
+    (
+        "nav",
+        5.0,
+        2.85,
+        "Navigator (control)",
+        "planning mask, path cache, A*\ndiscrete or MPPI follower, stuck",
+        "#fde9c9",
+    ),
     ("act", 5.0, 1.2, "Action", "DiscreteAction | VelocityCommand", "#dfe7f2"),
 ]
+WIDE = {"mode": 5.4, "map": 3.9, "select": 3.3, "search": 3.3, "cross": 3.3}
 MODELS = [
-    ("det", 0.9, 10.4, "ObjectDetector\nImageTextEmbedder", "perc"),
-    ("vlm", 0.9, 6.0, "TargetVerifier\nFloorReasoner\nRoomPrior", "mode"),
+    ("det", 0.9, 10.3, "ObjectDetector\nImageTextEmbedder\nRoomPrior", "perc"),
+    ("vlm", 0.9, 6.4, "TargetVerifier\nFloorReasoner", "mode"),
 ]
 ARROWS = [
     ("obs", "perc"),
     ("perc", "map"),
-    ("perc", "track"),
-    ("perc", "buf"),
-    ("track", "map"),
+    ("perc", "people"),
+    ("people", "map"),
     ("map", "mode"),
-    ("buf", "mode"),
-    ("mode", "plan"),
-    ("plan", "ctrl"),
-    ("ctrl", "act"),
+    ("mode", "select"),
+    ("mode", "search"),
+    ("mode", "cross"),
+    ("select", "nav"),
+    ("search", "nav"),
+    ("cross", "nav"),
+    ("nav", "act"),
 ]
 
 
@@ -90,14 +108,14 @@ def main() -> Path:
     import matplotlib.pyplot as plt
     from matplotlib.patches import FancyBboxPatch
 
-    fig, ax = plt.subplots(figsize=(9.0, 9.6), dpi=110)
-    ax.set_xlim(-0.9, 10.9)
+    fig, ax = plt.subplots(figsize=(10.0, 9.6), dpi=110)
+    ax.set_xlim(-1.0, 11.0)
     ax.set_ylim(0.4, 11.8)
     ax.axis("off")
     width, height = 3.3, 1.05
     centres = {}
     for key, x, y, title, detail, colour in BOXES:
-        w = 5.4 if key == "mode" else width
+        w = WIDE.get(key, width)
         ax.add_patch(
             FancyBboxPatch(
                 (x - w / 2, y - height / 2),
@@ -136,36 +154,39 @@ def main() -> Path:
             arrowprops={"arrowstyle": "->", "color": "#888888", "linestyle": "--"},
         )
     for src, dst in ARROWS:
-        sx, sy, _ = centres[src]
-        dx, dy, _ = centres[dst]
-        start = (sx, sy - height / 2 - 0.05) if abs(sy - dy) > 0.1 else (sx, sy)
-        end = (dx, dy + height / 2 + 0.05) if abs(sy - dy) > 0.1 else (dx, dy)
+        sx, sy, sw = centres[src]
+        dx, dy, dw = centres[dst]
         if abs(sy - dy) <= 0.1:  # side by side: from edge to edge
             direction = 1.0 if dx > sx else -1.0
-            start = (sx + direction * width / 2, sy)
-            end = (dx - direction * width / 2, dy)
+            start = (sx + direction * sw / 2, sy)
+            end = (dx - direction * dw / 2, dy)
+        else:
+            start = (sx + 0.35 * (dx - sx) / max(abs(dx - sx), 1.0), sy - height / 2 - 0.05)
+            end = (dx, dy + height / 2 + 0.05)
         ax.annotate("", xy=end, xytext=start, arrowprops={"arrowstyle": "-|>", "color": "#333333"})
-    # the dynamic layer goes around the mode logic straight to the cost grid
-    tx, ty, _ = centres["track"]
-    px, py, _ = centres["plan"]
+    # the people's layers go around the mode table straight to the navigator; the map's
+    # planning mask too
+    tx, ty, _ = centres["people"]
+    nx, ny, nw = centres["nav"]
     ax.annotate(
         "",
-        xy=(px + width / 2 + 0.05, py),
-        xytext=(tx, ty - height / 2 - 0.05),
+        xy=(nx + nw / 2 + 0.05, ny),
+        xytext=(tx + 1.75, ty),
         arrowprops={
             "arrowstyle": "-|>",
             "color": "#b03030",
-            "connectionstyle": "angle,angleA=-90,angleB=180,rad=0",
+            "connectionstyle": "angle,angleA=-90,angleB=0,rad=0",
         },
     )
     ax.text(
-        tx + 0.1,
-        (ty + py) / 2 - 0.3,
-        "dynamic layer\n(predicted people)",
+        tx + 1.85,
+        (ty + ny) / 2 + 1.2,
+        "people's layers\n(predictions)",
         fontsize=8,
         color="#b03030",
         ha="left",
         va="center",
+        rotation=90,
     )
     ax.set_title("One ZondaAgent.step: data flow", fontsize=12)
     fig.tight_layout()
