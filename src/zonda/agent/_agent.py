@@ -24,7 +24,7 @@ import numpy as np
 
 from zonda._typing import BoolArray, FloatArray
 from zonda._validation import describe
-from zonda.agent._models import ModelGuard, embed_texts, image_similarities
+from zonda.agent._models import ModelGuard, check_models, embed_texts, image_similarities
 from zonda.agent._state import AgentEvent, AgentState, EventKind, Mode, StopReason
 from zonda.config import ZondaConfig
 from zonda.control import Navigator, PeopleLayers, geodesic_distances
@@ -44,6 +44,7 @@ from zonda.topology import (
     CrossFloorPhase,
     CrossFloorPlanner,
     FloorSearch,
+    LevelWatch,
     SearchDecision,
 )
 from zonda.tracking import PeopleMonitor
@@ -150,25 +151,14 @@ class ZondaAgent:
         self.config = config if config is not None else ZondaConfig()
         if not isinstance(self.config, ZondaConfig):
             raise InvalidInputError(f"config must be a ZondaConfig, got {describe(config)}")
-        if not isinstance(detector, ObjectDetector):
-            raise InvalidInputError(
-                f"detector must implement ObjectDetector.detect, got {describe(detector)}"
-            )
-        for name, value, proto in (
-            ("embedder", embedder, ImageTextEmbedder),
-            ("room_prior", room_prior, RoomPrior),
-            ("verifier", verifier, TargetVerifier),
-            ("floor_reasoner", floor_reasoner, FloorReasoner),
-        ):
-            if value is not None and not isinstance(value, proto):
-                raise InvalidInputError(
-                    f"{name} must implement {proto.__name__} or be None, got {describe(value)}"
-                )
-        if verifier is None and self.config.verify.mode != "none":
-            raise InvalidInputError(
-                f"verifier is required with verify.mode = {self.config.verify.mode!r}; "
-                "pass a TargetVerifier or set verify.mode = 'none'"
-            )
+        check_models(
+            self.config.verify.mode,
+            detector=detector,
+            embedder=embedder,
+            room_prior=room_prior,
+            verifier=verifier,
+            floor_reasoner=floor_reasoner,
+        )
         if on_event is not None and not callable(on_event):
             raise InvalidInputError(f"on_event must be callable or None, got {describe(on_event)}")
         self.on_event = on_event
@@ -217,7 +207,7 @@ class ZondaAgent:
         self._stop_kind: StopReason | None = None
         self._timing: dict[str, float] = {}
         self._cross_cmd: CrossFloorCommand | None = None
-        self._recent_xyz: list[FloatArray] = []
+        self._level = LevelWatch(cfg)
         self._frame: _Frame | None = None
         self._panorama: list[_Frame] = []
 
@@ -425,14 +415,10 @@ class ZondaAgent:
         self._selector.collect_views(obs, frame.static, fmap)
 
     def _replay_panorama(self, obs: Observation, fmap: FloorMap) -> int:
-        """Map the arrival panorama's frames into ``fmap``, the map of the floor just reached,
-        when the panorama was taken into another map (a transit map started below the floor,
-        or the map of the floor left). Returns the number of frames mapped; 0 when there is no
-        complete panorama taken within ``floors.panorama_replay_m`` of the robot.
-
-        The frames hold what the detector, tracker and embedder made of them when they were
-        taken, so nothing is asked of the models again, and the robot does not spin a second
-        time where it has just turned 360 degrees."""
+        """Map the arrival panorama's frames (as perceived then: no model is asked again) into
+        ``fmap``, the fresh map of the floor just reached, so the robot need not spin again.
+        Returns the number of frames mapped; 0 without a complete panorama taken within
+        ``floors.panorama_replay_m`` of the robot."""
         frames = [*self._panorama, self._frame] if self._frame is not None else []
         if len(frames) <= self.config.floors.panorama_turns:
             return 0
@@ -542,36 +528,13 @@ class ZondaAgent:
         return self._map
 
     def _check_level(self, obs: Observation) -> None:
-        """Follow a floor change the robot made outside CROSS_FLOOR (``agent.level_check``).
-
-        The blind disc in front of a forward camera is assumed free, so an exploring robot can
-        walk down (or up) a whole flight. Once its height is ``floor_change_m +
-        floor_match_tolerance_m`` away from its map's base (past any half landing) and steady
-        over the last ``agent.level_places`` places it stood at (off the steps), the map is
-        archived and the floor at that height is re-activated, or a new one started.
-
-        A place counts once the robot has moved half a ``control.forward_m`` from the last one:
-        standing on a step (turning, or stuck) keeps the height steady too, so the last steps in
-        time would start a floor part of the way down a flight.
-        """
+        """Follow a floor change the robot made outside CROSS_FLOOR
+        ([`LevelWatch`][zonda.topology.LevelWatch]): archive the map and re-activate the floor
+        at the robot's height, or start one."""
         assert self._map is not None
-        agent, floors = self.config.agent, self.config.floors
-        if not agent.level_check:
+        if not self._level.observe(obs.base2world[:3, 3], self._map.base_height_m):
             return
-        xyz = obs.base2world[:3, 3].copy()
-        z = float(xyz[2])
-        recent = self._recent_xyz
-        apart = 0.5 * self.config.control.forward_m
-        places = agent.level_places
-        if not recent or float(np.linalg.norm(xyz[:2] - recent[-1][:2])) >= apart:
-            self._recent_xyz = recent = [*recent[max(0, len(recent) - places + 1) :], xyz]
-        beyond = floors.floor_change_m + floors.floor_match_tolerance_m
-        if abs(z - self._map.base_height_m) < beyond or len(recent) < places:
-            return
-        heights = [float(p[2]) for p in recent]
-        steady = agent.level_steady_m
-        if max(heights) - min(heights) > steady or abs(z - heights[-1]) > steady:
-            return  # still on the steps: the height keeps changing
+        z = float(obs.base2world[2, 3])
         graph = self._cross.graph
         if self._floor_id is not None:
             graph.set_floor_map(self._floor_id, self._map)

@@ -9,10 +9,56 @@ from typing import Any
 import numpy as np
 
 from zonda._typing import FloatArray
-from zonda.protocols import ImageTextEmbedder, ObjectDetector
+from zonda._validation import describe
+from zonda.errors import InvalidInputError
+from zonda.protocols import (
+    FloorReasoner,
+    ImageTextEmbedder,
+    ObjectDetector,
+    RoomPrior,
+    TargetVerifier,
+)
 from zonda.types import Detections, Observation
 
-__all__ = ["ModelGuard", "embed_texts", "image_similarity"]
+__all__ = ["ModelGuard", "check_models", "embed_texts", "image_similarity"]
+
+
+def check_models(
+    verify_mode: str,
+    *,
+    detector: object,
+    embedder: object,
+    room_prior: object,
+    verifier: object,
+    floor_reasoner: object,
+) -> None:
+    """Check that each model implements its protocol (the optional ones may be None) and that a
+    verifier is given unless ``verify_mode`` is ``"none"``.
+
+    Raises
+    ------
+    InvalidInputError
+        Naming the model, the protocol and what arrived.
+    """
+    if not isinstance(detector, ObjectDetector):
+        raise InvalidInputError(
+            f"detector must implement ObjectDetector.detect, got {describe(detector)}"
+        )
+    for name, value, proto in (
+        ("embedder", embedder, ImageTextEmbedder),
+        ("room_prior", room_prior, RoomPrior),
+        ("verifier", verifier, TargetVerifier),
+        ("floor_reasoner", floor_reasoner, FloorReasoner),
+    ):
+        if value is not None and not isinstance(value, proto):
+            raise InvalidInputError(
+                f"{name} must implement {proto.__name__} or be None, got {describe(value)}"
+            )
+    if verifier is None and verify_mode != "none":
+        raise InvalidInputError(
+            f"verifier is required with verify.mode = {verify_mode!r}; "
+            "pass a TargetVerifier or set verify.mode = 'none'"
+        )
 
 
 class ModelGuard:

@@ -35,6 +35,7 @@ if TYPE_CHECKING:  # pragma: no cover
         slope_direction,
     )
     from zonda.topology._graph import ArchivableMap, FloorGraph, StairEdge
+    from zonda.topology._level import LevelWatch
     from zonda.topology._map_view import CrossingMap, FlightPlan, map_grid, map_stairs
     from zonda.topology._progress import ProbeBudget, Watchdog, WaypointPath
     from zonda.topology._search import FloorSearch, SearchDecision, SearchEvent
@@ -65,6 +66,7 @@ __all__ = [
     "FlightPlan",
     "FloorGraph",
     "FloorSearch",
+    "LevelWatch",
     "ProbeBudget",
     "SearchDecision",
     "SearchEvent",
@@ -104,6 +106,7 @@ __all__ = [
 
 # Where each name lives: the module is imported on first access (see zonda._lazy).
 _WHERE: dict[str, str] = {
+    "LevelWatch": "zonda.topology._level",
     "SearchEvent": "zonda.topology._search",
     "SearchDecision": "zonda.topology._search",
     "FloorSearch": "zonda.topology._search",
