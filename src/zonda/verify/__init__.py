@@ -50,6 +50,13 @@ if TYPE_CHECKING:  # pragma: no cover
         touches_edge,
         view_quality,
     )
+    from zonda.verify._selector import (
+        KEY_STRIDE,
+        ApproachDecision,
+        CandidateSelector,
+        CandidateVerdict,
+        detection_cell,
+    )
     from zonda.verify._verifier import (
         FailureKind,
         MultiViewVerifier,
@@ -60,9 +67,13 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = [
     "BANDS",
+    "KEY_STRIDE",
     "REFERENCE_TRUE_SCORE",
+    "ApproachDecision",
     "ApproachGoal",
     "Band",
+    "CandidateSelector",
+    "CandidateVerdict",
     "FailureKind",
     "MultiViewVerifier",
     "ObservationBuffer",
@@ -74,6 +85,7 @@ __all__ = [
     "area_factor",
     "calibrate_thresholds",
     "call_with_timeout",
+    "detection_cell",
     "distance_band",
     "edge_factor",
     "make_view",
@@ -89,6 +101,11 @@ _WHERE: dict[str, str] = {
     "REFERENCE_TRUE_SCORE": "zonda.verify._calibration",
     "ThresholdCalibration": "zonda.verify._calibration",
     "calibrate_thresholds": "zonda.verify._calibration",
+    "detection_cell": "zonda.verify._selector",
+    "CandidateVerdict": "zonda.verify._selector",
+    "CandidateSelector": "zonda.verify._selector",
+    "ApproachDecision": "zonda.verify._selector",
+    "KEY_STRIDE": "zonda.verify._selector",
     "ApproachGoal": "zonda.verify._approach",
     "BANDS": "zonda.verify._buffer",
     "Band": "zonda.verify._buffer",
