@@ -235,12 +235,13 @@ class ControlConfig(_Section):
         "when it ends within this distance of the path, further along it, with the footprint "
         "clear (0 disables; off on the stairs). Cuts the turn-step zig-zag of 30-degree turns.",
     )
-    astar_backend: Literal["scipy", "numba", "auto"] = Field(
+    astar_backend: Literal["scipy", "numba", "numpy", "auto"] = Field(
         "scipy",
         description="A* backend of the agent and the cross-floor planner (zonda.control.astar). "
         "The backends find equally short paths but may break ties differently, so the default "
         "keeps episodes identical whether or not the optional numba (extra 'fast') is "
-        "installed; 'auto' takes numba when present (faster on large grids).",
+        "installed; 'auto' takes numba when present (faster on large grids); 'numpy' is the "
+        "vectorised wavefront (no numba, about 12 bytes per cell, for large grids).",
     )
     stuck_threshold_m: float = Field(
         0.05, ge=0.0, description="A forward step that moved less is a stuck step (m)."

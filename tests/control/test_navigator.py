@@ -197,3 +197,30 @@ def test_stuck_detector_observe_counts_streaks_over_any_grid() -> None:
         _ = det.blocked
     det.reset()
     assert det.count == 0 and det.streak == 0
+
+
+
+def planned_path(backend: str) -> tuple[np.ndarray, tuple[int, int]]:
+    """The navigator's path across a floor cut by a wall of unknown cells with one gap."""
+    cfg = CFG.with_updates({"control": {"astar_backend": backend}})
+    fmap = floor(cfg)
+    fmap.traversable.forget(np.array([[r, 40] for r in range(10, 70)]))
+    nav, _ = navigator(cfg)
+    goal = robot_cell(fmap, pose_from_xyz_yaw(2.0, 0.5, 0.0, 0.0))
+    nav.navigate(pose_from_xyz_yaw(-2.0, 0.0, 0.0, 0.0), fmap, goal)
+    assert nav.path is not None
+    return nav.path, goal
+
+
+def octile_length(path: np.ndarray) -> float:
+    diagonal = np.abs(np.diff(path, axis=0)).sum(axis=1) == 2
+    return float(np.sum(np.where(diagonal, np.sqrt(2.0), 1.0)))
+
+
+def test_the_numpy_astar_backend_plans_as_short_a_path_as_the_default() -> None:
+    path, goal = planned_path("numpy")
+    ref, _ = planned_path("scipy")
+    assert tuple(path[-1]) == goal and tuple(ref[-1]) == goal
+    rows_on_the_wall_column = path[path[:, 1] == 40, 0]
+    assert np.all((rows_on_the_wall_column < 10) | (rows_on_the_wall_column >= 70))
+    assert octile_length(path) == pytest.approx(octile_length(ref), abs=1e-9)
