@@ -222,6 +222,13 @@ class FloorsConfig(_Section):
     reasoner_time_budget_s: float = Field(
         30.0, gt=0.0, description="A floor reasoner answer that took longer counts as failed (s)."
     )
+    height_checks_answer: bool = Field(
+        True,
+        description="Not in the paper: the robot's height change overrides a floor reasoner "
+        "answer it contradicts ('new_floor' within floor_match_tolerance_m of the floor left is "
+        "'same_floor'; 'same_floor' at floor_change_m or more from it is 'landing'). False takes "
+        "every valid answer as given.",
+    )
     explore_budget_steps: int | None = Field(
         120,
         ge=1,
@@ -381,6 +388,12 @@ class CrossingConfig(_Section):
         description="Going down, how far straight on from an exit candidate the ground is "
         "checked for a further step down (m). 0: no check.",
     )
+    footprint_on_flights: bool = Field(
+        True,
+        description="Not in the paper: a path over a flight first leaves out the cells where "
+        "the robot's footprint would span more than robot.max_step_m of ground, and plans over "
+        "the whole flight only when that leaves no path. False plans over the whole flight.",
+    )
     min_slope: float = Field(
         0.2,
         ge=0.0,
@@ -398,4 +411,5 @@ _CROSSING_OFF: dict[str, object] = {
     "probe_m": 0.0,
     "max_probes": 0,
     "beyond_m": 0.0,
+    "footprint_on_flights": False,
 }

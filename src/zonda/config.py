@@ -88,7 +88,8 @@ def crossing_rules_not_in_paper() -> dict[str, object]:
         ``goal_snap_cells`` (a goal joined by a diagonal only moves), ``foot_try_m`` (a second
         approach from the flight's foot), ``probe_m`` and ``max_probes`` (walks past the visible
         end of a flight) and ``beyond_m`` (going down, ground straight on from an exit is checked
-        for more steps). ``ZondaConfig().with_updates({"crossing": crossing_rules_not_in_paper()})``
+        for more steps) and ``footprint_on_flights`` (a path over a flight keeps the footprint
+        within a step). ``ZondaConfig().with_updates({"crossing": crossing_rules_not_in_paper()})``
         runs the crossing as the paper describes it.
 
     Examples
@@ -252,6 +253,7 @@ def paper_updates() -> dict[str, Any]:
     updates: dict[str, Any] = {
         "maps": {"trail_m": 0.0},
         "floors": {
+            "height_checks_answer": False,
             "explore_budget_steps": None,
             "stair_texts": (),
             "stair_look_steps": 0,

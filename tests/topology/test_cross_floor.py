@@ -1120,3 +1120,44 @@ def test_the_crossing_section_switches_its_rules_off_and_changes_the_crossing(to
     assert set(crossing_rules_not_in_paper()) <= set(CrossingConfig.model_fields)
     defaults = CrossingConfig()
     assert all(getattr(defaults, k) != v for k, v in crossing_rules_not_in_paper().items())
+
+
+@pytest.mark.parametrize(
+    ("answer", "dz"), [("same_floor", 2.9), ("new_floor", 0.2), ("landing", 0.1)]
+)
+def test_resolve_floor_answer_takes_the_answer_as_given_without_the_height_check(answer, dz):
+    cfg = ZondaConfig().floors.with_updates({"height_checks_answer": False})
+    assert resolve_floor_answer(answer, dz, config=cfg) == answer
+    assert ZondaConfig.paper().floors.height_checks_answer is False
+
+
+def _flight_with_a_bump(config):
+    """A flat 8 m floor map whose flight (rows 30-50) holds a bump rising 0.15 m per cell up to
+    0.45 m around cell (40, 40): every cell is traversable, but a footprint over the bump spans
+    more than a 0.2 m step."""
+    from zonda.maps import FloorMap
+
+    fmap = FloorMap.create((0.0, 0.0), 0.0, config)
+    rr, cc = np.mgrid[0 : fmap.grid.shape[0], 0 : fmap.grid.shape[1]]
+    cells = np.column_stack([rr.ravel(), cc.ravel()])
+    ring = np.maximum(abs(cells[:, 0] - 40), abs(cells[:, 1] - 40))
+    heights = 0.15 * np.maximum(0, 3 - ring)
+    fmap.traversable.integrate_points(np.column_stack([fmap.grid.cell_to_world(cells), heights]))
+    flight = np.zeros(fmap.grid.shape, dtype=bool)
+    flight[30:51, 10:71] = True
+    return fmap, flight
+
+
+@pytest.mark.parametrize("on", [True, False])
+def test_footprint_on_flights_keeps_the_path_off_cells_beside_a_step_only_when_on(on):
+    config = ZondaConfig().with_updates(
+        {"maps": {"extent_m": 8.0}, "crossing": {"footprint_on_flights": on}}
+    )
+    fmap, flight = _flight_with_a_bump(config)
+    view = _view(fmap, config)
+    marked = flight & view.footprint_steps(flight)
+    assert marked[40, 40] and not marked[40, 12]
+    path = view.traversal_path(flight, np.array([40, 12]), np.array([40, 68]), planning=flight)
+    assert path is not None and tuple(path[0]) == (40, 12) and tuple(path[-1]) == (40, 68)
+    touches = bool(marked[path[:, 0], path[:, 1]].any())
+    assert touches is not on

@@ -142,7 +142,8 @@ def resolve_floor_answer(
         the height has changed by less than ``floor_match_tolerance_m`` (the robot is still on
         its floor) is ``"same_floor"``, and ``"same_floor"`` after a change of at least
         ``floor_change_m`` (the robot cannot be on the floor it left) is ``"landing"``: the
-        planner then takes a next flight if one leads on and otherwise arrives.
+        planner then takes a next flight if one leads on and otherwise arrives. With
+        ``height_checks_answer`` off a valid answer is returned as given.
 
     Examples
     --------
@@ -162,6 +163,8 @@ def resolve_floor_answer(
         decided = "new_floor" if dz >= cfg.floor_change_m else "landing"
     else:
         decided = cfg.reasoner_fallback
+    if not cfg.height_checks_answer:
+        return decided
     if decided == "new_floor" and dz < cfg.floor_match_tolerance_m:
         return "same_floor"
     if decided == "same_floor" and dz >= cfg.floor_change_m:

@@ -295,13 +295,16 @@ class CrossingMap:
         """A path over the flight (R, C) from ``start_rc`` to ``goal_rc``, or None.
 
         ``stair_traversal_path`` first without the cells where the robot's
-        footprint would span more than a step, then over the whole flight when that leaves no
-        path (the heights of a flight seen once may be wrong; the whole flight at least lets
-        the watchdog find out).
+        footprint would span more than a step (``crossing.footprint_on_flights``), then over
+        the whole flight when that leaves no path (the heights of a flight seen once may be
+        wrong; the whole flight at least lets the watchdog find out).
         """
         res = self.grid.resolution_m
-        steps = flight & self.footprint_steps(flight)
-        standable = flight & ~steps
+        if self.crossing.footprint_on_flights:
+            steps = flight & self.footprint_steps(flight)
+            standable = flight & ~steps
+        else:
+            steps = standable = np.zeros_like(flight)
         if steps.any() and standable.any():
             try:
                 return stair_traversal_path(
