@@ -86,6 +86,23 @@ class MapsConfig(_Section):
         "its base height are not planned over: the first steps of a flight are, the rest "
         "of it is not (m).",
     )
+    near_field: bool = Field(
+        True,
+        description="Not in the paper: the floor near the robot that the camera passes over but "
+        "cannot see is assumed free under the lowest image rows' rays (see near_drop_m). False "
+        "leaves it unknown until seen.",
+    )
+    near_field_max_m: float = Field(
+        2.5,
+        gt=0.0,
+        description="The floor assumed free reaches at most this far from the robot (m).",
+    )
+    near_field_level_m: float = Field(
+        2.0,
+        gt=0.0,
+        description="How far the floor assumed free reaches when the lowest image row looks "
+        "level or upward, so that the camera sees no floor at all (m).",
+    )
     near_drop_m: float = Field(
         0.35,
         ge=0.0,

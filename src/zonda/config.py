@@ -251,7 +251,7 @@ def paper_updates() -> dict[str, Any]:
     each switches off a rule
     the paper does not have (a nested mapping, as `ZondaConfig.with_updates` takes)."""
     updates: dict[str, Any] = {
-        "maps": {"trail_m": 0.0},
+        "maps": {"trail_m": 0.0, "near_field": False},
         "floors": {
             "height_checks_answer": False,
             "explore_budget_steps": None,

@@ -167,6 +167,26 @@ def test_near_field_marks_the_footprint_and_floor_under_the_lowest_rays() -> Non
     assert drop.layer(low, "near").sum() == len(disc_cells(low.grid, here, CFG.robot.radius_m))
 
 
+def test_near_field_reach_is_capped_and_the_rule_can_be_switched_off() -> None:
+    k = CameraIntrinsics.from_hfov(160, 120, math.radians(79.0))
+    base = pose_from_xyz_yaw(0.0, 0.0, 0.0, 0.0)
+    cam = base.copy()
+    cam[:3, :3] = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+    cam[2, 3] = 0.88
+    depth = np.full((120, 160), 1.2, dtype=np.float32)
+    obs = Observation(depth=depth, intrinsics=k, cam2world=cam, base2world=base, timestamp_s=0.0)
+    capped_cfg = CFG.with_updates({"maps": {"near_field_max_m": 0.5}})
+    capped, fmap = FloorOverlays(capped_cfg), small_map()
+    capped.mark_near_field(obs, fmap)
+    ahead = fmap.grid.world_to_cell(np.array([[0.8, 0.0], [0.4, 0.0]]))
+    near = capped.layer(fmap, "near")
+    assert not near[ahead[0, 0], ahead[0, 1]] and near[ahead[1, 0], ahead[1, 1]]
+    off, other = FloorOverlays(CFG.with_updates({"maps": {"near_field": False}})), small_map()
+    off.mark_near_field(obs, other)
+    assert not off.layer(other, "near").any()
+    assert not ZondaConfig.paper().maps.near_field
+
+
 def test_planning_mask_closes_blocked_cells_and_off_floor_steps_on_the_floor() -> None:
     fmap = small_map()
     flat_floor(fmap)

@@ -189,8 +189,12 @@ class FloorOverlays:
         (ending no more than ``maps.near_drop_m`` below the robot's height, else they look
         down a drop), the visible cells under them up to that distance are marked ``near``,
         and so is the robot's own footprint. Where a wall is closer than the minimum depth
-        the rays return nothing and nothing is assumed.
+        the rays return nothing and nothing is assumed. The disc reaches at most
+        ``maps.near_field_max_m`` (``maps.near_field_level_m`` when the lowest row looks level
+        or up); with ``maps.near_field`` off nothing is marked.
         """
+        if not self.config.maps.near_field:
+            return
         k = obs.intrinsics
         grid = fmap.grid
         maps = self.config.maps
@@ -199,7 +203,8 @@ class FloorOverlays:
         down = math.atan2(k.height - 1 - k.cy, k.fy)
         pitch = math.asin(float(np.clip(-obs.cam2world[2, 2], -1.0, 1.0)))
         angle = down + pitch
-        blind = float(np.clip(h / math.tan(angle) if angle > 1e-3 else 2.0, radius, 2.5))
+        reach = h / math.tan(angle) if angle > 1e-3 else maps.near_field_level_m
+        blind = float(np.clip(reach, radius, maps.near_field_max_m))
         near = self.layer(fmap, "near")
         cells = disc_cells(grid, robot_cell(fmap, obs.base2world), radius)
         near[cells[:, 0], cells[:, 1]] = True
