@@ -405,6 +405,18 @@ class CrossingConfig(_Section):
         description="Going down, how far straight on from an exit candidate the ground is "
         "checked for a further step down (m). 0: no check.",
     )
+    lead_on_m: float = Field(
+        0.02,
+        ge=0.0,
+        description="A flight under the robot leads on while its far end lies more than this "
+        "above (going up) or below (going down) the robot (m).",
+    )
+    next_flight_rise_m: float = Field(
+        0.3,
+        ge=0.0,
+        description="From a landing, a flight not walked yet leads on when its far end lies more "
+        "than this further up (or down) than the robot (m).",
+    )
     footprint_on_flights: bool = Field(
         True,
         description="Not in the paper: a path over a flight first leaves out the cells where "

@@ -407,7 +407,7 @@ class CrossFloorPlanner:
         self._region = plan.region
         if plan.heading_xy is not None:
             self._flight_dir = plan.heading_xy
-        if plan.gain_m > 0.02:
+        if plan.gain_m > self._map.crossing.lead_on_m:
             self._probe.restart()  # the flight still leads on
         if self._visited is not None and self._visited.shape == plan.mask.shape:
             self._visited |= plan.mask

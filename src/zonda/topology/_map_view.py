@@ -413,9 +413,9 @@ class CrossingMap:
     ) -> tuple[StairRegion, IntArray] | None:
         """From a landing: the nearest flight not walked yet that leads on, and a path to it.
 
-        A flight leads on when its far end lies more than 0.3 m further up (or down) than the
-        robot; it counts as walked when more than half its cells are in ``walked`` (R, C).
-        Returns the region and the path (M, 2) to its near end, or None.
+        A flight leads on when its far end lies more than ``crossing.next_flight_rise_m``
+        (0.3 m) further up (or down) than the robot; it counts as walked when more than half its
+        cells are in ``walked`` (R, C). Returns the region and the path (M, 2) to its near end, or None.
         """
         best: tuple[float, StairRegion, IntArray] | None = None
         for region in self.stairs():
@@ -423,7 +423,7 @@ class CrossingMap:
                 continue
             far = region.high_cell if direction > 0 else region.low_cell
             far_h = cell_height(region.cells, region.heights_m, far)
-            if direction * (far_h - float(position[2])) <= 0.3:
+            if direction * (far_h - float(position[2])) <= self.crossing.next_flight_rise_m:
                 continue
             near = region.low_cell if direction > 0 else region.high_cell
             try:
@@ -443,8 +443,8 @@ class CrossingMap:
         The flight is the stair region within ``max(reach_m, 2 cells)`` of the robot whose far
         end (its high end going up, low end going down) lies farthest on. The goal is its far
         end beside the exit (``exit_cell``); without an exit, a probe past the visible end
-        (``probe_cells``). A flight whose far end lies less than 0.02 m on and that offers
-        no probe leads nowhere.
+        (``probe_cells``). A flight whose far end lies no more than ``crossing.lead_on_m``
+        (0.02 m) on and that offers no probe leads nowhere.
 
         Parameters
         ----------
@@ -479,7 +479,7 @@ class CrossingMap:
         far_end = region.high_cell if direction > 0 else region.low_cell
         far, exit_rc = self.exit_cell(region, mask, far_end, direction=direction)
         probe = None if exit_rc is not None else self.probe_cells(region, far, direction=direction)
-        if gain <= 0.02 and probe is None:
+        if gain <= self.crossing.lead_on_m and probe is None:
             return None
         heading = self.slope_direction(region, direction=direction)
         if heading is None:
