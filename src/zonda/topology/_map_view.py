@@ -415,7 +415,8 @@ class CrossingMap:
 
         A flight leads on when its far end lies more than ``crossing.next_flight_rise_m``
         (0.3 m) further up (or down) than the robot; it counts as walked when more than half its
-        cells are in ``walked`` (R, C). Returns the region and the path (M, 2) to its near end, or None.
+        cells are in ``walked`` (R, C). Returns the region and the path (M, 2) to its near end,
+        or None.
         """
         best: tuple[float, StairRegion, IntArray] | None = None
         for region in self.stairs():
