@@ -79,3 +79,22 @@ def test_each_floor_draws_only_its_own_part_of_the_path():
         plt.close(fig)
     assert drawn[0].tolist() == [True, True, False, False]
     assert drawn[1].tolist() == [False, False, True, True]
+
+
+def test_plot_trajectory_marks_start_and_end_only_where_the_path_is_on_the_floor() -> None:
+    pytest.importorskip("matplotlib")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from zonda.sim import plot_trajectory
+
+    fig, ax = plt.subplots()
+    plot_trajectory(ax, np.array([[0.0, 0.0], [1.0, 0.0], [np.nan, np.nan]]))
+    labels = [line.get_label() for line in ax.get_lines()]
+    assert labels == ["robot path", "start"]  # the last point is on another floor: no end
+    ax.clear()
+    plot_trajectory(ax, np.array([[np.nan, np.nan], [1.0, 0.0], [2.0, 1.0]]))
+    assert [line.get_label() for line in ax.get_lines()] == ["robot path", "end"]
+    plt.close(fig)

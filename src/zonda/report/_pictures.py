@@ -81,7 +81,7 @@ def belief_image(floor_map: Any) -> UInt8Array:
 
 
 def _draw_belief(ax: Any, replay: Any, view: Any, floor: int, label_size: float) -> None:
-    from zonda.sim import floor_of_points
+    from zonda.sim import floor_of_points, plot_trajectory
 
     building = replay.building
     x0, x1, y0, y1 = building.grid.extent_xy
@@ -141,29 +141,7 @@ def _draw_belief(ax: Any, replay: Any, view: Any, floor: int, label_size: float)
     traj = replay.trajectory
     on = floor_of_points(building, traj, "trajectory") == floor
     p = np.where(on[:, None], traj, np.nan)
-    ax.plot(p[:, 0], p[:, 1], "-", color="tab:blue", linewidth=2.0, label="robot path", zorder=4)
-    if len(p) and on[0]:
-        ax.plot(
-            p[:1, 0],
-            p[:1, 1],
-            "o",
-            color="limegreen",
-            markeredgecolor="black",
-            markersize=10,
-            label="start",
-            zorder=8,
-        )
-    if len(p) and on[-1]:
-        ax.plot(
-            p[-1:, 0],
-            p[-1:, 1],
-            "X",
-            color="tab:blue",
-            markeredgecolor="white",
-            markersize=11,
-            label="end",
-            zorder=8,
-        )
+    plot_trajectory(ax, p)
     active = view is not None and view.active
     if active and replay.path_xy is not None:
         ax.plot(

@@ -76,6 +76,7 @@ if TYPE_CHECKING:  # pragma: no cover
     )
     from zonda.sim._render import (
         floor_of_points,
+        plot_trajectory,
         render_top_down,
         save_top_down_png,
         top_down_image,
@@ -180,6 +181,7 @@ __all__ = [
     "mcnemar_exact",
     "paired_comparison",
     "perception_with_options",
+    "plot_trajectory",
     "position_at",
     "read_journal",
     "render_top_down",
@@ -278,6 +280,7 @@ _WHERE: dict[str, str] = {
     "episode_at": "zonda.sim._episodes",
     "find_map_yamls": "zonda.sim._real_suite",
     "floor_of_points": "zonda.sim._render",
+    "plot_trajectory": "zonda.sim._render",
     "generate_building": "zonda.sim._generator",
     "journal_path_for": "zonda.sim._records",
     "load_report": "zonda.sim._compare",

@@ -17,7 +17,13 @@ from zonda.errors import InvalidInputError
 from zonda.sim._building import CLASSES, Building
 from zonda.sim._palette import colour_lut
 
-__all__ = ["floor_of_points", "render_top_down", "save_top_down_png", "top_down_image"]
+__all__ = [
+    "floor_of_points",
+    "plot_trajectory",
+    "render_top_down",
+    "save_top_down_png",
+    "top_down_image",
+]
 
 
 def top_down_image(building: Building, floor: int = 0) -> UInt8Array:
@@ -91,6 +97,42 @@ def _on_floor(building: Building, points: ArrayLike, floor: int, name: str) -> F
     keep = floor_of_points(building, p, name) == floor
     out: FloatArray = np.where(keep[:, None], p, np.nan)
     return out
+
+
+def plot_trajectory(ax: Any, points_xy: FloatArray) -> None:
+    """Draw a robot path on a matplotlib axes: a blue line with a start dot and an end cross.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    points_xy : numpy.ndarray of shape (N, 2) or (N, 3), float
+        World points in order; NaN rows are gaps (points on another floor). The start marker
+        is drawn when the first point is finite, the end marker when the last one is.
+    """
+    p = np.asarray(points_xy, dtype=float)
+    ax.plot(p[:, 0], p[:, 1], "-", color="tab:blue", linewidth=2.0, label="robot path", zorder=4)
+    if len(p) and np.isfinite(p[0, 0]):
+        ax.plot(
+            p[:1, 0],
+            p[:1, 1],
+            "o",
+            color="limegreen",
+            markeredgecolor="black",
+            markersize=10,
+            label="start",
+            zorder=8,
+        )
+    if len(p) and np.isfinite(p[-1, 0]):
+        ax.plot(
+            p[-1:, 0],
+            p[-1:, 1],
+            "X",
+            color="tab:blue",
+            markeredgecolor="white",
+            markersize=11,
+            label="end",
+            zorder=8,
+        )
 
 
 def render_top_down(
@@ -207,31 +249,7 @@ def render_top_down(
             )
     if trajectory is not None:
         p = _on_floor(building, trajectory, floor, "trajectory")
-        ax.plot(
-            p[:, 0], p[:, 1], "-", color="tab:blue", linewidth=2.0, label="robot path", zorder=4
-        )
-        if len(p) and np.isfinite(p[0, 0]):
-            ax.plot(
-                p[:1, 0],
-                p[:1, 1],
-                "o",
-                color="limegreen",
-                markeredgecolor="black",
-                markersize=10,
-                label="start",
-                zorder=8,
-            )
-        if len(p) and np.isfinite(p[-1, 0]):
-            ax.plot(
-                p[-1:, 0],
-                p[-1:, 1],
-                "X",
-                color="tab:blue",
-                markeredgecolor="white",
-                markersize=11,
-                label="end",
-                zorder=8,
-            )
+        plot_trajectory(ax, p)
     for i, track in enumerate(pedestrian_tracks):
         p = _on_floor(building, track, floor, f"pedestrian_tracks[{i}]")
         ax.plot(
