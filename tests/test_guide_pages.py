@@ -42,6 +42,9 @@ def _pages_with_blocks() -> list[str]:
 
 RUN_HERE = [p for p in _pages_with_blocks() if p not in TESTED_ELSEWHERE]
 
+NEEDS = {"guide/viewer.md": "rerun"}
+"""Pages whose examples need an optional extra: they skip where it is not installed."""
+
 
 def test_every_page_with_code_is_run_somewhere():
     assert set(_pages_with_blocks()) == set(RUN_HERE) | set(TESTED_ELSEWHERE)
@@ -53,6 +56,8 @@ def test_every_page_with_code_is_run_somewhere():
 
 @pytest.mark.parametrize("page", RUN_HERE)
 def test_python_blocks_run(page, capsys):
+    if page in NEEDS:
+        pytest.importorskip(NEEDS[page])
     blocks = _BLOCK.findall((DOCS / page).read_text(encoding="utf-8"))
     namespace: dict[str, object] = {"__name__": "docs_page"}
     for i, block in enumerate(blocks):
