@@ -403,6 +403,25 @@ class SimRoomPrior:
         return best
 
 
+def view_instance_ids(views: Sequence[View]) -> list[int]:
+    """The simulator's instance id of each view (from ``extras["instance_id"]``).
+
+    Raises
+    ------
+    InvalidInputError
+        When a view lacks ``extras["instance_id"]``.
+    """
+    ids = []
+    for i, v in enumerate(views):
+        if "instance_id" not in v.extras:
+            raise InvalidInputError(
+                f"views[{i}].extras must hold the simulator's 'instance_id', "
+                f"got {sorted(v.extras)}"
+            )
+        ids.append(int(np.asarray(v.extras["instance_id"]).reshape(-1)[0]))
+    return ids
+
+
 class SimVerifier:
     """A simulated VLM target verifier.
 
@@ -451,14 +470,7 @@ class SimVerifier:
             raise InvalidInputError(f"target must be a str, got {describe(target)}")
         if len(views) == 0:
             raise InvalidInputError("views must hold at least one View, got none")
-        ids = []
-        for i, v in enumerate(views):
-            if "instance_id" not in v.extras:
-                raise InvalidInputError(
-                    f"views[{i}].extras must hold the simulator's 'instance_id', "
-                    f"got {sorted(v.extras)}"
-                )
-            ids.append(int(np.asarray(v.extras["instance_id"]).reshape(-1)[0]))
+        ids = view_instance_ids(views)
         self.calls += 1
         c = self.config
         truth = all(_label_of(self.env, i) == target for i in ids)

@@ -17,7 +17,7 @@ from zonda._validation import describe
 from zonda.errors import InvalidInputError
 from zonda.sim._building import LOOKALIKES
 from zonda.sim._config import PerceptionConfig
-from zonda.sim._perception import _hash_int, _label_of
+from zonda.sim._perception import _hash_int, _label_of, view_instance_ids
 from zonda.types import Verdict, View
 
 __all__ = ["ViewVerifier", "view_clarity"]
@@ -110,15 +110,7 @@ class ViewVerifier:
         self.calls = 0
 
     def _ids(self, views: Sequence[View]) -> list[int]:
-        ids = []
-        for i, v in enumerate(views):
-            if "instance_id" not in v.extras:
-                raise InvalidInputError(
-                    f"views[{i}].extras must hold the simulator's 'instance_id', "
-                    f"got {sorted(v.extras)}"
-                )
-            ids.append(int(np.asarray(v.extras["instance_id"]).reshape(-1)[0]))
-        return ids
+        return view_instance_ids(views)
 
     def rates(self, target: str, views: Sequence[View]) -> tuple[float, float]:
         """(probability of accepting, of wrongly accepting) for these views, without drawing.
