@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from zonda._typing import Float32Array, FloatArray
+from zonda._typing import Float32Array, FloatArray, IntArray
 from zonda._validation import check_coordinates
 from zonda.config import MPPIConfig
 from zonda.control._mppi_workspace import F32, Workspace
@@ -127,6 +127,16 @@ def path_distance(
     next_i = np.minimum(idx + 1, m - 1)
     rows = np.arange(px.size)
     start = np.where(pq[rows, prev_i] < pq[rows, next_i], prev_i, idx)
+    rx, ry, along = _offset_from_segment(px, py, start, lp)
+    dist = np.sqrt(rx * rx + ry * ry)
+    return dist, lp.arc_m[start] + along
+
+
+def _offset_from_segment(
+    px: Float32Array, py: Float32Array, start: IntArray, lp: LocalPath
+) -> tuple[Float32Array, Float32Array, Float32Array]:
+    """The offset (x, y) of each point from its projection onto the segment that begins at
+    vertex ``start`` (clipped to the segment), and the projection's distance along it."""
     rx = px - lp.points[start, 0]
     ry = py - lp.points[start, 1]
     ux = lp.seg_dir[start, 0]
@@ -134,8 +144,7 @@ def path_distance(
     along = np.clip(rx * ux + ry * uy, 0, lp.seg_len[start])
     rx -= along * ux
     ry -= along * uy
-    dist = np.sqrt(rx * rx + ry * ry)
-    return dist, lp.arc_m[start] + along
+    return rx, ry, along
 
 
 def path_grid_field(centres: Float32Array, lp: LocalPath, ws: Workspace) -> Float32Array:
@@ -162,12 +171,6 @@ def path_grid_field(centres: Float32Array, lp: LocalPath, ws: Workspace) -> Floa
     start = np.where(flat[cells, prev_i] < flat[cells, next_i], prev_i, idx)
     px = np.tile(centres, n)
     py = np.repeat(centres, n)
-    rx = px - lp.points[start, 0]
-    ry = py - lp.points[start, 1]
-    ux = lp.seg_dir[start, 0]
-    uy = lp.seg_dir[start, 1]
-    along = np.clip(rx * ux + ry * uy, 0, lp.seg_len[start])
-    rx -= along * ux
-    ry -= along * uy
+    rx, ry, _ = _offset_from_segment(px, py, start, lp)
     out: Float32Array = (rx * rx + ry * ry).reshape(n, n)
     return out
